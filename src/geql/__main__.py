@@ -1,0 +1,5 @@
+import sys
+
+from geql.cli import main
+
+sys.exit(main())

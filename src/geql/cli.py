@@ -1,0 +1,52 @@
+"""The ``geql`` command line: ``geql train | run | report | reproduce | list | render | play``.
+
+Each group of subcommands lives beside the code it drives and registers itself here through a
+``register(subparsers)`` function; this module only dispatches and turns user errors into a
+one-line message with exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from geql.errors import GeqlError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from geql import __version__
+    from geql.agents import cli as agent_cli
+    from geql.envs.voxel import cli as voxel_cli
+    from geql.experiments import cli as experiment_cli
+
+    parser = argparse.ArgumentParser(
+        prog="geql",
+        description="Exploratory gradient boosting for reinforcement learning (GEQL).",
+    )
+    parser.add_argument("--version", action="version", version=f"geql {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    agent_cli.register(subparsers)
+    experiment_cli.register(subparsers)
+    voxel_cli.register(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "handler", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.handler(args) or 0)
+    except GeqlError as error:
+        print(f"geql: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("geql: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
