@@ -1,9 +1,127 @@
-"""Subcommands registered with the ``geql`` CLI (placeholder until this part lands)."""
+"""``geql run | report | reproduce | list``: the paper's figures from one command."""
 
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
+
+from geql.experiments.specs import SCALES
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add this module's subcommands to the ``geql`` parser."""
+    """Add ``run``, ``report``, ``reproduce`` and ``list`` to the ``geql`` parser."""
+    run = subparsers.add_parser("run", help="run one experiment spec (skips finished trials)")
+    run.add_argument("spec", help="a spec name (see `geql list`) or a path to a spec .toml")
+    _add_run_options(run)
+    run.set_defaults(handler=_run)
+
+    report = subparsers.add_parser("report", help="write report.md and the figure of a run")
+    report.add_argument("run_dir", metavar="DIR", help="a results folder, e.g. results/nchain")
+    report.set_defaults(handler=_report)
+
+    reproduce = subparsers.add_parser("reproduce", help="run and report every spec, with an index")
+    _add_run_options(reproduce)
+    reproduce.set_defaults(handler=_reproduce)
+
+    listing = subparsers.add_parser("list", help="show the experiment specs")
+    listing.set_defaults(handler=_list)
+
+
+def _add_run_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scale", choices=SCALES, default="paper",
+                        help="quick (minutes) or paper (the paper's trials and episodes)")
+    parser.add_argument("--trials", type=int, help="trials per config (overrides the scale)")
+    parser.add_argument("--episodes", type=int, help="episodes per trial (overrides the scale)")
+    parser.add_argument("--backend", choices=("local", "ray"), default="local")
+    parser.add_argument("--workers", type=int, help="worker processes / Ray CPUs (default: all)")
+    parser.add_argument("--ray-address", help="attach to this Ray cluster (with --backend ray)")
+    parser.add_argument("--out", default="results", help="results root (default: results/)")
+    parser.add_argument("--force", action="store_true",
+                        help="move results of a different spec hash aside and start over")
+    parser.add_argument("--retries", type=int, default=2, help="retries of a failed trial")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _run_one(spec_name: str, args: argparse.Namespace, backend) -> int:
+    from geql.experiments.runner import make_plan, run_experiment
+    from geql.experiments.specs import load_spec
+
+    plan = make_plan(load_spec(spec_name), args.scale, args.trials, args.episodes)
+    run_dir = Path(args.out) / plan.folder_name
+    summary = run_experiment(plan, run_dir, backend, retries=args.retries,
+                             progress=not args.no_progress, force=args.force)
+    if summary.backup is not None:
+        print(f"moved the old results aside to {summary.backup}")
+    print(
+        f"{plan.spec.name}: {summary.completed} trial(s) run, {summary.skipped} already done, "
+        f"{summary.corrupt} corrupt file(s) recomputed, {len(summary.failed)} failed "
+        f"({summary.seconds:.1f} s, {summary.tasks} task(s)) -> {run_dir}"
+    )
+    for failure in summary.failed:
+        last = str(failure["error"]).strip().splitlines()[-1:] or [""]
+        print(f"  FAILED {failure['config']} trial {failure['trial']} after "
+              f"{failure['attempts']} attempt(s): {last[0]}", file=sys.stderr)
+    return 1 if summary.failed else 0
+
+
+def _backend(args: argparse.Namespace):
+    from geql.experiments.backends import make_backend
+
+    return make_backend(args.backend, args.workers, args.ray_address)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from geql.experiments.specs import load_spec
+
+    load_spec(args.spec)  # a wrong name fails before a pool or Ray is started
+    backend = _backend(args)
+    try:
+        return _run_one(args.spec, args, backend)
+    finally:
+        backend.close()
+
+
+def _report(args: argparse.Namespace) -> int:
+    from geql.experiments.report import write_report
+
+    summary = write_report(args.run_dir)
+    held = sum(c.holds is True for c in summary.claims)
+    print(f"{summary.report_path}: {summary.trials_loaded}/{summary.trials_expected} trials, "
+          f"{held}/{len(summary.claims)} claims hold")
+    return 0
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from geql.experiments.report import write_index, write_report
+    from geql.experiments.runner import make_plan
+    from geql.experiments.specs import available_specs, load_spec
+
+    status = 0
+    summaries = []
+    backend = _backend(args)
+    try:
+        for name in available_specs():
+            status = max(status, _run_one(name, args, backend))
+            plan = make_plan(load_spec(name), args.scale, args.trials, args.episodes)
+            summaries.append(write_report(Path(args.out) / plan.folder_name))
+    finally:
+        backend.close()
+    index = write_index(args.out, summaries)
+    for s in summaries:
+        held = sum(c.holds is True for c in s.claims)
+        print(f"{s.report_path}: {held}/{len(s.claims)} claims hold")
+    print(f"index: {index}")
+    return status
+
+
+def _list(args: argparse.Namespace) -> int:
+    from geql.experiments.specs import available_specs, load_spec
+
+    for name in available_specs():
+        spec = load_spec(name)
+        scales = ", ".join(f"{k}: {v.trials} trials x {v.episodes} episodes"
+                           for k, v in spec.scales.items())
+        print(f"{name:<12} {spec.title} [{spec.env_id}] ({scales})")
+        print(f"{'':<12} configs: {', '.join(c.name for c in spec.configs)}")
+    return 0

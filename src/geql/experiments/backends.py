@@ -1,0 +1,183 @@
+"""Where trial tasks run: a local process pool or Ray tasks, behind one small interface.
+
+A backend accepts tasks ``fn(*args)`` up to its ``capacity`` and hands back finished ones; the
+runner does the bookkeeping (what is left, retries, writing results). A task that dies with its
+worker (a segfault, the OOM killer, a Ray node lost) comes back as a :class:`TaskCrashed` outcome
+instead of taking the whole run down.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any, Protocol
+
+from geql.errors import ConfigError
+
+# Imported once by the fork server, so every worker it forks starts with these already loaded.
+_PRELOAD = ["geql.experiments.runner", "numpy", "gymnasium", "geql"]
+
+
+class TaskCrashed(Exception):
+    """A task whose worker died; the runner retries its trials one by one."""
+
+
+class Backend(Protocol):
+    """What the runner needs from an execution backend."""
+
+    capacity: int
+
+    def submit(self, key: Any, fn: Callable[..., Any], *args: Any) -> None: ...
+
+    def wait_some(self) -> list[tuple[Any, Any]]:
+        """Block until at least one task is done; ``(key, result or TaskCrashed)`` pairs."""
+        ...
+
+    def close(self) -> None: ...
+
+
+def default_workers() -> int:
+    """All cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+class LocalBackend:
+    """A pool of worker processes reused for the whole run.
+
+    Workers come from a fork server that has already imported geql, so a worker costs a fork,
+    not an interpreter start and a NumPy/Numba import; the parent's threads (tqdm, Ray) are never
+    forked.
+    """
+
+    def __init__(self, workers: int | None = None) -> None:
+        workers = default_workers() if workers is None else workers
+        if workers < 1:
+            raise ConfigError(f"--workers must be >= 1, got {workers}")
+        self.capacity = workers
+        self._futures: dict[Future, Any] = {}
+        self._pool = self._new_pool()
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        methods = multiprocessing.get_all_start_methods()
+        if "forkserver" in methods:
+            context = multiprocessing.get_context("forkserver")
+            context.set_forkserver_preload(_PRELOAD)
+        else:
+            context = multiprocessing.get_context("spawn")
+        return ProcessPoolExecutor(max_workers=self.capacity, mp_context=context)
+
+    def submit(self, key: Any, fn: Callable[..., Any], *args: Any) -> None:
+        try:
+            future = self._pool.submit(fn, *args)
+        except BrokenProcessPool:
+            self._restart()
+            future = self._pool.submit(fn, *args)
+        self._futures[future] = key
+
+    def wait_some(self) -> list[tuple[Any, Any]]:
+        if not self._futures:
+            return []
+        done, _ = wait(list(self._futures), return_when=FIRST_COMPLETED)
+        finished = []
+        broken = False
+        for future in done:
+            key = self._futures.pop(future)
+            try:
+                finished.append((key, future.result()))
+            except BrokenProcessPool as error:
+                broken = True
+                finished.append((key, TaskCrashed(f"worker process died: {error}")))
+        if broken:
+            # Every task still queued on a broken pool fails the same way; hand them all back.
+            for key in list(self._futures.values()):
+                finished.append((key, TaskCrashed("worker pool broke while this task waited")))
+            self._futures.clear()
+            self._restart()
+        return finished
+
+    def _restart(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = self._new_pool()
+
+    def close(self) -> None:
+        for future in self._futures:
+            future.cancel()
+        self._futures.clear()
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+class RayBackend:
+    """Ray tasks, one CPU each, on an existing cluster (``address``) or a local Ray we start.
+
+    Ray is an optional extra (``pip install geql[ray]``) and is imported only here.
+    """
+
+    def __init__(self, workers: int | None = None, address: str | None = None) -> None:
+        try:
+            import ray
+        except ImportError as error:
+            raise ConfigError(
+                "the ray backend needs Ray: pip install 'geql[ray]' (or use --backend local)"
+            ) from error
+        if workers is not None and workers < 1:
+            raise ConfigError(f"--workers must be >= 1, got {workers}")
+        self._ray = ray
+        self._started = False
+        if not ray.is_initialized():
+            if address:
+                ray.init(address=address, log_to_driver=False)
+            else:
+                ray.init(
+                    num_cpus=workers or default_workers(),
+                    include_dashboard=False,
+                    log_to_driver=False,
+                )
+            self._started = True
+        cpus = int(ray.cluster_resources().get("CPU", 1))
+        self.capacity = max(1, min(cpus, workers) if workers else cpus)
+        self._remote: dict[Callable[..., Any], Any] = {}
+        self._refs: dict[Any, Any] = {}
+
+    def submit(self, key: Any, fn: Callable[..., Any], *args: Any) -> None:
+        if fn not in self._remote:
+            self._remote[fn] = self._ray.remote(num_cpus=1, max_retries=0)(fn)
+        self._refs[self._remote[fn].remote(*args)] = key
+
+    def wait_some(self) -> list[tuple[Any, Any]]:
+        if not self._refs:
+            return []
+        ready, _ = self._ray.wait(list(self._refs), num_returns=1)
+        finished = []
+        for ref in ready:
+            key = self._refs.pop(ref)
+            try:
+                finished.append((key, self._ray.get(ref)))
+            except Exception as error:  # noqa: BLE001 - any Ray task failure is a crash here
+                finished.append((key, TaskCrashed(f"ray task failed: {error}")))
+        return finished
+
+    def close(self) -> None:
+        for ref in self._refs:
+            self._ray.cancel(ref, force=True)
+        self._refs.clear()
+        if self._started:
+            self._ray.shutdown()
+
+
+def make_backend(
+    name: str, workers: int | None = None, ray_address: str | None = None
+) -> LocalBackend | RayBackend:
+    """The backend called ``name`` (``local`` or ``ray``)."""
+    if name == "local":
+        if ray_address:
+            raise ConfigError("--ray-address needs --backend ray")
+        return LocalBackend(workers)
+    if name == "ray":
+        return RayBackend(workers, ray_address)
+    raise ConfigError(f"unknown backend {name!r}; expected 'local' or 'ray'")

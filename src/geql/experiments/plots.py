@@ -1,0 +1,96 @@
+"""Figures in the paper's style: running-average curves with +-2 standard-error bands.
+
+Default legend (the paper's): color by approximator (red booster, blue forest, green batchboost,
+black linear), line style by exploration (solid IAUU, dashed uniform), bands on IAUU configs. A
+spec's config may override ``color``, ``linestyle``, ``label`` and ``band`` (n-Chain: IAUU solid,
+RMax dashed, Q-learning dotted, bands on all).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from geql.experiments.specs import ConfigSpec
+
+APPROXIMATOR_COLORS = {
+    "booster": "red",
+    "forest": "blue",
+    "batchboost": "green",
+    "linear": "black",
+    "tabular": "purple",
+    "rmax": "orange",
+}
+APPROXIMATOR_LABELS = {
+    "booster": "GEQL booster",
+    "forest": "batch forest",
+    "batchboost": "batch boost",
+    "linear": "linear",
+    "tabular": "tabular Q-learning",
+    "rmax": "RMax",
+}
+EXPLORATION_LINESTYLES = {"iauu": "-", "uniform": "--", None: "-"}
+EXPLORATION_LABELS = {"iauu": "IAUU", "uniform": "uniform"}
+
+
+@dataclass(frozen=True)
+class CurveStyle:
+    """How one config is drawn."""
+
+    label: str
+    color: str
+    linestyle: str
+    band: bool
+
+
+def style_for(config: ConfigSpec) -> CurveStyle:
+    """The config's own style fields, falling back to the paper's legend."""
+    default_label = APPROXIMATOR_LABELS.get(config.approximator, config.approximator)
+    if config.exploration:
+        default_label += f", {EXPLORATION_LABELS.get(config.exploration, config.exploration)}"
+    return CurveStyle(
+        label=config.label or default_label,
+        color=config.color or APPROXIMATOR_COLORS.get(config.approximator, "gray"),
+        linestyle=config.linestyle or EXPLORATION_LINESTYLES.get(config.exploration, "-"),
+        band=config.exploration == "iauu" if config.band is None else config.band,
+    )
+
+
+def plot_running_average(
+    curves: dict[str, tuple[np.ndarray, np.ndarray]],
+    styles: dict[str, CurveStyle],
+    path: str | Path,
+    title: str,
+    ylabel: str = "Running average per-episode return",
+    band_sigmas: float = 2.0,
+) -> Path:
+    """Draw ``curves`` (config -> (mean, standard error) per episode) and save a PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    from matplotlib import pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.0, 4.2), dpi=120)
+    try:
+        for name, (mean, stderr) in curves.items():
+            style = styles[name]
+            episodes = np.arange(1, len(mean) + 1)
+            ax.plot(episodes, mean, color=style.color, linestyle=style.linestyle,
+                    linewidth=1.6, label=style.label)
+            if style.band:
+                ax.fill_between(episodes, mean - band_sigmas * stderr,
+                                mean + band_sigmas * stderr, color=style.color, alpha=0.15,
+                                linewidth=0)
+        ax.set_xlabel("Episode")
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"{title} (bands: +-{band_sigmas:g} standard errors)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+        fig.tight_layout()
+        path = Path(path)
+        fig.savefig(path, format="png")
+    finally:
+        plt.close(fig)
+    return path

@@ -1,0 +1,253 @@
+"""``geql report``: a results folder in, ``report.md`` and the figure PNG beside it out.
+
+The report reads only the folder: the spec (claims and styles included) comes from its
+``manifest.json``, every trial file is verified before it is used (a bad one is moved aside as
+``*.corrupt`` and counted as missing), and failed or missing trials are listed, never hidden.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from geql.errors import CorruptFileError, GeqlError
+from geql.experiments.claims import ClaimResult, evaluate_claims
+from geql.experiments.plots import plot_running_average, style_for
+from geql.experiments.specs import ExperimentSpec, spec_from_dict
+from geql.experiments.stats import (
+    TrialMetrics,
+    mean_and_stderr,
+    pairwise_tests,
+    running_average,
+    trial_metrics,
+    welch_test,
+)
+from geql.experiments.store import ResultStore, atomic_write_bytes
+
+FIGURE = "running-average.png"
+REPORT = "report.md"
+
+
+@dataclass
+class ConfigResults:
+    """The verified trials of one config: their indices and a (trials, episodes) return matrix."""
+
+    name: str
+    trials: list[int]
+    returns: np.ndarray
+    extras: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+@dataclass
+class LoadedRun:
+    """A results folder read back: manifest, spec, per-config results and what is absent."""
+
+    manifest: dict[str, Any]
+    spec: ExperimentSpec
+    results: dict[str, ConfigResults]
+    missing: dict[str, list[int]]
+    corrupt: list[str]
+    failures: list[dict[str, Any]]
+
+
+def load_run(run_dir: str | Path) -> LoadedRun:
+    """Read and verify every trial the manifest promises."""
+    store = ResultStore(run_dir)
+    if not store.run_dir.is_dir():
+        raise GeqlError(f"{store.run_dir} is not a results folder")
+    manifest = store.read_manifest()
+    if manifest is None:
+        raise CorruptFileError(f"{store.manifest_path} is missing: not a results folder")
+    spec = spec_from_dict(manifest["spec"])
+    episodes, spec_hash = manifest["episodes"], manifest["spec_hash"]
+    results, missing, corrupt = {}, {}, []
+    for config in spec.configs:
+        trials, rows, extras = [], [], {}
+        for trial in range(manifest["trials"]):
+            try:
+                columns = store.read_trial(config.name, trial, episodes, spec_hash)
+            except FileNotFoundError:
+                missing.setdefault(config.name, []).append(trial)
+                continue
+            except CorruptFileError:
+                corrupt.append(str(store.quarantine(config.name, trial)))
+                missing.setdefault(config.name, []).append(trial)
+                continue
+            trials.append(trial)
+            rows.append(columns["return"])
+            for name, values in columns.items():
+                if name not in ("return", "length", "wall_time"):
+                    extras.setdefault(name, []).append(values)
+        returns = np.stack(rows) if rows else np.zeros((0, episodes))
+        stacked = {k: np.stack(v) for k, v in extras.items() if len(v) == len(rows)}
+        results[config.name] = ConfigResults(config.name, trials, returns, stacked)
+    return LoadedRun(manifest, spec, results, missing, corrupt, store.read_failures())
+
+
+@dataclass
+class ReportSummary:
+    """What ``write_report`` produced, for the reproduce index."""
+
+    run_dir: Path
+    report_path: Path
+    figure_path: Path | None
+    title: str
+    scale: str
+    trials_loaded: int
+    trials_expected: int
+    claims: list[ClaimResult]
+    failures: int
+
+
+def write_report(run_dir: str | Path) -> ReportSummary:
+    """Write ``report.md`` and the running-average PNG into ``run_dir``."""
+    run = load_run(run_dir)
+    run_dir = Path(run_dir)
+    spec, manifest = run.spec, run.manifest
+    present = {n: r for n, r in run.results.items() if len(r.trials) > 0}
+    metrics = {n: trial_metrics(r.returns, spec.last_k) for n, r in present.items()}
+    figure = None
+    if present:
+        curves = {n: mean_and_stderr(running_average(r.returns)) for n, r in present.items()}
+        styles = {c.name: style_for(c) for c in spec.configs}
+        figure = plot_running_average(curves, styles, run_dir / FIGURE, spec.title, spec.ylabel)
+    claims = evaluate_claims(spec.claims, metrics)
+    text = _render(run, metrics, claims, figure)
+    atomic_write_bytes(run_dir / REPORT, text.encode())
+    expected = manifest["trials"] * len(spec.configs)
+    loaded = sum(len(r.trials) for r in run.results.values())
+    return ReportSummary(run_dir, run_dir / REPORT, figure, spec.title, manifest["scale"],
+                         loaded, expected, claims, len(run.failures))
+
+
+def _f(value: float, digits: int = 3) -> str:
+    return "n/a" if value is None or math.isnan(value) else f"{value:.{digits}f}"
+
+
+def _p(value: float) -> str:
+    if math.isnan(value):
+        return "n/a"
+    return f"{value:.2e}" if value < 1e-3 else f"{value:.3f}"
+
+
+def _render(
+    run: LoadedRun, metrics: dict[str, TrialMetrics], claims: list[ClaimResult],
+    figure: Path | None,
+) -> str:
+    spec, manifest = run.spec, run.manifest
+    k = min(spec.last_k, manifest["episodes"])
+    lines = [
+        f"# {spec.title} — reproduction report",
+        "",
+        spec.description.strip(),
+        "",
+        f"- scale: `{manifest['scale']}`, {manifest['trials']} trials x "
+        f"{manifest['episodes']} episodes per config; env `{spec.env_id}` "
+        f"{spec.env_kwargs or ''}",
+        f"- spec hash `{manifest['spec_hash'][:16]}`, geql {manifest['geql_version']}, "
+        f"root seed {manifest['root_seed']} ({manifest['seeding']})",
+        f"- written {time.strftime('%Y-%m-%d %H:%M:%S')}",
+        "",
+        "## Figure",
+        "",
+    ]
+    if figure is not None:
+        lines += [f"![{spec.title}]({figure.name})", ""]
+    lines += [
+        "Running average per-episode return: for each trial, the value at episode t is the mean "
+        "of its returns over episodes 1..t; the curve is the mean over trials and the band is "
+        "+-2 standard errors across trials (ddof=1).",
+        "",
+        "## Final performance",
+        "",
+        f"Mean over trials (+- standard error) of each trial's mean return over the whole run "
+        f"and over its last {k} episodes.",
+        "",
+        f"| config | trials | whole run | last {k} episodes |",
+        "|---|---:|---:|---:|",
+    ]
+    for config in spec.configs:
+        m = metrics.get(config.name)
+        if m is None:
+            lines.append(f"| {config.name} | 0 | n/a | n/a |")
+            continue
+        run_mean, run_se = mean_and_stderr(m.run_mean)
+        last_mean, last_se = mean_and_stderr(m.last_mean)
+        lines.append(
+            f"| {config.name} | {len(m.run_mean)} | {_f(run_mean)} +- {_f(run_se)} "
+            f"| {_f(last_mean)} +- {_f(last_se)} |"
+        )
+    lines += [
+        "",
+        "## Pairwise Welch t-tests",
+        "",
+        "Welch's t-test (unequal variances, two-sided) on per-trial means; "
+        "significant means p < 0.05.",
+        "",
+        f"| A | B | A - B (whole run) | p (whole run) | A - B (last {k}) | p (last {k}) |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
+    whole = pairwise_tests({n: m.run_mean for n, m in metrics.items()})
+    for test in whole:
+        last = welch_test(metrics[test.a].last_mean, metrics[test.b].last_mean)
+        star = " *" if test.p < 0.05 else ""
+        star_last = " *" if last.p < 0.05 else ""
+        lines.append(
+            f"| {test.a} | {test.b} | {_f(test.difference)} | {_p(test.p)}{star} "
+            f"| {_f(last.difference)} | {_p(last.p)}{star_last} |"
+        )
+    lines += [
+        "",
+        "## The paper's claims",
+        "",
+        "| claim | test | measured | verdict |",
+        "|---|---|---|---|",
+    ]
+    for result in claims:
+        c = result.claim
+        test = {"greater": f"A > B, Welch p < {c.alpha} ({c.metric})",
+                "no_difference": f"Welch p >= {c.alpha} ({c.metric})",
+                "learns": f"last-k > first-k, paired p < {c.alpha}"}[c.kind]
+        lines.append(f"| {c.text} | {test} | {result.measured} | **{result.verdict}** |")
+    lines += ["", "## Completeness", ""]
+    missing_total = sum(len(v) for v in run.missing.values())
+    if not missing_total and not run.failures and not run.corrupt:
+        lines.append("Every trial is present and verified; no trial failed.")
+    for name, trials in run.missing.items():
+        shown = ", ".join(map(str, trials[:20])) + (" ..." if len(trials) > 20 else "")
+        lines.append(f"- {name}: {len(trials)} trial(s) missing ({shown}); "
+                     "run `geql run` again to compute them")
+    for path in run.corrupt:
+        lines.append(f"- corrupt file moved aside: `{path}`")
+    for failure in run.failures:
+        last_line = str(failure.get("error", "")).strip().splitlines()[-1:] or [""]
+        lines.append(f"- FAILED {failure['config']} trial {failure['trial']} after "
+                     f"{failure.get('attempts', '?')} attempt(s): `{last_line[0]}`")
+    return "\n".join(lines) + "\n"
+
+
+def write_index(out_dir: str | Path, summaries: list[ReportSummary]) -> Path:
+    """``README.md`` in ``out_dir`` linking every report with its claims' verdicts."""
+    out_dir = Path(out_dir)
+    lines = ["# geql reproduction", "",
+             "| figure | scale | trials | claims holding | failures | report |",
+             "|---|---|---:|---:|---:|---|"]
+    for s in summaries:
+        held = sum(c.holds is True for c in s.claims)
+        rel = s.report_path.relative_to(out_dir) if s.report_path.is_relative_to(out_dir) \
+            else s.report_path
+        lines.append(f"| {s.title} | {s.scale} | {s.trials_loaded}/{s.trials_expected} "
+                     f"| {held}/{len(s.claims)} | {s.failures} | [{rel}]({rel}) |")
+    lines += [""]
+    for s in summaries:
+        lines += [f"## {s.title} ({s.scale})", ""]
+        lines += [f"- {c.verdict}: {c.claim.text}" for c in s.claims] or ["- no claims"]
+        lines.append("")
+    path = out_dir / "README.md"
+    atomic_write_bytes(path, "\n".join(lines).encode())
+    return path

@@ -1,0 +1,338 @@
+"""Expand a spec into trial jobs, run what is not on disk yet, and store each trial as it ends.
+
+Seeding: trial ``t`` of the spec's ``c``-th config uses
+``numpy.random.SeedSequence(entropy=spec.seed, spawn_key=(c, t))``, so a trial's numbers depend on
+neither the worker that ran it, nor the order, nor the chunking, nor the total trial count.
+
+Work is sent to the backend in chunks of several trials, sized from measured trial times so that
+a task takes about ``target_task_seconds``: thousands of millisecond-long n-Chain trials then cost
+a few hundred task round trips, while second-long Blackjack trials go out one by one.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import traceback
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from geql.experiments.backends import Backend, TaskCrashed
+from geql.experiments.specs import ExperimentSpec
+from geql.experiments.store import CORE_COLUMNS, ResultStore
+
+SEEDING = "numpy.random.SeedSequence(entropy=root_seed, spawn_key=(config_index, trial_index))"
+MAX_CHUNK = 256
+
+
+@dataclass(frozen=True)
+class TrialJob:
+    """Everything a worker needs to run one trial, and nothing it would have to look up."""
+
+    config: str
+    config_index: int
+    trial: int
+    root_seed: int
+    env_id: str
+    env_kwargs: dict[str, Any]
+    featurizer: str | None
+    approximator: str
+    exploration: str | None
+    agent_kwargs: dict[str, Any]
+    episodes: int
+
+    @property
+    def spawn_key(self) -> tuple[int, int]:
+        return (self.config_index, self.trial)
+
+    def seed_sequence(self) -> np.random.SeedSequence:
+        """This trial's own seed, spawned from the spec's root seed by (config, trial)."""
+        return np.random.SeedSequence(entropy=self.root_seed, spawn_key=self.spawn_key)
+
+
+@dataclass
+class TrialOutcome:
+    """A finished trial: its columns, or the error that stopped it."""
+
+    config: str
+    trial: int
+    columns: dict[str, np.ndarray] | None
+    error: str | None
+    seconds: float
+
+
+TrialFn = Callable[[TrialJob], dict[str, np.ndarray]]
+
+
+def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
+    """Train one agent for ``job.episodes`` episodes and return its per-episode columns."""
+    import gymnasium as gym
+
+    import geql
+
+    env = gym.make(job.env_id, **job.env_kwargs)
+    try:
+        kwargs = dict(job.agent_kwargs)
+        if job.featurizer:
+            kwargs["featurizer"] = job.featurizer
+        agent = geql.make_agent(
+            env, job.approximator, job.exploration, seed=job.seed_sequence(), **kwargs
+        )
+        history = agent.learn(episodes=job.episodes, progress_bar=False)
+        return {name: np.asarray(values) for name, values in history.to_dict().items()}
+    finally:
+        env.close()
+
+
+def run_chunk(trial_fn: TrialFn, jobs: list[TrialJob]) -> list[TrialOutcome]:
+    """Run several trials in one task; a failing trial is reported, the others still run."""
+    outcomes = []
+    for job in jobs:
+        start = time.perf_counter()
+        try:
+            columns = trial_fn(job)
+            _check_columns(columns, job.episodes)
+            error = None
+        except Exception:  # noqa: BLE001 - a trial's failure is data for the retry logic
+            columns, error = None, traceback.format_exc(limit=8)
+        outcomes.append(
+            TrialOutcome(job.config, job.trial, columns, error, time.perf_counter() - start)
+        )
+    return outcomes
+
+
+def _check_columns(columns: dict[str, np.ndarray], episodes: int) -> None:
+    for name, dtype in CORE_COLUMNS.items():
+        if name not in columns:
+            raise ValueError(f"the agent's history has no {name!r} column")
+        columns[name] = np.asarray(columns[name], dtype=dtype)
+    for name, values in columns.items():
+        if len(values) != episodes:
+            raise ValueError(f"column {name!r} has {len(values)} rows, expected {episodes}")
+
+
+@dataclass(frozen=True)
+class RunPlan:
+    """A spec at one scale: how many trials of how many episodes, and where they go."""
+
+    spec: ExperimentSpec
+    scale: str
+    trials: int
+    episodes: int
+
+    @property
+    def spec_hash(self) -> str:
+        return self.spec.spec_hash(self.episodes)
+
+    @property
+    def folder_name(self) -> str:
+        """``<spec>`` at paper scale, ``<spec>-<scale>`` otherwise, so scales never collide."""
+        return self.spec.name if self.scale == "paper" else f"{self.spec.name}-{self.scale}"
+
+    def jobs(self) -> list[TrialJob]:
+        """All trial jobs, interleaved across configs so that chunks mix cheap and dear ones."""
+        return [
+            TrialJob(
+                config=config.name,
+                config_index=index,
+                trial=trial,
+                root_seed=self.spec.seed,
+                env_id=self.spec.env_id,
+                env_kwargs=dict(self.spec.env_kwargs),
+                featurizer=self.spec.featurizer,
+                approximator=config.approximator,
+                exploration=config.exploration,
+                agent_kwargs=self.spec.merged_agent_kwargs(config),
+                episodes=self.episodes,
+            )
+            for trial in range(self.trials)
+            for index, config in enumerate(self.spec.configs)
+        ]
+
+    def manifest(self) -> dict[str, Any]:
+        """What ``manifest.json`` records about this run."""
+        from geql import __version__
+
+        now = time.strftime("%Y-%m-%dT%H:%M:%S%z")
+        return {
+            "spec_name": self.spec.name,
+            "spec": self.spec.to_dict(),
+            "spec_hash": self.spec_hash,
+            "results_identity": self.spec.results_identity(self.episodes),
+            "geql_version": __version__,
+            "scale": self.scale,
+            "trials": self.trials,
+            "episodes": self.episodes,
+            "root_seed": self.spec.seed,
+            "seeding": SEEDING,
+            "configs": [
+                {
+                    "name": config.name,
+                    "config_index": index,
+                    "spawn_keys": [[index, trial] for trial in range(self.trials)],
+                }
+                for index, config in enumerate(self.spec.configs)
+            ],
+            "created": now,
+            "updated": now,
+        }
+
+
+def make_plan(
+    spec: ExperimentSpec, scale: str = "paper", trials: int | None = None,
+    episodes: int | None = None,
+) -> RunPlan:
+    """The plan for ``spec`` at ``scale``, with optional trial/episode overrides."""
+    from geql.errors import ConfigError
+
+    base = spec.scale(scale)
+    trials = base.trials if trials is None else trials
+    episodes = base.episodes if episodes is None else episodes
+    if trials < 1 or episodes < 1:
+        raise ConfigError(f"--trials and --episodes must be >= 1, got {trials} and {episodes}")
+    return RunPlan(spec, scale, trials, episodes)
+
+
+@dataclass
+class RunSummary:
+    """What a run did; ``failed`` lists trials that failed after every retry."""
+
+    run_dir: Path
+    total: int
+    skipped: int
+    completed: int
+    corrupt: int
+    failed: list[dict[str, Any]] = field(default_factory=list)
+    seconds: float = 0.0
+    backup: Path | None = None
+    tasks: int = 0
+
+
+class _ChunkSizer:
+    """Chunk sizes that aim at ``target`` seconds per task, from the trial times seen so far."""
+
+    def __init__(self, target: float, capacity: int) -> None:
+        self.target = target
+        self.capacity = capacity
+        self.trials = 0
+        self.seconds = 0.0
+
+    def observe(self, seconds: float) -> None:
+        self.trials += 1
+        self.seconds += seconds
+
+    def size(self, remaining: int) -> int:
+        if self.trials == 0:
+            return 1
+        per_trial = max(self.seconds / self.trials, 1e-6)
+        wanted = max(1, min(MAX_CHUNK, round(self.target / per_trial)))
+        # Near the end, smaller chunks keep every worker busy until the last trial.
+        return max(1, min(wanted, math.ceil(remaining / self.capacity)))
+
+
+def run_experiment(
+    plan: RunPlan,
+    run_dir: str | Path,
+    backend: Backend,
+    *,
+    retries: int = 2,
+    progress: bool = True,
+    force: bool = False,
+    trial_fn: TrialFn = run_trial,
+    target_task_seconds: float = 2.0,
+) -> RunSummary:
+    """Run every trial of ``plan`` that ``run_dir`` does not hold yet; see the module docstring.
+
+    Finished trials are skipped, corrupt files are moved aside and recomputed, failed trials are
+    retried up to ``retries`` times and then listed in the summary and ``failures.json``.
+    """
+    from geql.errors import ConfigError
+
+    if retries < 0:
+        raise ConfigError(f"--retries must be >= 0, got {retries}")
+    start = time.perf_counter()
+    store = ResultStore(run_dir)
+    backup = store.prepare(plan.manifest(), force=force)
+    store.remove_temp_files()
+    jobs = plan.jobs()
+    pending: deque[TrialJob] = deque()
+    corrupt = 0
+    for job in jobs:
+        status = store.check_trial(job.config, job.trial, plan.episodes, plan.spec_hash)
+        corrupt += status == "corrupt"
+        if status != "ok":
+            pending.append(job)
+    summary = RunSummary(
+        Path(run_dir), len(jobs), len(jobs) - len(pending), 0, corrupt, backup=backup
+    )
+    meta = {"spec_hash": plan.spec_hash, "spec_name": plan.spec.name}
+    _execute(store, pending, backend, summary, meta, retries, progress, trial_fn,
+             target_task_seconds, f"{plan.spec.name} ({plan.scale})")
+    summary.seconds = time.perf_counter() - start
+    return summary
+
+
+def _execute(
+    store: ResultStore, pending: deque[TrialJob], backend: Backend, summary: RunSummary,
+    meta: dict[str, Any], retries: int, progress: bool, trial_fn: TrialFn, target: float,
+    label: str,
+) -> None:
+    from tqdm import tqdm
+
+    solo: deque[TrialJob] = deque()  # retried trials go alone, so a crash names its culprit
+    attempts: dict[tuple[str, int], int] = {}
+    running: dict[int, list[TrialJob]] = {}
+    sizer = _ChunkSizer(target, backend.capacity)
+    bar = tqdm(total=len(pending), desc=label, unit="trial", disable=not progress,
+               dynamic_ncols=True, smoothing=0.05)
+    next_key = 0
+
+    def fail(job: TrialJob, error: str) -> None:
+        key = (job.config, job.trial)
+        attempts[key] = attempts.get(key, 0) + 1
+        if attempts[key] <= retries:
+            solo.append(job)
+            return
+        summary.failed.append(
+            {"config": job.config, "trial": job.trial, "attempts": attempts[key], "error": error}
+        )
+        bar.update(1)
+
+    try:
+        while pending or solo or running:
+            while (pending or solo) and len(running) < backend.capacity:
+                if solo:
+                    chunk = [solo.popleft()]
+                else:
+                    size = sizer.size(len(pending))
+                    chunk = [pending.popleft() for _ in range(min(size, len(pending)))]
+                backend.submit(next_key, run_chunk, trial_fn, chunk)
+                running[next_key] = chunk
+                next_key += 1
+                summary.tasks += 1
+            bar.set_postfix(running=sum(map(len, running.values())), failed=len(summary.failed),
+                            refresh=False)
+            for key, result in backend.wait_some():
+                chunk = running.pop(key)
+                if isinstance(result, TaskCrashed):
+                    for job in chunk:
+                        fail(job, str(result))
+                    continue
+                for job, outcome in zip(chunk, result, strict=True):
+                    sizer.observe(outcome.seconds)
+                    if outcome.error is not None:
+                        fail(job, outcome.error)
+                        continue
+                    store.write_trial(job.config, job.trial, outcome.columns,
+                                      {**meta, "spawn_key": list(job.spawn_key)})
+                    summary.completed += 1
+                    bar.update(1)
+    finally:
+        bar.set_postfix(running=0, failed=len(summary.failed))
+        bar.close()
+        store.write_failures(summary.failed)

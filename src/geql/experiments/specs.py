@@ -1,0 +1,277 @@
+"""Declarative experiment specs: one TOML file per figure of the paper.
+
+A spec names the environment, the grid of agent configurations, the scales (``quick`` and
+``paper``), shared agent hyperparameters, plot styles and the paper's claims for the figure. The
+runner, store, report and CLI read nothing else, so a new figure is a new TOML file under
+``geql/experiments/specs/`` (or any path passed to ``geql run``), never a code change.
+
+The *results identity* of a spec at a given episode count is everything that changes a trial's
+numbers: env id and options, featurizer, root seed, episodes, and the ordered configurations with
+their merged agent options. Its SHA-256 is the spec hash that guards a results folder. Trial count,
+claims, styles and prose are deliberately outside it, so raising ``--trials`` adds trials and
+editing a claim does not invalidate finished runs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import tomllib
+from dataclasses import asdict, dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from geql.errors import ConfigError
+
+APPROXIMATORS = ("booster", "linear", "batchboost", "forest", "tabular", "rmax")
+EXPLORATIONS = ("uniform", "iauu")
+CLAIM_KINDS = ("greater", "no_difference", "learns")
+CLAIM_METRICS = ("run_mean", "last_mean")
+SCALES = ("quick", "paper")
+# Bumped whenever the meaning of stored results changes, so old folders are refused, not misread.
+RESULTS_FORMAT = 1
+
+
+@dataclass(frozen=True)
+class ConfigSpec:
+    """One curve of a figure: an approximator, an exploration and optional overrides.
+
+    ``exploration`` is ``None`` for agents that explore by construction (``rmax``). ``band``
+    draws the +-2 standard-error band; ``color``/``linestyle``/``label`` override the defaults
+    of :mod:`geql.experiments.plots`.
+    """
+
+    name: str
+    approximator: str
+    exploration: str | None
+    agent_kwargs: dict[str, Any] = field(default_factory=dict)
+    label: str | None = None
+    color: str | None = None
+    linestyle: str | None = None
+    band: bool | None = None
+
+
+@dataclass(frozen=True)
+class Scale:
+    """How big a run is: trials per configuration and episodes per trial."""
+
+    trials: int
+    episodes: int
+
+
+@dataclass(frozen=True)
+class ClaimSpec:
+    """One sentence of the paper, as a test over per-trial metrics.
+
+    ``greater``: for every pair ``(a, b)``, mean(a) > mean(b) with Welch p < ``alpha``.
+    ``no_difference``: for every pair, Welch p >= ``alpha``.
+    ``learns``: for every config, the per-trial mean of the last ``last_k`` episodes exceeds that
+    of the first ``last_k`` episodes with paired t-test p < ``alpha``.
+    """
+
+    id: str
+    text: str
+    kind: str
+    pairs: tuple[tuple[str, str], ...] = ()
+    configs: tuple[str, ...] = ()
+    metric: str = "run_mean"
+    alpha: float = 0.05
+
+
+@dataclass(frozen=True)
+class ExperimentSpec:
+    """A figure of the paper as data; see the module docstring."""
+
+    name: str
+    title: str
+    env_id: str
+    configs: tuple[ConfigSpec, ...]
+    scales: dict[str, Scale]
+    seed: int
+    description: str = ""
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    featurizer: str | None = None
+    agent_kwargs: dict[str, Any] = field(default_factory=dict)
+    claims: tuple[ClaimSpec, ...] = ()
+    last_k: int = 50
+    ylabel: str = "Running average per-episode return"
+
+    def __post_init__(self) -> None:
+        _validate(self)
+
+    def config(self, name: str) -> ConfigSpec:
+        """The configuration called ``name``."""
+        for config in self.configs:
+            if config.name == name:
+                return config
+        raise ConfigError(f"spec {self.name!r} has no config {name!r}")
+
+    def merged_agent_kwargs(self, config: ConfigSpec) -> dict[str, Any]:
+        """Spec-wide agent options overridden by the config's own."""
+        return {**self.agent_kwargs, **config.agent_kwargs}
+
+    def scale(self, name: str) -> Scale:
+        """The scale called ``name`` (``quick`` or ``paper``)."""
+        if name not in self.scales:
+            raise ConfigError(
+                f"spec {self.name!r} has no scale {name!r}; it has {sorted(self.scales)}"
+            )
+        return self.scales[name]
+
+    def results_identity(self, episodes: int) -> dict[str, Any]:
+        """What a trial's numbers depend on (see the module docstring); hashed by ``spec_hash``."""
+        return {
+            "results_format": RESULTS_FORMAT,
+            "env_id": self.env_id,
+            "env_kwargs": self.env_kwargs,
+            "featurizer": self.featurizer,
+            "seed": self.seed,
+            "episodes": episodes,
+            "configs": [
+                {
+                    "name": c.name,
+                    "approximator": c.approximator,
+                    "exploration": c.exploration,
+                    "agent_kwargs": self.merged_agent_kwargs(c),
+                }
+                for c in self.configs
+            ],
+        }
+
+    def spec_hash(self, episodes: int) -> str:
+        """SHA-256 (hex) of the canonical JSON of :meth:`results_identity`."""
+        identity = self.results_identity(episodes)
+        canonical = json.dumps(identity, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(canonical.encode()).hexdigest()
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict that :func:`spec_from_dict` turns back into an equal spec."""
+        data = asdict(self)
+        data["configs"] = [asdict(c) for c in self.configs]
+        data["claims"] = [asdict(c) for c in self.claims]
+        data["scales"] = {k: asdict(v) for k, v in self.scales.items()}
+        return data
+
+
+def _validate(spec: ExperimentSpec) -> None:
+    where = f"spec {spec.name!r}"
+    if not spec.name or not spec.name.replace("-", "").replace("_", "").isalnum():
+        raise ConfigError(f"{where}: name must be letters, digits, '-' or '_'")
+    if not spec.configs:
+        raise ConfigError(f"{where}: needs at least one config")
+    names = [c.name for c in spec.configs]
+    if len(set(names)) != len(names):
+        raise ConfigError(f"{where}: config names must be unique, got {names}")
+    for c in spec.configs:
+        if not c.name or "/" in c.name or c.name.startswith("."):
+            raise ConfigError(f"{where}: config name {c.name!r} is not a valid folder name")
+        if c.approximator not in APPROXIMATORS:
+            raise ConfigError(
+                f"{where}: config {c.name!r} has approximator {c.approximator!r}; "
+                f"expected one of {APPROXIMATORS}"
+            )
+        if c.approximator == "rmax" and c.exploration is not None:
+            raise ConfigError(f"{where}: config {c.name!r}: rmax takes no exploration")
+        if c.approximator != "rmax" and c.exploration not in EXPLORATIONS:
+            raise ConfigError(
+                f"{where}: config {c.name!r} has exploration {c.exploration!r}; "
+                f"expected one of {EXPLORATIONS}"
+            )
+    if not spec.scales:
+        raise ConfigError(f"{where}: needs at least one scale")
+    for scale_name, scale in spec.scales.items():
+        if scale.trials < 1 or scale.episodes < 1:
+            raise ConfigError(f"{where}: scale {scale_name!r} needs trials >= 1 and episodes >= 1")
+    if isinstance(spec.seed, bool) or not isinstance(spec.seed, int) or spec.seed < 0:
+        raise ConfigError(f"{where}: seed must be a non-negative int, got {spec.seed!r}")
+    if spec.last_k < 1:
+        raise ConfigError(f"{where}: last_k must be >= 1, got {spec.last_k}")
+    for claim in spec.claims:
+        _validate_claim(spec, claim)
+
+
+def _validate_claim(spec: ExperimentSpec, claim: ClaimSpec) -> None:
+    where = f"spec {spec.name!r}, claim {claim.id!r}"
+    names = {c.name for c in spec.configs}
+    if claim.kind not in CLAIM_KINDS:
+        raise ConfigError(f"{where}: kind {claim.kind!r} is not one of {CLAIM_KINDS}")
+    if claim.metric not in CLAIM_METRICS:
+        raise ConfigError(f"{where}: metric {claim.metric!r} is not one of {CLAIM_METRICS}")
+    if not 0.0 < claim.alpha < 1.0:
+        raise ConfigError(f"{where}: alpha must be in (0, 1), got {claim.alpha}")
+    if claim.kind == "learns":
+        if not claim.configs or claim.pairs:
+            raise ConfigError(f"{where}: kind 'learns' takes 'configs' and no 'pairs'")
+        used = set(claim.configs)
+    else:
+        if not claim.pairs or claim.configs:
+            raise ConfigError(f"{where}: kind {claim.kind!r} takes 'pairs' and no 'configs'")
+        used = {name for pair in claim.pairs for name in pair}
+    unknown = sorted(used - names)
+    if unknown:
+        raise ConfigError(f"{where}: unknown configs {unknown}")
+
+
+def spec_from_dict(data: dict[str, Any]) -> ExperimentSpec:
+    """Build a spec from TOML-shaped data; a ``grid`` table expands to ``approx-exploration``.
+
+    ``grid = {approximators = [...], explorations = [...]}`` adds one config per pair, named
+    ``"<approximator>-<exploration>"``, before any explicit ``[[configs]]``.
+    """
+    data = dict(data)
+    known = {f for f in ExperimentSpec.__dataclass_fields__} | {"grid"}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ConfigError(f"spec {data.get('name')!r}: unknown keys {unknown}")
+    try:
+        configs = []
+        grid = data.pop("grid", None)
+        if grid:
+            for approximator in grid["approximators"]:
+                for exploration in grid["explorations"]:
+                    configs.append(
+                        ConfigSpec(f"{approximator}-{exploration}", approximator, exploration)
+                    )
+        for raw in data.pop("configs", []):
+            raw = dict(raw)
+            raw.setdefault("exploration", None)
+            configs.append(ConfigSpec(**raw))
+        claims = []
+        for raw in data.pop("claims", []):
+            raw = dict(raw)
+            raw["pairs"] = tuple(tuple(p) for p in raw.get("pairs", ()))
+            raw["configs"] = tuple(raw.get("configs", ()))
+            if any(len(p) != 2 for p in raw["pairs"]):
+                raise ConfigError(f"claim {raw.get('id')!r}: each pair needs two config names")
+            claims.append(ClaimSpec(**raw))
+        scales = {k: Scale(**v) for k, v in data.pop("scales", {}).items()}
+        return ExperimentSpec(
+            configs=tuple(configs), claims=tuple(claims), scales=scales, **data
+        )
+    except (TypeError, KeyError) as error:
+        raise ConfigError(f"spec {data.get('name')!r} is malformed: {error}") from error
+
+
+def available_specs() -> list[str]:
+    """Names of the specs shipped with geql, sorted."""
+    folder = resources.files("geql.experiments") / "specs"
+    return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def load_spec(name_or_path: str | Path) -> ExperimentSpec:
+    """Load a shipped spec by name (``"blackjack"``) or any spec file by path."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" and path.is_file():
+        text = path.read_text()
+    else:
+        resource = resources.files("geql.experiments") / "specs" / f"{name_or_path}.toml"
+        if not resource.is_file():
+            raise ConfigError(
+                f"unknown spec {str(name_or_path)!r}; available: {', '.join(available_specs())}"
+            )
+        text = resource.read_text()
+    try:
+        return spec_from_dict(tomllib.loads(text))
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"spec {str(name_or_path)!r} is not valid TOML: {error}") from error
