@@ -1,0 +1,169 @@
+"""Visual Hill Climbing (section 5 of Abel et al. 2016): climb as high as you can in a voxel world.
+
+The world comes from the terrain generator (``world_seed``; one fixed default world, as the paper
+used one): 128 x 128 x 64 blocks with hills, snowy mountains, a sea at height 20 with lakes and
+rivers, beaches, caves, pits and trees. Animals wander (``animals``), the sun rises and sets
+(``day_night``; a day is ``day_length`` steps) and rain or fog roll in (``weather``).
+
+Observation space
+    ``Dict(rgb=Box(0, 255, (height, width, 3), uint8), occupancy=MultiBinary(36))``: the agent's
+    first-person view (320 x 240 by default, with its arm in the corner when ``draw_arm``) and its
+    4 x 3 x 3 occupancy grid (see ``geql.envs.voxel.occupancy``).
+
+Action space
+    ``Discrete(5)``: 0 forward, 1 turn left, 2 turn right, 3 jump, 4 jump + forward
+    (``env.unwrapped.action_names``). Movement rules: ``geql.envs.voxel.physics`` (plain walking
+    cannot step up; jump + forward climbs at most ``max_step`` blocks; falls have any height;
+    water is swum at its surface; jump alone lands where it started).
+
+Rewards
+    After each step: the change of the agent's feet height (+N up, -N down) plus its elevation
+    above the sea surface after the step divided by 1000.
+
+Starting state
+    A fixed cell: the dry land column nearest the world's centre whose ground is within one block
+    of the sea surface, facing north. The reset seed draws the start time of day, the weather
+    generator and the animals' places and walks, so a seed fixes the whole episode.
+
+Episode end
+    Never terminated; truncated after 80 steps (``max_episode_steps=80`` at registration: the
+    paper's 40 s at 2 actions per second).
+
+Info
+    ``position`` (x, y, z), ``facing``, ``elevation`` (feet height minus sea level), ``sea_level``,
+    ``time_of_day``.
+
+Rendering
+    ``render_mode="rgb_array"`` returns the current view.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from geql.envs.voxel.blocks import LIQUID, SOLID, Block
+from geql.envs.voxel.creatures import Herd
+from geql.envs.voxel.physics import ACTION_NAMES, column_top, is_solid
+from geql.envs.voxel.terrain import DEFAULT_SEA_LEVEL, DEFAULT_SIZE, generate_blocks
+from geql.envs.voxel.weather import Sky
+from geql.envs.voxel.world import Agent, Camera, World, observation_space
+from geql.errors import ConfigError
+
+DEFAULT_WORLD_SEED = 0
+
+
+def find_start(blocks: np.ndarray, sea_level: int) -> tuple[int, int, int]:
+    """The dry land cell nearest the centre with feet at ``sea_level`` or one block above it."""
+    sx, sy, _ = blocks.shape
+    xs, ys = np.meshgrid(np.arange(sx), np.arange(sy), indexing="ij")
+    order = np.argsort(((xs - sx / 2) ** 2 + (ys - sy / 2) ** 2).ravel(), kind="stable")
+    for flat in order:
+        x, y = int(xs.flat[flat]), int(ys.flat[flat])
+        z = column_top(blocks, x, y)
+        if not sea_level <= z <= sea_level + 1 or z >= blocks.shape[2] - 2:
+            continue
+        ground = blocks[x, y, z - 1]
+        if LIQUID[blocks[x, y, z]] or not SOLID[ground] or ground in (Block.LEAVES, Block.LOG):
+            continue
+        if is_solid(blocks, x, y, z + 1):
+            continue
+        return x, y, z
+    raise ConfigError("this world has no dry land at sea level to start on")
+
+
+class VisualHillClimbingEnv(gym.Env):
+    """The paper's Visual Hill Climbing; see the module docstring for spaces, rewards and ends.
+
+    Parameters
+    ----------
+    render_mode : None or "rgb_array".
+    world_seed : seed of the terrain (fixed for the env's life).
+    width, height : frame size in pixels.
+    animals : number of wandering animals (0 or False for none; True means 8).
+    day_night : whether the clock runs; if False it stays noon.
+    weather : whether rain and fog come and go.
+    day_length : steps per day.
+    max_step : highest ledge jump + forward can climb.
+    draw_arm : draw the agent's arm.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+    action_names: tuple[str, ...] = ACTION_NAMES
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        world_seed: int = DEFAULT_WORLD_SEED,
+        width: int = 320,
+        height: int = 240,
+        animals: int | bool = True,
+        day_night: bool = True,
+        weather: bool = True,
+        day_length: int = 2400,
+        max_step: int = 1,
+        draw_arm: bool = True,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ConfigError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        n_animals = 8 if animals is True else int(animals)
+        if n_animals < 0:
+            raise ConfigError(f"animals must be a non-negative count or a bool, got {animals}")
+        if int(day_length) <= 0:
+            raise ConfigError(f"day_length must be positive, got {day_length}")
+        self.render_mode = render_mode
+        self.world_seed = int(world_seed)
+        self.n_animals = n_animals
+        self.day_night = bool(day_night)
+        self.weather = bool(weather)
+        self.day_length = int(day_length)
+        self.camera = Camera(width, height, draw_arm=draw_arm)
+        self.observation_space = observation_space(width, height)
+        self.action_space = spaces.Discrete(len(ACTION_NAMES))
+        blocks = generate_blocks(self.world_seed, DEFAULT_SIZE, DEFAULT_SEA_LEVEL)
+        self.start = find_start(blocks, DEFAULT_SEA_LEVEL)
+        self.world = World(blocks, DEFAULT_SEA_LEVEL, agent=Agent(*self.start), max_step=max_step)
+        self._obs: dict[str, np.ndarray] | None = None
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        rng = self.np_random
+        self.world.agent = Agent(*self.start, facing=0)
+        self.world.steps = 0
+        start_time = float(rng.random()) if self.day_night else 0.25
+        self.world.sky = Sky(
+            time_of_day=start_time,
+            day_length=self.day_length,
+            day_night=self.day_night,
+            weather=self.weather,
+            rng=np.random.default_rng(int(rng.integers(2**63))),
+        )
+        herd_rng = np.random.default_rng(int(rng.integers(2**63)))
+        self.world.herd = (
+            Herd.spawn(self.world.blocks, herd_rng, self.n_animals, self.start[:2])
+            if self.n_animals
+            else None
+        )
+        self._obs = self.camera.observe(self.world)
+        return self._obs, self.world.info()
+
+    def step(self, action):
+        if self._obs is None:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        if not self.action_space.contains(action):
+            raise ValueError(f"action must be 0..4 ({', '.join(self.action_names)}), got {action}")
+        before = self.world.agent.z
+        self.world.act(int(action))
+        self.world.tick()
+        after = self.world.agent.z
+        reward = float(after - before) + (after - self.world.sea_level) / 1000.0
+        self._obs = self.camera.observe(self.world)
+        return self._obs, reward, False, False, self.world.info()
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        if self._obs is None:
+            return self.camera.frame(self.world)
+        return self._obs["rgb"].copy()
