@@ -44,9 +44,7 @@ class Transitions:
         )
 
 
-def td_targets(
-    batch: Transitions, next_values: np.ndarray, gamma: float
-) -> np.ndarray:
+def td_targets(batch: Transitions, next_values: np.ndarray, gamma: float) -> np.ndarray:
     """One-step look-ahead targets ``r + gamma * (1 - terminated) * max_a' Q(x2, a')`` (Eq. 1).
 
     ``next_values`` is ``Q(X2)`` with shape ``(n, n_actions)``. Truncated transitions keep the

@@ -1,9 +1,120 @@
-"""Subcommands registered with the ``geql`` CLI (placeholder until this part lands)."""
+"""``geql train``: train one agent on one environment and print what it learned."""
 
 from __future__ import annotations
 
 import argparse
+import ast
+import time
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from geql.errors import ConfigError, EnvironmentMismatchError
+
+
+def resolve_env_id(name: str) -> str:
+    """A CLI env name (short like ``blackjack`` or a full Gymnasium id) as a registered id."""
+    from geql.envs import SHORT_NAMES
+
+    env_id = SHORT_NAMES.get(name, name)
+    if env_id not in gym.registry:
+        known = ", ".join(sorted(SHORT_NAMES))
+        raise EnvironmentMismatchError(
+            f"unknown environment {name!r}: use a short name ({known}) or a registered Gymnasium id"
+        )
+    return env_id
+
+
+def parse_settings(pairs: list[str]) -> dict[str, Any]:
+    """Parse ``["rho=0.5", "count=all"]`` into ``{"rho": 0.5, "count": "all"}``."""
+    settings: dict[str, Any] = {}
+    for pair in pairs:
+        key, sep, text = pair.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"--set expects KEY=VALUE, got {pair!r}")
+        try:
+            settings[key] = ast.literal_eval(text)
+        except (ValueError, SyntaxError):
+            settings[key] = text
+    return settings
+
+
+def evaluate_greedy(agent: Any, env: gym.Env, episodes: int, seed: int) -> np.ndarray:
+    """Returns of the agent's greedy policy over ``episodes`` fresh episodes of ``env``."""
+    returns = np.empty(episodes)
+    obs, _ = env.reset(seed=seed)
+    for i in range(episodes):
+        total, done = 0.0, False
+        while not done:
+            obs, reward, terminated, truncated, _ = env.step(agent.predict(obs))
+            total += float(reward)
+            done = terminated or truncated
+        returns[i] = total
+        obs, _ = env.reset()
+    return returns
+
+
+def _train(args: argparse.Namespace) -> int:
+    import geql
+
+    env_id = resolve_env_id(args.env)
+    env = gym.make(env_id)
+    agent = geql.make_agent(
+        env, args.approximator, args.exploration, seed=args.seed, **parse_settings(args.set)
+    )
+    began = time.perf_counter()
+    returns = agent.learn(episodes=args.episodes, progress_bar=args.progress)
+    seconds = time.perf_counter() - began
+    tail = max(1, len(returns) // 10)
+    print(f"env {env_id}  agent {agent.name}  seed {args.seed}")
+    print(f"episodes {len(returns)}  steps {int(np.sum(agent.history_.lengths))}  {seconds:.2f} s")
+    if len(returns):
+        print(f"mean return            {returns.mean():.4f}")
+        print(f"first {tail:>4} episodes    {returns[:tail].mean():.4f}")
+        print(f"last  {tail:>4} episodes    {returns[-tail:].mean():.4f}")
+    if args.eval:
+        greedy = evaluate_greedy(agent, gym.make(env_id), args.eval, seed=args.seed + 10_000)
+        stderr = greedy.std(ddof=1) / np.sqrt(len(greedy)) if len(greedy) > 1 else 0.0
+        print(
+            f"greedy policy return   {greedy.mean():.4f} +- {2 * stderr:.4f} ({args.eval} episodes)"
+        )
+    if args.save:
+        agent.save(args.save)
+        print(f"saved agent to {args.save}")
+    return 0
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add this module's subcommands to the ``geql`` parser."""
+    """Add ``geql train`` to the ``geql`` parser."""
+    from geql.api import APPROXIMATORS, EXPLORATIONS
+
+    train = subparsers.add_parser(
+        "train",
+        help="train one agent on one environment and print a learning summary",
+        description="Train one agent (Algorithm 1, or RMax) and print a learning summary.",
+    )
+    train.add_argument(
+        "env", help="blackjack, nchain, visual-grid, hill-climbing or a Gymnasium id"
+    )
+    train.add_argument("--approximator", "-a", default="booster", choices=APPROXIMATORS)
+    train.add_argument("--exploration", "-e", default="iauu", choices=EXPLORATIONS)
+    train.add_argument("--episodes", "-n", type=int, default=500)
+    train.add_argument("--seed", "-s", type=int, default=0)
+    train.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a hyperparameter, e.g. --set rho=0.5 (repeatable)",
+    )
+    train.add_argument(
+        "--eval",
+        type=int,
+        default=0,
+        metavar="N",
+        help="afterwards, play N episodes with the greedy policy",
+    )
+    train.add_argument("--save", metavar="PATH", help="save the trained agent (.npz)")
+    train.add_argument("--progress", action="store_true", help="show a progress bar")
+    train.set_defaults(handler=_train)

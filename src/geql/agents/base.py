@@ -1,0 +1,167 @@
+"""What every geql agent shares: the episode loop's bookkeeping, predict, save.
+
+Subclasses implement ``_run_episode(t)``, the body of one episode of their algorithm, and
+``_state_arrays`` / ``_load_state_arrays`` for what they learned.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from geql.agents.history import Callback, EpisodeHistory, EpisodeRecord, episode_extras
+from geql.errors import CorruptFileError
+from geql.featurizers import Featurizer
+
+FORMAT_VERSION = 1
+
+
+class Agent:
+    """Base class: ``learn``, ``predict``, ``save``; ``geql.load`` reads what ``save`` wrote."""
+
+    def __init__(
+        self,
+        env: gym.Env,
+        featurizer: Featurizer,
+        config: dict[str, Any],
+        seed: int | np.random.SeedSequence | None,
+    ) -> None:
+        self.env = env
+        self.featurizer = featurizer
+        self.config = dict(config)
+        seed_seq = (
+            seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        )
+        # Separate streams for the agent's choices and the env's resets keep them independent.
+        agent_seq, env_seq, self._init_seq = seed_seq.spawn(3)
+        self.rng = np.random.default_rng(agent_seq)
+        self._env_seed = int(env_seq.generate_state(1)[0])
+        self._env_seeded = False
+        self.episodes_done_ = 0
+        self.history_ = EpisodeHistory()
+
+    # -- the loop -----------------------------------------------------------------------------
+    def _reset_env(self) -> tuple[Any, dict[str, Any]]:
+        if not self._env_seeded:
+            self._env_seeded = True
+            return self.env.reset(seed=self._env_seed)
+        return self.env.reset()
+
+    def _run_episode(self, t: int) -> tuple[float, int, dict[str, Any]]:
+        """Play and learn from episode ``t``; return (return, length, final info)."""
+        raise NotImplementedError
+
+    def _plan(self, episodes: int) -> None:
+        """Hook: told how many episodes ``learn`` is about to run."""
+
+    def learn(
+        self,
+        episodes: int,
+        progress_bar: bool = False,
+        callback: Callback | None = None,
+    ) -> np.ndarray:
+        """Run ``episodes`` episodes of learning; return their per-episode returns.
+
+        The full per-episode record (returns, lengths, wall times, extras) accumulates in
+        ``self.history_``. Calling ``learn`` again continues where the last call stopped.
+        """
+        if episodes < 0:
+            raise ValueError(f"episodes must be >= 0, got {episodes}")
+        self._plan(self.episodes_done_ + episodes)
+        start = len(self.history_)
+        bar = None
+        if progress_bar:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=episodes, desc=self.name, unit="ep")
+        try:
+            for _ in range(episodes):
+                began = time.perf_counter()
+                episode_return, length, info = self._run_episode(self.episodes_done_)
+                record = EpisodeRecord(
+                    index=self.episodes_done_,
+                    return_=float(episode_return),
+                    length=int(length),
+                    wall_time=time.perf_counter() - began,
+                    info=info,
+                    extra=episode_extras(info),
+                )
+                self.episodes_done_ += 1
+                self.history_.append(record)
+                if bar is not None:
+                    bar.update(1)
+                    recent = self.history_.returns[-100:]
+                    bar.set_postfix(mean_return=f"{np.mean(recent):.3f}", refresh=False)
+                if callback is not None and callback(record) is False:
+                    break
+        finally:
+            if bar is not None:
+                bar.close()
+        return np.asarray(self.history_.returns[start:], dtype=np.float64)
+
+    # -- acting -------------------------------------------------------------------------------
+    @property
+    def name(self) -> str:
+        kind = self.config.get("approximator", "agent")
+        exploration = self.config.get("exploration")
+        return f"{kind}-{exploration}" if exploration else kind
+
+    def action_values(self, obs: Any) -> np.ndarray:
+        """The agent's value of each action in ``obs`` (the env's own observation)."""
+        raise NotImplementedError
+
+    def predict(self, obs: Any) -> int:
+        """The greedy action for one observation of the env (ties go to the lowest index)."""
+        return int(np.argmax(self.action_values(obs)))
+
+    # -- persistence --------------------------------------------------------------------------
+    def _state_arrays(self) -> dict[str, np.ndarray]:
+        raise NotImplementedError
+
+    def _load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        raise NotImplementedError
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the agent to ``path`` (.npz, no pickle), atomically."""
+        path = Path(path)
+        meta = {
+            "format_version": FORMAT_VERSION,
+            "config": self.config,
+            "n_features": self.featurizer.n_features,
+            "episodes_done": self.episodes_done_,
+            "env_id": getattr(getattr(self.env, "spec", None), "id", None),
+        }
+        arrays = {"meta": np.array(json.dumps(meta))} | self._state_arrays()
+        tmp = path.with_name(path.name + ".tmp")
+        with open(tmp, "wb") as handle:
+            np.savez(handle, **arrays)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+
+
+def read_agent_file(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """The metadata and arrays of a saved agent, or a CorruptFileError naming the problem."""
+    path = Path(path)
+    if not path.is_file():
+        raise CorruptFileError(f"model file {path} does not exist")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {key: data[key] for key in data.files}
+        meta = json.loads(str(arrays.pop("meta")))
+    except KeyError as error:
+        raise CorruptFileError(f"model file {path} has no metadata: not a geql agent") from error
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as error:
+        raise CorruptFileError(
+            f"model file {path} is corrupt or not a geql agent ({error})"
+        ) from error
+    if not isinstance(meta, dict) or meta.get("format_version") != FORMAT_VERSION:
+        raise CorruptFileError(f"model file {path} has an unknown format version")
+    return meta, arrays

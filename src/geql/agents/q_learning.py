@@ -1,0 +1,79 @@
+"""Q-learning with any approximator and any explorer: the loop of Algorithm 1 (GEQL).
+
+With the ``booster`` approximator and IAUU exploration this is GEQL itself; with the other
+approximators and explorers it is each of the paper's baselines, run by the same loop.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from geql.agents.base import Agent
+from geql.approximators.base import QFunction
+from geql.exploration import Explorer
+from geql.featurizers import Featurizer
+from geql.transitions import Transitions
+
+
+class QLearningAgent(Agent):
+    """Algorithm 1: act with ``Q`` and the explorer for an episode, then update ``Q`` once."""
+
+    def __init__(
+        self,
+        env: gym.Env,
+        q_function: QFunction,
+        explorer: Explorer,
+        featurizer: Featurizer,
+        config: dict[str, Any],
+        seed: int | np.random.SeedSequence | None = None,
+    ) -> None:
+        super().__init__(env, featurizer, config, seed)
+        self.q_function = q_function
+        self.explorer = explorer
+
+    def _plan(self, episodes: int) -> None:
+        if hasattr(self.q_function, "planned_episodes"):
+            self.q_function.planned_episodes = episodes
+
+    def _run_episode(self, t: int) -> tuple[float, int, dict[str, Any]]:
+        Q, featurize, rng = self.q_function, self.featurizer, self.rng
+        X, A, R, terminals = [], [], [], []
+        obs, info = self._reset_env()  # line 3: s_1 is the start state
+        x = featurize(obs)
+        total, terminated, truncated = 0.0, False, False
+        while not (terminated or truncated):  # line 4: for i = 1..E
+            action = self.explorer.choose(x, Q.values_row(x), t, rng)  # line 5: Q and IAUU
+            obs, reward, terminated, truncated, info = self.env.step(action)  # line 6
+            x2 = featurize(obs)
+            if Q.online:
+                Q.update_step(x, action, float(reward), x2, terminated, t)
+            X.append(x)
+            A.append(action)
+            R.append(reward)
+            terminals.append(terminated)
+            total += float(reward)
+            x = x2
+        X.append(x)
+        states = np.asarray(X, dtype=np.float64)
+        batch = Transitions(
+            X=states[:-1],
+            A=np.asarray(A, dtype=np.int64),
+            R=np.asarray(R, dtype=np.float64),
+            X2=states[1:],
+            terminated=np.asarray(terminals, dtype=np.bool_),
+        )
+        Q.update(batch, t)  # lines 7-8: fit h to Eq. 2's residuals, Q <- Q + alpha_t h
+        return total, len(A), info
+
+    def action_values(self, obs: Any) -> np.ndarray:
+        return np.asarray(self.q_function.values_row(self.featurizer(obs)), dtype=np.float64)
+
+    def _state_arrays(self) -> dict[str, np.ndarray]:
+        return self.q_function.to_arrays("q_") | self.explorer.to_arrays("explorer_")
+
+    def _load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        self.q_function.load_arrays(arrays, "q_")
+        self.explorer.load_arrays(arrays, "explorer_")

@@ -1,0 +1,233 @@
+"""``make_agent`` and ``load``: the public way to build, train and restore agents."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from geql.agents.base import Agent, read_agent_file
+from geql.agents.q_learning import QLearningAgent
+from geql.agents.rmax import RMaxAgent
+from geql.approximators.batch import BatchTreeQ
+from geql.approximators.booster import BoostedQ
+from geql.approximators.linear import LinearQ
+from geql.approximators.tabular import TabularQ
+from geql.errors import ConfigError, CorruptFileError, EnvironmentMismatchError
+from geql.exploration import IAUU, EpsilonUniform, StateCollapser
+from geql.featurizers import Featurizer, default_featurizer
+from geql.schedules import HarmonicSchedule
+
+APPROXIMATORS = ("booster", "linear", "batchboost", "forest", "tabular", "rmax")
+EXPLORATIONS = ("uniform", "iauu")
+
+# Every hyperparameter with its default; the README's reproduction notes explain the choices.
+DEFAULTS: dict[str, Any] = {
+    "gamma": 0.95,
+    "epsilon0": 0.4,
+    "alpha0": 0.15,
+    "decay": 0.04,
+    "max_depth": 2,
+    "action_encoding": "per_action",
+    "window": 1,
+    "rho": 1.0,
+    "n_clusters": 16,
+    "collapser_samples": 2000,
+    "uniform_mix": 0.0,
+    "count": "all",
+    "retrain_every": 50,
+    "batch_window": 50,
+    "n_trees": None,
+    "learning_rate": 0.1,
+    "rmax_m": 5,
+    "rmax_rmax": None,
+}
+
+
+def _resolve_env(env: gym.Env | str) -> gym.Env:
+    if isinstance(env, str):
+        import geql.envs  # noqa: F401  (registers the geql/ ids)
+
+        try:
+            return gym.make(env)
+        except gym.error.Error as error:
+            raise EnvironmentMismatchError(f"cannot make environment {env!r}: {error}") from error
+    if not isinstance(env, gym.Env):
+        raise EnvironmentMismatchError(f"expected a gymnasium.Env or an env id, got {type(env)}")
+    return env
+
+
+def _check_action_space(env: gym.Env) -> int:
+    space = env.action_space
+    if not isinstance(space, spaces.Discrete):
+        raise EnvironmentMismatchError(
+            f"geql agents need a Discrete action space; this env has {space}"
+        )
+    if int(space.start) != 0:
+        raise EnvironmentMismatchError(f"the Discrete action space must start at 0, got {space}")
+    return int(space.n)
+
+
+def _random_states(
+    env: gym.Env, featurizer: Featurizer, n_samples: int, seed_seq: np.random.SeedSequence
+) -> np.ndarray:
+    """Feature vectors of states visited by a uniformly random policy (to fit phi)."""
+    rng = np.random.default_rng(seed_seq)
+    n_actions = int(env.action_space.n)
+    states = []
+    obs, _ = env.reset(seed=int(rng.integers(2**31 - 1)))
+    while len(states) < n_samples:
+        states.append(featurizer(obs))
+        obs, _, terminated, truncated, _ = env.step(int(rng.integers(n_actions)))
+        if terminated or truncated:
+            obs, _ = env.reset()
+    return np.asarray(states)
+
+
+def _build(
+    env: gym.Env,
+    config: dict[str, Any],
+    seed: int | np.random.SeedSequence | None,
+    featurizer: Featurizer | None,
+    fit: bool,
+) -> Agent:
+    approximator, exploration = config["approximator"], config["exploration"]
+    n_actions = _check_action_space(env)
+    tabular = approximator in ("tabular", "rmax")
+    featurizer = featurizer or default_featurizer(env.observation_space, tabular=tabular)
+    if tabular and featurizer.n_states is None:
+        raise EnvironmentMismatchError(f"{approximator} needs a featurizer with discrete states")
+    gamma = config["gamma"]
+    if approximator == "rmax":
+        r_max = config["rmax_rmax"]
+        if r_max is None and hasattr(env.unwrapped, "transition_model"):
+            r_max = float(np.max(env.unwrapped.transition_model()[1]))
+        if r_max is None:
+            raise ConfigError("rmax needs rmax_rmax (the largest one-step reward) for this env")
+        config["rmax_rmax"] = float(r_max)
+        return RMaxAgent(
+            env, featurizer, config, seed, m=config["rmax_m"], r_max=r_max, gamma=gamma
+        )
+
+    alpha = HarmonicSchedule(config["alpha0"], config["decay"])
+    epsilon = HarmonicSchedule(config["epsilon0"], config["decay"])
+    d = featurizer.n_features
+    if approximator == "booster":
+        q = BoostedQ(
+            n_actions,
+            d,
+            gamma,
+            alpha,
+            config["max_depth"],
+            config["action_encoding"],
+            config["window"],
+        )
+    elif approximator == "linear":
+        q = LinearQ(n_actions, d, gamma, alpha, config["window"])
+    elif approximator == "tabular":
+        q = TabularQ(n_actions, int(featurizer.n_states), gamma, alpha)
+    else:
+        q = BatchTreeQ(
+            n_actions,
+            d,
+            approximator,
+            gamma,
+            config["retrain_every"],
+            config["batch_window"],
+            config["n_trees"],
+            config["max_depth"],
+            config["learning_rate"],
+            seed=np.random.SeedSequence(config["seed_entropy"], spawn_key=(7,)),
+        )
+
+    agent_seed = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    if exploration == "uniform":
+        explorer = EpsilonUniform(n_actions, epsilon)
+    else:
+        if tabular:
+            collapser = StateCollapser(int(featurizer.n_states), identity=True).fit(
+                np.empty((0, 1)), np.random.default_rng(0)
+            )
+        else:
+            collapser = StateCollapser(config["n_clusters"])
+            if fit:
+                collapse_seq = np.random.SeedSequence(config["seed_entropy"], spawn_key=(11,))
+                states = _random_states(env, featurizer, config["collapser_samples"], collapse_seq)
+                collapser.fit(states, np.random.default_rng(collapse_seq.spawn(1)[0]))
+            else:
+                collapser.n_clusters_ = config["n_clusters_fitted"]
+        explorer = IAUU(
+            n_actions, epsilon, collapser, config["rho"], config["uniform_mix"], config["count"]
+        )
+        config["n_clusters_fitted"] = collapser.n_clusters_
+    return QLearningAgent(env, q, explorer, featurizer, config, agent_seed)
+
+
+def make_agent(
+    env: gym.Env | str,
+    approximator: str = "booster",
+    exploration: str | None = "uniform",
+    *,
+    seed: int | np.random.SeedSequence | None = None,
+    featurizer: Featurizer | None = None,
+    **hyperparameters: Any,
+) -> Agent:
+    """Build an agent for ``env``.
+
+    ``approximator`` is one of booster (GEQL), linear, batchboost, forest, tabular (each Q-learning
+    with that approximator) or rmax; ``exploration`` is uniform or iauu (ignored by rmax).
+    ``hyperparameters`` override :data:`DEFAULTS`. The same seed gives the same agent and the
+    same learning run, bit for bit.
+    """
+    if approximator not in APPROXIMATORS:
+        raise ConfigError(f"unknown approximator {approximator!r}; choose one of {APPROXIMATORS}")
+    if approximator == "rmax":
+        exploration = None
+    elif exploration not in EXPLORATIONS:
+        raise ConfigError(f"unknown exploration {exploration!r}; choose one of {EXPLORATIONS}")
+    unknown = sorted(set(hyperparameters) - set(DEFAULTS))
+    if unknown:
+        raise ConfigError(f"unknown hyperparameter(s) {unknown}; known: {sorted(DEFAULTS)}")
+    env = _resolve_env(env)
+    seed_seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    config = (
+        DEFAULTS
+        | hyperparameters
+        | {
+            "approximator": approximator,
+            "exploration": exploration,
+            "seed_entropy": int(seed_seq.generate_state(1, np.uint64)[0]),
+        }
+    )
+    return _build(env, config, seed_seq, featurizer, fit=True)
+
+
+def load(
+    path: str | os.PathLike[str], env: gym.Env | str, featurizer: Featurizer | None = None
+) -> Agent:
+    """Restore an agent written by ``agent.save(path)``, acting in ``env``."""
+    meta, arrays = read_agent_file(path)
+    env = _resolve_env(env)
+    config = dict(meta["config"])
+    try:
+        agent = _build(
+            env, config, np.random.SeedSequence(config["seed_entropy"]), featurizer, fit=False
+        )
+    except KeyError as error:
+        raise CorruptFileError(f"model file {path} lacks the setting {error}") from error
+    if agent.featurizer.n_features != meta["n_features"]:
+        raise EnvironmentMismatchError(
+            f"model file {path} was trained on {meta['n_features']} features, but this env's "
+            f"featurizer gives {agent.featurizer.n_features}"
+        )
+    try:
+        agent._load_state_arrays(arrays)
+    except (KeyError, ValueError) as error:
+        raise CorruptFileError(
+            f"model file {path} is incomplete or inconsistent: {error}"
+        ) from error
+    agent.episodes_done_ = int(meta["episodes_done"])
+    return agent

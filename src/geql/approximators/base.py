@@ -1,0 +1,53 @@
+"""The interface every Q-function approximator follows, and what they share."""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from geql.errors import ConfigError
+from geql.transitions import Transitions
+
+
+class QFunction(Protocol):
+    """A Q-function over feature vectors, updated once per episode (Algorithm 1, lines 8-9).
+
+    ``values`` maps ``(n, d)`` features to ``(n, n_actions)`` values; ``values_row`` is the
+    single-row fast path the agent calls every step. Approximators with ``online = True`` (the
+    Q table) also take ``update_step`` after every transition.
+    """
+
+    n_actions: int
+    n_features: int
+    online: bool
+
+    def values(self, X: np.ndarray) -> np.ndarray: ...
+
+    def values_row(self, x: np.ndarray) -> np.ndarray: ...
+
+    def update(self, batch: Transitions, t: int) -> None: ...
+
+    def to_arrays(self, prefix: str = "") -> dict[str, np.ndarray]: ...
+
+    def load_arrays(self, arrays: dict[str, np.ndarray], prefix: str = "") -> None: ...
+
+
+def check_sizes(n_actions: int, n_features: int, gamma: float) -> None:
+    """Validate the arguments every approximator takes."""
+    if n_actions < 1:
+        raise ConfigError(f"n_actions must be >= 1, got {n_actions}")
+    if n_features < 1:
+        raise ConfigError(f"n_features must be >= 1, got {n_features}")
+    if not 0.0 <= gamma < 1.0:
+        raise ConfigError(f"gamma must be in [0, 1), got {gamma}")
+
+
+def as_matrix(X: np.ndarray, n_features: int) -> np.ndarray:
+    """``X`` as a C-contiguous float64 ``(n, n_features)`` matrix, or a clear error."""
+    X = np.ascontiguousarray(X, dtype=np.float64)
+    if X.ndim == 1:
+        X = X.reshape(1, -1)
+    if X.ndim != 2 or X.shape[1] != n_features:
+        raise ValueError(f"expected features of shape (n, {n_features}), got {X.shape}")
+    return X
