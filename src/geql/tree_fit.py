@@ -1,0 +1,277 @@
+"""Exact greedy least-squares regression trees (CART) in numba, written into a complete layout.
+
+A tree of layout depth ``d`` has ``2**d - 1`` internal nodes (node ``i`` has children ``2i+1`` and
+``2i+2``) and ``2**d`` leaves; a row goes right when ``x[feature] > threshold``. A node that does
+not split gets ``threshold = +inf`` (every row goes left) and its right subtree is a copy of its
+left subtree, so prediction never needs to know where the real tree ends.
+
+The fitter sorts every feature once (or takes a presorted order, which boosting computes once for
+all its trees) and then keeps, for every node and every feature, the node's samples sorted by that
+feature in one contiguous segment; a split stably partitions the segments, so each level costs
+``O(n_features * n)``. The best split of a node maximizes ``S_L**2/W_L + S_R**2/W_R`` over all
+features and all midpoints between consecutive distinct values, as scikit-learn's best splitter
+does; ``y`` is centred on the node mean first, which keeps the prefix sums accurate.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+NONFINITE_X = -1.0
+NONFINITE_Y = -2.0
+
+
+@njit(cache=True)
+def _argsort_small(values: np.ndarray) -> np.ndarray:
+    """Argsort; insertion sort for the tiny arrays GEQL fits on every episode."""
+    n = values.shape[0]
+    if n > 24:
+        return np.argsort(values, kind="mergesort")
+    order = np.empty(n, np.int64)
+    for i in range(n):
+        j = i
+        v = values[i]
+        while j > 0 and values[order[j - 1]] > v:
+            order[j] = order[j - 1]
+            j -= 1
+        order[j] = i
+    return order
+
+
+@njit(cache=True)
+def presort(X: np.ndarray) -> np.ndarray:
+    """``(n_features, n)`` row indices sorting each column of ``X``; reusable across many fits."""
+    n, n_features = X.shape
+    order = np.empty((n_features, n), np.int64)
+    column = np.empty(n)
+    for f in range(n_features):
+        for i in range(n):
+            column[i] = X[i, f]
+        order[f] = _argsort_small(column)
+    return order
+
+
+@njit(cache=True)
+def _best_split(xt, y, w, order, start, end, feature_order, node, max_features, mean):
+    """The best ``(feature, position)`` of a node's segment, or ``(-1, -1)`` if none is valid."""
+    n_features = xt.shape[0]
+    w_total = 0.0
+    s_total = 0.0
+    for i in range(start, end):
+        s = order[0, i]
+        w_total += w[s]
+        s_total += w[s] * (y[s] - mean)
+    best = -np.inf
+    best_feature = -1
+    best_pos = -1
+    visited = 0
+    for k in range(n_features):
+        f = feature_order[node, k] if feature_order.shape[0] > 0 else k
+        if xt[f, order[f, start]] == xt[f, order[f, end - 1]]:
+            continue  # a constant feature is not counted as drawn, as in scikit-learn
+        if visited >= max_features:
+            break
+        visited += 1
+        w_left = 0.0
+        s_left = 0.0
+        for i in range(start, end - 1):
+            s = order[f, i]
+            w_left += w[s]
+            s_left += w[s] * (y[s] - mean)
+            if xt[f, order[f, i + 1]] <= xt[f, s]:
+                continue
+            w_right = w_total - w_left
+            if w_left <= 0.0 or w_right <= 0.0:
+                continue
+            s_right = s_total - s_left
+            proxy = s_left * s_left / w_left + s_right * s_right / w_right
+            if proxy > best:
+                best = proxy
+                best_feature = f
+                best_pos = i
+    return best_feature, best_pos
+
+
+@njit(cache=True)
+def fit_tree_kernel(
+    X: np.ndarray,
+    y: np.ndarray,
+    w: np.ndarray,
+    presorted: np.ndarray,
+    feature_order: np.ndarray,
+    max_features: int,
+    fit_depth: int,
+    scale: float,
+    feature_out: np.ndarray,
+    threshold_out: np.ndarray,
+    leaf_out: np.ndarray,
+    pred_out: np.ndarray,
+) -> float:
+    """Fit one tree to ``(X, y, w)`` and write it into the given layout rows.
+
+    ``w`` may be empty (all ones); samples of weight 0 take no part in the fit. ``presorted`` is
+    empty or ``presort(X)``. ``feature_order`` is empty (all features, in order) or one row per
+    internal node giving the order in which features are drawn; at most ``max_features``
+    non-constant ones are searched. Levels at or below ``fit_depth`` do not split. Leaves are
+    written multiplied by ``scale``; ``pred_out`` receives the unscaled training predictions.
+    Returns the weighted training SSE, or ``NONFINITE_X`` / ``NONFINITE_Y``.
+    """
+    n, n_features = X.shape
+    n_internal = feature_out.shape[0]
+    n_leaves = leaf_out.shape[0]
+    depth = 0
+    while (1 << depth) < n_leaves:
+        depth += 1
+    xt = np.empty((n_features, n))
+    for i in range(n):
+        if not np.isfinite(y[i]):
+            return NONFINITE_Y
+        for f in range(n_features):
+            v = X[i, f]
+            if not np.isfinite(v):
+                return NONFINITE_X
+            xt[f, i] = v
+    if w.shape[0] == 0:
+        w = np.ones(n)
+
+    # Only samples of positive weight enter the segments.
+    m = 0
+    for i in range(n):
+        if w[i] > 0.0:
+            m += 1
+    order = np.empty((n_features, m), np.int64)
+    if presorted.shape[0] > 0:
+        for f in range(n_features):
+            j = 0
+            for i in range(n):
+                s = presorted[f, i]
+                if w[s] > 0.0:
+                    order[f, j] = s
+                    j += 1
+    else:
+        members = np.empty(m, np.int64)
+        j = 0
+        for i in range(n):
+            if w[i] > 0.0:
+                members[j] = i
+                j += 1
+        column = np.empty(m)
+        for f in range(n_features):
+            for i in range(m):
+                column[i] = xt[f, members[i]]
+            sub = _argsort_small(column)
+            for i in range(m):
+                order[f, i] = members[sub[i]]
+
+    n_nodes = n_internal + n_leaves
+    seg_start = np.zeros(n_nodes, np.int64)
+    seg_end = np.zeros(n_nodes, np.int64)
+    split = np.zeros(n_internal, np.bool_)
+    seg_end[0] = m
+    buffer = np.empty(m, np.int64)
+    level = -1
+    for node in range(n_internal):
+        start = seg_start[node]
+        end = seg_end[node]
+        if node == (1 << (level + 1)) - 1:
+            level += 1
+        left = 2 * node + 1
+        parent_split = node == 0 or split[(node - 1) // 2]
+        feature = -1
+        pos = -1
+        if parent_split and level < fit_depth and end - start >= 2:
+            w_node = 0.0
+            sy = 0.0
+            lo = np.inf
+            hi = -np.inf
+            for i in range(start, end):
+                s = order[0, i]
+                w_node += w[s]
+                sy += w[s] * y[s]
+                lo = min(lo, y[s])
+                hi = max(hi, y[s])
+            if hi > lo:
+                feature, pos = _best_split(
+                    xt, y, w, order, start, end, feature_order, node, max_features, sy / w_node
+                )
+        if feature < 0:
+            feature_out[node] = 0
+            threshold_out[node] = np.inf
+            seg_start[left] = start
+            seg_end[left] = end
+            seg_start[left + 1] = end
+            seg_end[left + 1] = end
+            continue
+        lo_value = xt[feature, order[feature, pos]]
+        hi_value = xt[feature, order[feature, pos + 1]]
+        threshold = lo_value / 2.0 + hi_value / 2.0
+        if threshold >= hi_value or not np.isfinite(threshold):
+            threshold = lo_value
+        split[node] = True
+        feature_out[node] = feature
+        threshold_out[node] = threshold
+        n_left = pos + 1 - start
+        for f in range(n_features):
+            a = start
+            b = start + n_left
+            for i in range(start, end):
+                s = order[f, i]
+                if xt[feature, s] <= threshold:
+                    buffer[a] = s
+                    a += 1
+                else:
+                    buffer[b] = s
+                    b += 1
+            for i in range(start, end):
+                order[f, i] = buffer[i]
+        seg_start[left] = start
+        seg_end[left] = start + n_left
+        seg_start[left + 1] = start + n_left
+        seg_end[left + 1] = end
+
+    sse = 0.0
+    for j in range(n_leaves):
+        node = n_internal + j
+        start = seg_start[node]
+        end = seg_end[node]
+        if end == start:
+            leaf_out[j] = 0.0
+            continue
+        w_leaf = 0.0
+        sy = 0.0
+        for i in range(start, end):
+            s = order[0, i]
+            w_leaf += w[s]
+            sy += w[s] * y[s]
+        mean = sy / w_leaf
+        for i in range(start, end):
+            s = order[0, i]
+            sse += w[s] * (y[s] - mean) ** 2
+        leaf_out[j] = mean
+
+    # An empty subtree (right of a node that does not split) mirrors its left sibling.
+    source = np.arange(n_nodes)
+    for node in range(1, n_nodes):
+        parent = (node - 1) // 2
+        is_right = node == 2 * parent + 2
+        if source[parent] != parent:
+            source[node] = 2 * source[parent] + 1 + is_right
+        elif is_right and not split[parent]:
+            source[node] = node - 1
+        src = source[node]
+        if src != node:
+            if node < n_internal:
+                feature_out[node] = feature_out[src]
+                threshold_out[node] = threshold_out[src]
+            else:
+                leaf_out[node - n_internal] = leaf_out[src - n_internal]
+
+    for i in range(n):
+        node = 0
+        for _ in range(depth):
+            node = 2 * node + 1 + (X[i, feature_out[node]] > threshold_out[node])
+        pred_out[i] = leaf_out[node - n_internal]
+    for j in range(n_leaves):
+        leaf_out[j] *= scale
+    return sse

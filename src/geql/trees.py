@@ -1,0 +1,482 @@
+"""``TreeEnsemble``: many small regression trees in flat numpy arrays, with numba prediction.
+
+GEQL's Q-function is a sum of depth-2 trees that grows by one tree per episode, and it is evaluated
+for every action at every environment step. So all trees live in preallocated arrays of a fixed
+complete layout (see :mod:`geql.tree_fit`) that double when full, and prediction is one numba loop
+over rows and trees whatever their number. Leaves are stored already multiplied by the tree's
+weight: that saves one multiply per tree in the hot loop and nothing needs the weight afterwards.
+
+The same ensemble holds the batch baselines: :func:`gradient_boosting` (Friedman's least-squares
+boosting) and :func:`random_forest` (bagged trees), each optionally into one output column of a
+shared ensemble so that one model per action costs one predict call.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+from geql.errors import ConfigError, CorruptFileError
+from geql.tree_fit import NONFINITE_X, NONFINITE_Y, fit_tree_kernel, presort
+
+FORMAT_VERSION = 1
+MAX_DEPTH_LIMIT = 16
+_KEYS = ("meta", "bias", "feature", "threshold", "leaf", "output")
+
+
+@njit(cache=True)
+def _predict_rows(X, feature, threshold, leaf, output, n_trees, depth, bias, out):
+    # Trees outer, rows inner: a tree's few numbers stay in registers across all rows. Each row
+    # still sums its trees in tree order, so the result equals _predict_one bit for bit.
+    n_internal = (1 << depth) - 1
+    for i in range(X.shape[0]):
+        for o in range(out.shape[1]):
+            out[i, o] = bias[o]
+    for t in range(n_trees):
+        o = output[t]
+        if depth == 2:
+            # All three comparisons without branches: random rows would mispredict them.
+            f0, f1, f2 = feature[t, 0], feature[t, 1], feature[t, 2]
+            t0, t1, t2 = threshold[t, 0], threshold[t, 1], threshold[t, 2]
+            for i in range(X.shape[0]):
+                right = X[i, f0] > t0
+                j = 2 * right + (right & (X[i, f2] > t2)) + ((1 - right) & (X[i, f1] > t1))
+                out[i, o] += leaf[t, j]
+        else:
+            for i in range(X.shape[0]):
+                node = 0
+                for _ in range(depth):
+                    node = 2 * node + 1 + (X[i, feature[t, node]] > threshold[t, node])
+                out[i, o] += leaf[t, node - n_internal]
+
+
+@njit(cache=True)
+def _predict_one(x, feature, threshold, leaf, output, n_trees, depth, bias):
+    out = bias.copy()
+    n_internal = (1 << depth) - 1
+    if depth == 2:
+        for t in range(n_trees):
+            right = x[feature[t, 0]] > threshold[t, 0]
+            left_down = x[feature[t, 1]] > threshold[t, 1]
+            right_down = x[feature[t, 2]] > threshold[t, 2]
+            j = 2 * right + (right & right_down) + ((1 - right) & left_down)
+            out[output[t]] += leaf[t, j]
+        return out
+    for t in range(n_trees):
+        node = 0
+        for _ in range(depth):
+            node = 2 * node + 1 + (x[feature[t, node]] > threshold[t, node])
+        out[output[t]] += leaf[t, node - n_internal]
+    return out
+
+
+def _as_float_matrix(X: object, n_features: int) -> np.ndarray:
+    if type(X) is not np.ndarray or X.dtype != np.float64 or not X.flags.c_contiguous:
+        X = np.ascontiguousarray(X, dtype=np.float64)
+    if X.ndim != 2 or X.shape[1] != n_features:
+        raise ValueError(f"X must have shape (n, {n_features}), got {X.shape}")
+    return X
+
+
+def _as_target(y: object, n: int, name: str = "y") -> np.ndarray:
+    y = np.ascontiguousarray(y, dtype=np.float64)
+    if y.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},), got {y.shape}")
+    return y
+
+
+class TreeEnsemble:
+    """A weighted sum of regression trees of depth <= ``max_depth``, over ``n_outputs`` columns.
+
+    Each tree adds to exactly one output column; ``predict`` returns ``bias + sum of trees`` per
+    column. Trees are fit with :meth:`fit_tree` (exact greedy CART) or given with :meth:`add_tree`.
+    """
+
+    def __init__(self, n_features: int, n_outputs: int = 1, max_depth: int = 2) -> None:
+        for name, value, low in (("n_features", n_features, 1), ("n_outputs", n_outputs, 1)):
+            if not isinstance(value, int | np.integer) or value < low:
+                raise ConfigError(f"{name} must be an integer >= {low}, got {value!r}")
+        if not isinstance(max_depth, int | np.integer) or not 1 <= max_depth <= MAX_DEPTH_LIMIT:
+            raise ConfigError(
+                f"max_depth must be an integer in [1, {MAX_DEPTH_LIMIT}], got {max_depth!r}"
+            )
+        self.n_features = int(n_features)
+        self.n_outputs = int(n_outputs)
+        self.max_depth = int(max_depth)
+        self._bias = np.zeros(self.n_outputs)
+        self._n_trees = 0
+        self._allocate(8)
+
+    def _allocate(self, capacity: int) -> None:
+        n_internal = (1 << self.max_depth) - 1
+        feature = np.zeros((capacity, n_internal), np.int32)
+        threshold = np.full((capacity, n_internal), np.inf)
+        leaf = np.zeros((capacity, n_internal + 1))
+        output = np.zeros(capacity, np.int32)
+        if self._n_trees:
+            t = self._n_trees
+            feature[:t] = self._feature[:t]
+            threshold[:t] = self._threshold[:t]
+            leaf[:t] = self._leaf[:t]
+            output[:t] = self._output[:t]
+        self._feature, self._threshold, self._leaf, self._output = feature, threshold, leaf, output
+
+    def _next_slot(self, output: int) -> int:
+        if not 0 <= output < self.n_outputs:
+            raise ValueError(f"output must be in [0, {self.n_outputs}), got {output}")
+        if self._n_trees == self._output.shape[0]:
+            self._allocate(2 * self._output.shape[0])
+        return self._n_trees
+
+    @property
+    def n_trees(self) -> int:
+        """How many trees the ensemble holds (over all output columns)."""
+        return self._n_trees
+
+    @property
+    def bias(self) -> np.ndarray:
+        """``(n_outputs,)`` float64 constant added to every prediction; may be edited in place."""
+        return self._bias
+
+    @bias.setter
+    def bias(self, value: object) -> None:
+        value = np.array(value, dtype=np.float64).reshape(-1)
+        if value.size == 1:
+            value = np.full(self.n_outputs, value[0])
+        if value.shape != (self.n_outputs,) or not np.all(np.isfinite(value)):
+            raise ValueError(f"bias must be {self.n_outputs} finite numbers, got {value}")
+        self._bias = value
+
+    def fit_tree(
+        self,
+        X: object,
+        y: object,
+        weight: float = 1.0,
+        output: int = 0,
+        sample_weight: object = None,
+        max_depth: int | None = None,
+    ) -> float:
+        """Fit one exact greedy least-squares tree to ``(X, y)`` and append it times ``weight``.
+
+        The tree has depth ``<= max_depth`` (default: the ensemble's), at least one sample per
+        leaf, and adds to output column ``output``. Samples of ``sample_weight`` 0 are ignored.
+        Returns the tree's (unscaled, weighted) training sum of squared errors.
+        """
+        X = _as_float_matrix(X, self.n_features)
+        n = X.shape[0]
+        if n == 0:
+            raise ValueError("cannot fit a tree to 0 rows")
+        y = _as_target(y, n)
+        if sample_weight is None:
+            w = np.empty(0)
+        else:
+            w = _as_target(sample_weight, n, "sample_weight")
+            if not (np.all(w >= 0) and np.isfinite(w).all() and w.sum() > 0):
+                raise ValueError("sample_weight must be finite, >= 0, and not all 0")
+        depth = self.max_depth if max_depth is None else int(max_depth)
+        if not 1 <= depth <= self.max_depth:
+            raise ConfigError(f"max_depth must be in [1, {self.max_depth}], got {max_depth}")
+        no_order = np.empty((0, 0), np.int64)
+        sse, _ = self._fit(X, y, w, no_order, no_order, depth, float(weight), output)
+        return sse
+
+    def _fit(self, X, y, w, presorted, feature_order, depth, weight, output, max_features=0):
+        """Fit into the next slot from validated arrays; returns (SSE, unscaled predictions)."""
+        if not np.isfinite(weight):
+            raise ValueError(f"weight must be finite, got {weight}")
+        t = self._next_slot(output)
+        pred = np.empty(X.shape[0])
+        sse = fit_tree_kernel(
+            X,
+            y,
+            w,
+            presorted,
+            feature_order,
+            max_features or self.n_features,
+            depth,
+            weight,
+            self._feature[t],
+            self._threshold[t],
+            self._leaf[t],
+            pred,
+        )
+        if sse == NONFINITE_X:
+            raise ValueError("X contains NaN or infinity")
+        if sse == NONFINITE_Y:
+            raise ValueError("y contains NaN or infinity")
+        self._output[t] = output
+        self._n_trees = t + 1
+        return sse, pred
+
+    def add_tree(
+        self,
+        feature: object,
+        threshold: object,
+        leaf_value: object,
+        weight: float = 1.0,
+        output: int = 0,
+    ) -> None:
+        """Append a tree given in the complete layout: ``2**max_depth - 1`` (feature, threshold)
+        pairs in breadth-first order and ``2**max_depth`` leaf values (a row goes right when
+        ``x[feature] > threshold``; ``threshold = inf`` sends every row left)."""
+        n_internal = (1 << self.max_depth) - 1
+        feature = np.asarray(feature)
+        threshold = np.asarray(threshold, dtype=np.float64)
+        leaf_value = np.asarray(leaf_value, dtype=np.float64) * float(weight)
+        if feature.shape != (n_internal,) or threshold.shape != (n_internal,):
+            raise ValueError(f"feature and threshold must have shape ({n_internal},)")
+        if leaf_value.shape != (n_internal + 1,):
+            raise ValueError(f"leaf_value must have shape ({n_internal + 1},)")
+        _check_tree_values(feature, threshold, leaf_value, self.n_features, ValueError)
+        t = self._next_slot(output)
+        self._feature[t] = feature
+        self._threshold[t] = threshold
+        self._leaf[t] = leaf_value
+        self._output[t] = output
+        self._n_trees = t + 1
+
+    def tree(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """Copies of tree ``index``: (feature, threshold, weighted leaf values, output column)."""
+        if not 0 <= index < self._n_trees:
+            raise IndexError(f"tree index {index} out of range for {self._n_trees} trees")
+        return (
+            self._feature[index].copy(),
+            self._threshold[index].copy(),
+            self._leaf[index].copy(),
+            int(self._output[index]),
+        )
+
+    def predict(self, X: object) -> np.ndarray:
+        """``(n, n_features)`` rows -> ``(n, n_outputs)`` float64 predictions."""
+        X = _as_float_matrix(X, self.n_features)
+        out = np.empty((X.shape[0], self.n_outputs))
+        _predict_rows(
+            X, self._feature, self._threshold, self._leaf, self._output,
+            self._n_trees, self.max_depth, self._bias, out,
+        )  # fmt: skip
+        return out
+
+    def predict_row(self, x: object) -> np.ndarray:
+        """One ``(n_features,)`` row -> ``(n_outputs,)``; the cheapest call for a single state."""
+        if type(x) is not np.ndarray or x.dtype != np.float64:
+            x = np.ascontiguousarray(x, dtype=np.float64)
+        if x.shape != (self.n_features,):
+            raise ValueError(f"x must have shape ({self.n_features},), got {x.shape}")
+        return _predict_one(
+            x, self._feature, self._threshold, self._leaf, self._output,
+            self._n_trees, self.max_depth, self._bias,
+        )  # fmt: skip
+
+    def to_arrays(self, prefix: str = "") -> dict[str, np.ndarray]:
+        """The ensemble as plain arrays, keys prefixed by ``prefix`` (to embed in a larger .npz)."""
+        t = self._n_trees
+        meta = np.array([FORMAT_VERSION, self.n_features, self.n_outputs, self.max_depth], np.int64)
+        arrays = {
+            "meta": meta,
+            "bias": self._bias.copy(),
+            "feature": self._feature[:t].copy(),
+            "threshold": self._threshold[:t].copy(),
+            "leaf": self._leaf[:t].copy(),
+            "output": self._output[:t].copy(),
+        }
+        return {prefix + key: value for key, value in arrays.items()}
+
+    @classmethod
+    def from_arrays(cls, arrays: Mapping[str, np.ndarray], prefix: str = "") -> TreeEnsemble:
+        """Rebuild an ensemble from :meth:`to_arrays` output; raises ``CorruptFileError`` if the
+        arrays are missing, of the wrong shape or type, or hold out-of-range values."""
+        missing = [prefix + key for key in _KEYS if prefix + key not in arrays]
+        if missing:
+            raise CorruptFileError(f"tree ensemble arrays missing: {', '.join(missing)}")
+        a = {key: np.asarray(arrays[prefix + key]) for key in _KEYS}
+        meta = a["meta"]
+        if meta.shape != (4,) or meta.dtype.kind not in "iu":
+            raise CorruptFileError(f"{prefix}meta must be 4 integers, got {meta.dtype}{meta.shape}")
+        version, n_features, n_outputs, max_depth = (int(v) for v in meta)
+        if version != FORMAT_VERSION:
+            raise CorruptFileError(f"unknown tree ensemble format version {version}")
+        try:
+            ensemble = cls(n_features, n_outputs, max_depth)
+        except ConfigError as err:
+            raise CorruptFileError(f"invalid tree ensemble sizes: {err}") from None
+        n_internal = (1 << max_depth) - 1
+        n_trees = a["output"].shape[0] if a["output"].ndim == 1 else -1
+        expected = {
+            "bias": ((n_outputs,), "f"),
+            "feature": ((n_trees, n_internal), "iu"),
+            "threshold": ((n_trees, n_internal), "f"),
+            "leaf": ((n_trees, n_internal + 1), "f"),
+            "output": ((n_trees,), "iu"),
+        }
+        for key, (shape, kinds) in expected.items():
+            if a[key].shape != shape or a[key].dtype.kind not in kinds:
+                raise CorruptFileError(
+                    f"{prefix}{key} has dtype {a[key].dtype} and shape {a[key].shape}, "
+                    f"expected shape {shape}"
+                )
+        _check_tree_values(a["feature"], a["threshold"], a["leaf"], n_features, CorruptFileError)
+        if not (np.all(a["output"] >= 0) and np.all(a["output"] < n_outputs)):
+            raise CorruptFileError(f"{prefix}output has columns outside [0, {n_outputs})")
+        if not np.all(np.isfinite(a["bias"])):
+            raise CorruptFileError(f"{prefix}bias is not finite")
+        ensemble._bias = a["bias"].astype(np.float64)
+        ensemble._allocate(max(8, n_trees))
+        ensemble._feature[:n_trees] = a["feature"]
+        ensemble._threshold[:n_trees] = a["threshold"]
+        ensemble._leaf[:n_trees] = a["leaf"]
+        ensemble._output[:n_trees] = a["output"]
+        ensemble._n_trees = n_trees
+        return ensemble
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the ensemble to ``path`` as an uncompressed .npz (no pickle), atomically."""
+        path = Path(path)
+        partial = path.with_name(path.name + ".partial")
+        with open(partial, "wb") as file:
+            np.savez(file, **self.to_arrays())
+        os.replace(partial, path)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> TreeEnsemble:
+        """Read an ensemble written by :meth:`save`; any damage raises ``CorruptFileError``."""
+        try:
+            with np.load(path, allow_pickle=False) as npz:
+                arrays = {key: npz[key] for key in npz.files}
+        except FileNotFoundError:
+            raise CorruptFileError(f"{path}: no such tree ensemble file") from None
+        except Exception as err:  # numpy/zipfile/zlib raise many kinds on damaged files
+            raise CorruptFileError(f"{path}: not a readable .npz file ({err})") from None
+        try:
+            return cls.from_arrays(arrays)
+        except CorruptFileError as err:
+            raise CorruptFileError(f"{path}: {err}") from None
+
+    def copy(self) -> TreeEnsemble:
+        """An independent deep copy."""
+        return TreeEnsemble.from_arrays(self.to_arrays())
+
+    def __repr__(self) -> str:
+        return (
+            f"TreeEnsemble(n_features={self.n_features}, n_outputs={self.n_outputs}, "
+            f"max_depth={self.max_depth}, n_trees={self._n_trees})"
+        )
+
+
+def _check_tree_values(feature, threshold, leaf, n_features, error) -> None:
+    """Reject trees that would read outside a row or predict NaN."""
+    if feature.dtype.kind not in "iu" or not (
+        np.all(feature >= 0) and np.all(feature < n_features)
+    ):
+        raise error(f"tree features must be integers in [0, {n_features})")
+    if np.isnan(threshold).any():
+        raise error("tree thresholds must not be NaN")
+    if not np.all(np.isfinite(leaf)):
+        raise error("tree leaf values must be finite")
+
+
+def _check_batch(
+    X: object, y: object, n_trees: int, max_depth: int
+) -> tuple[np.ndarray, np.ndarray]:
+    X = np.asarray(X)
+    if X.ndim != 2 or X.shape[0] == 0 or X.shape[1] == 0:
+        raise ValueError(f"X must be a non-empty 2-D array, got shape {X.shape}")
+    X = _as_float_matrix(X, X.shape[1])
+    y = _as_target(y, X.shape[0])
+    if not isinstance(n_trees, int | np.integer) or n_trees < 0:
+        raise ConfigError(f"n_trees must be an integer >= 0, got {n_trees!r}")
+    if not isinstance(max_depth, int | np.integer) or max_depth < 1:
+        raise ConfigError(f"max_depth must be an integer >= 1, got {max_depth!r}")
+    return X, y
+
+
+def _target_ensemble(ensemble, n_features, n_outputs, output, max_depth) -> TreeEnsemble:
+    if ensemble is None:
+        ensemble = TreeEnsemble(n_features, n_outputs, max_depth)
+    elif ensemble.n_features != n_features:
+        raise ConfigError(f"ensemble has {ensemble.n_features} features, X has {n_features}")
+    elif max_depth > ensemble.max_depth:
+        raise ConfigError(f"max_depth {max_depth} exceeds the ensemble's {ensemble.max_depth}")
+    if not 0 <= output < ensemble.n_outputs:
+        raise ConfigError(f"output must be in [0, {ensemble.n_outputs}), got {output}")
+    return ensemble
+
+
+def gradient_boosting(
+    X: object,
+    y: object,
+    n_trees: int,
+    learning_rate: float = 0.1,
+    max_depth: int = 2,
+    n_outputs: int = 1,
+    output: int = 0,
+    ensemble: TreeEnsemble | None = None,
+) -> TreeEnsemble:
+    """Friedman's least-squares gradient boosting: ``bias = mean(y)``, then ``n_trees`` trees,
+    each fit to the current residuals and shrunk by ``learning_rate``.
+
+    Matches scikit-learn's ``GradientBoostingRegressor(loss="squared_error", subsample=1.0)``
+    (its ``friedman_mse`` criterion picks the same splits as plain least squares). With
+    ``ensemble``, the model is added to column ``output`` of that ensemble, which should not
+    already hold a model in that column: the fit ignores what the column holds.
+    """
+    X, y = _check_batch(X, y, n_trees, max_depth)
+    if not (np.isfinite(learning_rate) and learning_rate > 0):
+        raise ConfigError(f"learning_rate must be > 0, got {learning_rate!r}")
+    if not np.all(np.isfinite(y)):
+        raise ValueError("y contains NaN or infinity")
+    ensemble = _target_ensemble(ensemble, X.shape[1], n_outputs, output, max_depth)
+    init = float(np.mean(y))
+    ensemble.bias[output] += init
+    current = np.full(X.shape[0], init)
+    order = presort(X)
+    no_order = np.empty((0, 0), np.int64)
+    no_weights = np.empty(0)
+    for _ in range(n_trees):
+        _, pred = ensemble._fit(
+            X, y - current, no_weights, order, no_order, max_depth, learning_rate, output
+        )
+        current += learning_rate * pred
+    return ensemble
+
+
+def random_forest(
+    X: object,
+    y: object,
+    n_trees: int,
+    max_depth: int = 2,
+    *,
+    rng: np.random.Generator,
+    max_features: float = 1.0,
+    n_outputs: int = 1,
+    output: int = 0,
+    ensemble: TreeEnsemble | None = None,
+) -> TreeEnsemble:
+    """Bagged regression trees: each fit on a bootstrap sample drawn with ``rng``, weight
+    ``1/n_trees``; each split searches ``max(1, int(max_features * n_features))`` features drawn
+    at random (more when drawn ones are constant), as scikit-learn's ``RandomForestRegressor``.
+
+    With ``ensemble``, the forest is added to column ``output`` of that ensemble.
+    """
+    X, y = _check_batch(X, y, n_trees, max_depth)
+    if not isinstance(rng, np.random.Generator):
+        raise ConfigError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    if not (isinstance(max_features, float | int) and 0 < max_features <= 1):
+        raise ConfigError(f"max_features must be a fraction in (0, 1], got {max_features!r}")
+    ensemble = _target_ensemble(ensemble, X.shape[1], n_outputs, output, max_depth)
+    n, n_features = X.shape
+    n_drawn = max(1, int(max_features * n_features))
+    n_internal = (1 << max_depth) - 1
+    order = presort(X)
+    no_order = np.empty((0, 0), np.int64)
+    for _ in range(n_trees):
+        counts = np.bincount(rng.integers(0, n, n), minlength=n).astype(np.float64)
+        if n_drawn < n_features:
+            feature_order = np.argsort(rng.random((n_internal, n_features)), axis=1)
+        else:
+            feature_order = no_order
+        ensemble._fit(X, y, counts, order, feature_order, max_depth, 1.0 / n_trees, output, n_drawn)
+    return ensemble
