@@ -1,4 +1,4 @@
-"""TreeEnsemble: the fitter against scikit-learn, prediction, persistence, and the batch ensembles."""
+"""TreeEnsemble: the fitter against scikit-learn, prediction, persistence, batch ensembles."""
 
 from __future__ import annotations
 
