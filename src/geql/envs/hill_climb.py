@@ -54,23 +54,34 @@ from geql.errors import ConfigError
 DEFAULT_WORLD_SEED = 0
 
 
-def find_start(blocks: np.ndarray, sea_level: int) -> tuple[int, int, int]:
-    """The dry land cell nearest the centre with feet at ``sea_level`` or one block above it."""
-    sx, sy, _ = blocks.shape
+def find_start(blocks: np.ndarray, sea_level: int, radius: int = 3) -> tuple[int, int, int]:
+    """The open dry land cell nearest the centre with feet at ``sea_level`` or one above.
+
+    Open means every column within ``radius`` has its ground within two blocks of the start's,
+    so the agent does not begin at the bottom of a gorge staring at a cliff (trees are ignored).
+    """
+    sx, sy, sz = blocks.shape
+    ground = SOLID[blocks] & (blocks != Block.LOG) & (blocks != Block.LEAVES)
+    top = sz - np.argmax(ground[:, :, ::-1], axis=2)  # feet height on the ground, trees aside
     xs, ys = np.meshgrid(np.arange(sx), np.arange(sy), indexing="ij")
     order = np.argsort(((xs - sx / 2) ** 2 + (ys - sy / 2) ** 2).ravel(), kind="stable")
     for flat in order:
         x, y = int(xs.flat[flat]), int(ys.flat[flat])
+        if not (radius <= x < sx - radius and radius <= y < sy - radius):
+            continue
         z = column_top(blocks, x, y)
-        if not sea_level <= z <= sea_level + 1 or z >= blocks.shape[2] - 2:
+        if not sea_level <= z <= sea_level + 1 or z >= sz - 2:
             continue
         ground = blocks[x, y, z - 1]
         if LIQUID[blocks[x, y, z]] or not SOLID[ground] or ground in (Block.LEAVES, Block.LOG):
             continue
         if is_solid(blocks, x, y, z + 1):
             continue
+        around = top[x - radius : x + radius + 1, y - radius : y + radius + 1]
+        if np.abs(around - z).max() > 2:
+            continue
         return x, y, z
-    raise ConfigError("this world has no dry land at sea level to start on")
+    raise ConfigError("this world has no open dry land at sea level to start on")
 
 
 class VisualHillClimbingEnv(gym.Env):

@@ -154,7 +154,7 @@ class VisualGridWorldEnv(gym.Env):
         self.world = World(
             build_arena(scenery_seed),
             sea_level=FLOOR_Z,
-            sky=Sky(time_of_day=time_of_day, day_night=False, weather=False),
+            sky=Sky(time_of_day=time_of_day, day_night=False, weather=False, cloud_speed=0.0),
         )
         self.cell = START_CELL
         self._place_agent()

@@ -105,9 +105,11 @@ def height_map(rng: np.random.Generator, size: tuple[int, int, int], sea_level: 
 
     height = sea_level + 4.0 + 22.0 * continent
     height += mountain_mask * (6.0 + 22.0 * ridges**3)
-    # Rivers pull the land down towards a bed three blocks under the sea surface.
-    bank = _smoothstep(0.015, 0.06, river)
-    height = np.minimum(height, (sea_level - 3.0) + bank * (height - sea_level + 3.0 + 1.0))
+    # Rivers pull the land down towards a bed three blocks under the sea surface; the valley
+    # widens with the height of the land around it, so rivers run in valleys, not slot canyons.
+    relief = np.clip(height - sea_level, 0.0, None)
+    bank = _smoothstep(0.015, 0.05 + 0.006 * relief, river)
+    height = np.minimum(height, (sea_level - 3.0) + bank * (height - sea_level + 4.0))
     # Peaks are squashed softly under the ceiling instead of being cut flat at it.
     knee, ceiling = sea_level + 16.0, float(sz - 12)
     span = ceiling - knee
