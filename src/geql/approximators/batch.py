@@ -86,6 +86,7 @@ class BatchTreeQ:
             return
         targets = td_targets(data, self.values(data.X2), self.gamma)
         n_trees = self.n_trees or self.planned_episodes
+        self.n_trees_per_action_ = n_trees
         fresh = TreeEnsemble(self.n_features, n_outputs=self.n_actions, max_depth=self.max_depth)
         for action in range(self.n_actions):
             rows = data.A == action

@@ -1,0 +1,224 @@
+"""Agents end to end in Python: determinism, save/load, bad input, each approximator's update."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import geql
+from geql.agents.rmax import value_iteration
+from geql.approximators.batch import BatchTreeQ
+from geql.approximators.booster import BoostedQ
+from geql.approximators.linear import LinearQ
+from geql.approximators.tabular import TabularQ
+from geql.errors import ConfigError, CorruptFileError, EnvironmentMismatchError
+from geql.schedules import HarmonicSchedule
+from geql.transitions import Transitions
+
+Q_LEARNERS = [
+    ("booster", "uniform"),
+    ("booster", "iauu"),
+    ("linear", "iauu"),
+    ("batchboost", "uniform"),
+    ("forest", "iauu"),
+]
+
+
+def _blackjack() -> gym.Env:
+    return gym.make("geql/Blackjack-v0")
+
+
+def _nchain(steps: int = 50) -> gym.Env:
+    return gym.make("geql/NChain-v0", max_episode_steps=steps)
+
+
+@pytest.mark.parametrize("approximator,exploration", Q_LEARNERS)
+def test_same_seed_same_returns(approximator: str, exploration: str) -> None:
+    settings = {"retrain_every": 10, "batch_window": 10, "collapser_samples": 300}
+    runs = [
+        geql.make_agent(_blackjack(), approximator, exploration, seed=7, **settings).learn(40)
+        for _ in range(2)
+    ]
+    np.testing.assert_array_equal(runs[0], runs[1])
+    other = geql.make_agent(_blackjack(), approximator, exploration, seed=8, **settings).learn(40)
+    assert not np.array_equal(runs[0], other)
+
+
+@pytest.mark.parametrize(
+    "approximator,exploration", [("tabular", "uniform"), ("tabular", "iauu"), ("rmax", None)]
+)
+def test_tabular_agents_are_deterministic(approximator: str, exploration: str | None) -> None:
+    runs = [
+        geql.make_agent(_nchain(), approximator, exploration, seed=3).learn(5) for _ in range(2)
+    ]
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+@pytest.mark.parametrize(
+    "env_factory,approximator,exploration",
+    [(_blackjack, a, e) for a, e in Q_LEARNERS]
+    + [(_nchain, "tabular", "iauu"), (_nchain, "rmax", None)],
+)
+def test_save_load_round_trip(tmp_path, env_factory, approximator, exploration) -> None:
+    env = env_factory()
+    agent = geql.make_agent(
+        env,
+        approximator,
+        exploration,
+        seed=1,
+        retrain_every=10,
+        batch_window=10,
+        collapser_samples=300,
+    )
+    agent.learn(30)
+    path = tmp_path / "agent.npz"
+    agent.save(path)
+    restored = geql.load(path, env=env_factory())
+    observations = [env.observation_space.sample() for _ in range(50)]
+    for obs in observations:
+        np.testing.assert_array_equal(agent.action_values(obs), restored.action_values(obs))
+        assert agent.predict(obs) == restored.predict(obs)
+    assert restored.episodes_done_ == 30
+    assert restored.name == agent.name
+    restored.learn(2)  # a restored agent keeps learning
+
+
+def test_learn_returns_array_and_history(tmp_path) -> None:
+    agent = geql.make_agent("geql/Blackjack-v0", "booster", "uniform", seed=0)
+    seen = []
+    returns = agent.learn(episodes=25, callback=lambda record: seen.append(record.index))
+    assert isinstance(returns, np.ndarray) and returns.shape == (25,)
+    assert seen == list(range(25))
+    columns = agent.history_.to_dict()
+    assert set(columns) >= {"return", "length", "wall_time"}
+    np.testing.assert_array_equal(columns["return"], returns)
+    assert (columns["length"] >= 1).all()
+    more = agent.learn(episodes=10, callback=lambda record: record.index < 29)
+    assert len(more) == 5  # the callback stopped learning at episode index 29
+
+
+def test_bad_inputs_give_clear_errors(tmp_path) -> None:
+    with pytest.raises(ConfigError, match="unknown approximator 'deep'"):
+        geql.make_agent(_blackjack(), "deep")
+    with pytest.raises(ConfigError, match="unknown exploration"):
+        geql.make_agent(_blackjack(), "booster", "boltzmann")
+    with pytest.raises(ConfigError, match="unknown hyperparameter"):
+        geql.make_agent(_blackjack(), "booster", "uniform", learning_rat=0.1)
+    with pytest.raises(EnvironmentMismatchError, match="Discrete action space"):
+        geql.make_agent(gym.make("Pendulum-v1"), "booster")
+    with pytest.raises(EnvironmentMismatchError, match="tabular"):
+        geql.make_agent(gym.make("CartPole-v1"), "tabular")
+    with pytest.raises(ConfigError, match="rmax_rmax"):
+        geql.make_agent(_blackjack(), "rmax")
+    with pytest.raises(CorruptFileError, match="does not exist"):
+        geql.load(tmp_path / "missing.npz", env=_blackjack())
+    garbage = tmp_path / "garbage.npz"
+    garbage.write_bytes(b"not a zip file at all")
+    with pytest.raises(CorruptFileError, match="corrupt"):
+        geql.load(garbage, env=_blackjack())
+    agent = geql.make_agent(_blackjack(), "booster", "uniform", seed=0)
+    agent.learn(5)
+    good = tmp_path / "good.npz"
+    agent.save(good)
+    truncated = tmp_path / "truncated.npz"
+    truncated.write_bytes(good.read_bytes()[:200])
+    with pytest.raises(CorruptFileError):
+        geql.load(truncated, env=_blackjack())
+    with pytest.raises(EnvironmentMismatchError, match="features"):
+        geql.load(good, env=_nchain())
+    np.savez(tmp_path / "other.npz", weights=np.zeros(3))
+    with pytest.raises(CorruptFileError, match="not a geql agent"):
+        geql.load(tmp_path / "other.npz", env=_blackjack())
+    assert good.exists() and good.stat().st_size > 200  # nothing on disk was harmed
+
+
+def _one_transition_batch(x: list[float], action: int, reward: float) -> Transitions:
+    return Transitions(
+        np.array([x]), np.array([action]), np.array([reward]), np.array([x]), np.array([True])
+    )
+
+
+def test_booster_update_adds_alpha_times_the_residual_tree() -> None:
+    q = BoostedQ(2, 1, gamma=0.9, alpha=HarmonicSchedule(0.5, 0.0))
+    X = np.array([[0.0], [1.0], [2.0], [3.0]])
+    batch = Transitions(
+        X,
+        np.array([0, 0, 0, 1]),
+        np.array([1.0, 2.0, 3.0, 4.0]),
+        X,
+        np.array([True, True, True, True]),
+    )
+    q.update(batch, t=0)
+    # Depth-2 trees fit three (action 0) and one (action 1) rows exactly: Q = 0.5 * residual.
+    np.testing.assert_allclose(q.values(X[:3])[:, 0], [0.5, 1.0, 1.5])
+    np.testing.assert_allclose(q.values(X[3:])[:, 1], [2.0])
+    assert q.n_trees == 2
+    q.update(batch, t=0)
+    np.testing.assert_allclose(q.values(X[:3])[:, 0], [0.75, 1.5, 2.25])  # half the rest
+
+
+def test_booster_window_refits_recent_episodes() -> None:
+    q = BoostedQ(1, 1, gamma=0.0, alpha=HarmonicSchedule(1.0, 0.0), window=2)
+    q.update(_one_transition_batch([0.0], 0, 1.0), t=0)
+    q.update(_one_transition_batch([5.0], 0, 3.0), t=1)
+    # The second tree saw both episodes: residuals 0 at x=0 and 3 at x=5.
+    np.testing.assert_allclose(q.values(np.array([[0.0], [5.0]]))[:, 0], [1.0, 3.0])
+    with pytest.raises(ConfigError, match="window"):
+        BoostedQ(1, 1, window=0)
+
+
+def test_linear_update_moves_a_fraction_alpha_to_the_target() -> None:
+    q = LinearQ(2, 3, gamma=0.0, alpha=HarmonicSchedule(0.25, 0.0))
+    q.update(_one_transition_batch([3.0, 10.0, 1.0], 1, 2.0), t=0)
+    assert q.values(np.array([[3.0, 10.0, 1.0]]))[0, 1] == pytest.approx(0.5)
+    assert q.values_row(np.array([3.0, 10.0, 1.0]))[0] == 0.0
+
+
+def test_tabular_q_learning_step() -> None:
+    q = TabularQ(2, 3, gamma=0.5, alpha=HarmonicSchedule(0.5, 0.0))
+    q.table_[2] = [4.0, 6.0]
+    q.update_step(np.array([0.0]), 1, 1.0, np.array([2.0]), False, t=0)
+    assert q.table_[0, 1] == pytest.approx(0.5 * (1.0 + 0.5 * 6.0))
+    q.update_step(np.array([1.0]), 0, 1.0, np.array([2.0]), True, t=0)
+    assert q.table_[1, 0] == pytest.approx(0.5)
+
+
+def test_batch_model_changes_only_at_retrains() -> None:
+    q = BatchTreeQ(2, 1, "batchboost", gamma=0.0, retrain_every=3, batch_window=2, n_trees=20)
+    probe = np.array([[0.0], [1.0]])
+    for episode in range(2):
+        q.update(_one_transition_batch([float(episode)], 0, 1.0 + episode), t=episode)
+        np.testing.assert_array_equal(q.values(probe), 0.0)
+    q.update(_one_transition_batch([5.0], 0, 7.0), t=2)
+    assert q.n_trees_per_action_ == 20 and q.ensemble_.n_trees == 20
+    # Retrained on the last two episodes only (rewards 2 and 7 at x = 1 and 5).
+    fitted = q.values(np.array([[1.0], [5.0]]))[:, 0]
+    assert fitted[0] < fitted[1]
+    assert abs(fitted.mean() - 4.5) < 0.5
+    forest = BatchTreeQ(2, 1, "forest", gamma=0.0, retrain_every=1, n_trees=15, seed=0)
+    forest.update(_one_transition_batch([0.0], 1, 2.0), t=0)
+    assert forest.values(probe)[0, 1] == pytest.approx(2.0)
+    with pytest.raises(ConfigError, match="method"):
+        BatchTreeQ(2, 1, "xgboost")
+
+
+def test_value_iteration_solves_a_known_chain() -> None:
+    # Two states, one action each: 0 -> 1 (reward 0), 1 -> 1 (reward 1): V(1) = 1 / (1 - gamma).
+    rewards = np.array([[0.0], [1.0]])
+    transitions = np.zeros((2, 1, 3))
+    transitions[0, 0, 1] = transitions[1, 0, 1] = 1.0
+    known = np.ones((2, 1), dtype=bool)
+    q = value_iteration(rewards, transitions, known, gamma=0.5, v_max=100.0)
+    np.testing.assert_allclose(q[:, 0], [1.0, 2.0], atol=1e-6)
+    q_unknown = value_iteration(rewards, transitions, np.array([[True], [False]]), 0.5, 100.0)
+    np.testing.assert_allclose(q_unknown[:, 0], [50.0, 100.0], atol=1e-6)
+
+
+def test_rmax_learns_to_walk_the_chain() -> None:
+    agent = geql.make_agent(_nchain(200), "rmax", seed=0, rmax_m=5)
+    agent.learn(10)
+    chain = _nchain().unwrapped
+    # Without rmax_rmax, R_max is the largest expected one-step reward: 0.8 * 100 + 0.2 * 2.
+    assert agent.config["rmax_rmax"] == pytest.approx(80.4)
+    assert [agent.predict(s) for s in range(chain.n)] == [0] * chain.n  # forward everywhere

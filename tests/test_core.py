@@ -1,0 +1,161 @@
+"""Unit tests of the building blocks: schedules, TD targets, exploration, featurizers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from gymnasium import spaces
+from scipy import stats
+
+from geql.errors import ConfigError, EnvironmentMismatchError
+from geql.exploration import (
+    IAUU,
+    EpsilonUniform,
+    StateCollapser,
+    gibbs_probabilities,
+    greedy_action,
+)
+from geql.featurizers import default_featurizer
+from geql.schedules import HarmonicSchedule
+from geql.transitions import Transitions, td_targets
+
+
+def test_harmonic_schedule_matches_the_paper() -> None:
+    epsilon = HarmonicSchedule(0.4, 0.04)
+    assert epsilon(0) == pytest.approx(0.4)
+    assert epsilon(25) == pytest.approx(0.2)
+    assert epsilon(100) == pytest.approx(0.4 / 5.0)
+    with pytest.raises(ValueError, match="decay"):
+        HarmonicSchedule(0.4, -1.0)
+
+
+def _batch(terminated: list[bool]) -> Transitions:
+    n = len(terminated)
+    return Transitions(
+        X=np.zeros((n, 2)),
+        A=np.zeros(n, dtype=np.int64),
+        R=np.ones(n),
+        X2=np.zeros((n, 2)),
+        terminated=np.array(terminated),
+    )
+
+
+def test_td_targets_bootstrap_unless_terminated() -> None:
+    batch = _batch([False, True])
+    next_values = np.array([[1.0, 3.0], [5.0, 7.0]])
+    targets = td_targets(batch, next_values, gamma=0.5)
+    # A truncated (not terminated) transition still bootstraps: 1 + 0.5 * 3.
+    np.testing.assert_allclose(targets, [2.5, 1.0])
+
+
+def test_transitions_validate_lengths_and_concatenate() -> None:
+    with pytest.raises(ValueError, match="same length"):
+        Transitions(
+            np.zeros((2, 1)), np.zeros(3, int), np.zeros(2), np.zeros((2, 1)), np.zeros(2, bool)
+        )
+    joined = Transitions.concatenate([_batch([False]), _batch([True, False])])
+    assert len(joined) == 3
+    assert joined.terminated.tolist() == [False, True, False]
+
+
+def test_gibbs_probabilities_are_stable_and_favour_rare_actions() -> None:
+    p = gibbs_probabilities(np.array([1e6, 1e6 + 1.0, 1e6 + 3.0]), rho=1.0)
+    expected = np.exp([0.0, -1.0, -3.0])
+    np.testing.assert_allclose(p, expected / expected.sum())
+    assert np.isfinite(p).all()
+
+
+def test_greedy_action_breaks_ties_uniformly() -> None:
+    rng = np.random.default_rng(0)
+    q_row = np.array([1.0, 0.0, 1.0, 1.0])
+    picks = np.bincount([greedy_action(q_row, rng) for _ in range(6000)], minlength=4)
+    assert picks[1] == 0
+    assert stats.chisquare(picks[[0, 2, 3]]).pvalue > 1e-4
+    assert greedy_action(np.array([0.0, 2.0, 1.0]), rng) == 1
+
+
+def _fitted_identity(n_states: int) -> StateCollapser:
+    return StateCollapser(n_states, identity=True).fit(np.empty((0, 1)), np.random.default_rng(0))
+
+
+def test_iauu_samples_from_the_gibbs_distribution() -> None:
+    explorer = IAUU(
+        3, HarmonicSchedule(1.0, 0.0), _fitted_identity(1), rho=0.5, count="exploration"
+    )
+    explorer.counts_[0] = [0.0, 1.0, 4.0]
+    expected = gibbs_probabilities(explorer.counts_[0].copy(), 0.5)
+    rng = np.random.default_rng(1)
+    picks = np.zeros(3)
+    for _ in range(20_000):
+        frozen = explorer.counts_.copy()
+        picks[explorer.choose(np.array([0.0]), np.zeros(3), 0, rng)] += 1
+        explorer.counts_ = frozen  # keep the distribution fixed while sampling it
+    assert stats.chisquare(picks, expected * picks.sum()).pvalue > 1e-4
+
+
+def test_iauu_counting_modes() -> None:
+    greedy_only = HarmonicSchedule(0.0, 0.0)
+    rng = np.random.default_rng(0)
+    counts_all = IAUU(2, greedy_only, _fitted_identity(2), count="all")
+    counts_explore = IAUU(2, greedy_only, _fitted_identity(2), count="exploration")
+    for explorer in (counts_all, counts_explore):
+        for _ in range(5):
+            explorer.choose(np.array([1.0]), np.array([0.0, 1.0]), 0, rng)
+    assert counts_all.counts_.tolist() == [[0, 0], [0, 5]]
+    assert counts_explore.counts_.sum() == 0
+
+
+def test_iauu_uniform_mix_and_validation() -> None:
+    explorer = IAUU(2, HarmonicSchedule(1.0), _fitted_identity(1), rho=50.0, uniform_mix=0.2)
+    explorer.counts_[0] = [0.0, 10.0]
+    np.testing.assert_allclose(explorer.probabilities(0), [0.9, 0.1], atol=1e-9)
+    with pytest.raises(ConfigError, match="rho"):
+        IAUU(2, HarmonicSchedule(1.0), _fitted_identity(1), rho=0.0)
+    with pytest.raises(ConfigError, match="count"):
+        IAUU(2, HarmonicSchedule(1.0), _fitted_identity(1), count="sometimes")
+    with pytest.raises(ConfigError, match="fitted"):
+        IAUU(2, HarmonicSchedule(1.0), StateCollapser(4))
+
+
+def test_epsilon_uniform_explores_at_rate_epsilon() -> None:
+    explorer = EpsilonUniform(4, HarmonicSchedule(0.4, 0.0))
+    rng = np.random.default_rng(3)
+    q_row = np.array([0.0, 0.0, 5.0, 0.0])
+    picks = np.bincount([explorer.choose(q_row, q_row, 0, rng) for _ in range(20_000)], minlength=4)
+    # The greedy action 2 is taken with probability 0.6 + 0.4 / 4 = 0.7.
+    assert abs(picks[2] / picks.sum() - 0.7) < 0.02
+
+
+def test_state_collapser_standardizes_and_caps_clusters() -> None:
+    rng = np.random.default_rng(0)
+    # Feature 0 is wide, feature 1 a flag: standardizing lets the flag split the clusters.
+    X = np.column_stack([rng.uniform(0, 1000, 400), rng.integers(0, 2, 400)])
+    collapser = StateCollapser(2).fit(X, np.random.default_rng(1))
+    labels = np.array([collapser.predict(x) for x in X])
+    assert len(set(labels[X[:, 1] == 0])) == 1 and len(set(labels[X[:, 1] == 1])) == 1
+    small = StateCollapser(10).fit(np.array([[0.0], [1.0], [1.0]]), np.random.default_rng(0))
+    assert small.n_clusters_ == 2
+    restored = StateCollapser.from_arrays(collapser.to_arrays("p_"), "p_")
+    assert [restored.predict(x) for x in X[:20]] == labels[:20].tolist()
+
+
+def test_default_featurizers_follow_the_observation_space() -> None:
+    blackjack = spaces.Tuple((spaces.Discrete(32), spaces.Discrete(11), spaces.Discrete(2)))
+    featurize = default_featurizer(blackjack)
+    assert featurize.n_features == 3
+    np.testing.assert_array_equal(featurize((14, 10, 1)), [14.0, 10.0, 1.0])
+    tabular = default_featurizer(blackjack, tabular=True)
+    assert tabular.n_states == 32 * 11 * 2
+    assert tabular((14, 10, 1))[0] == np.ravel_multi_index((14, 10, 1), (32, 11, 2))
+    chain = default_featurizer(spaces.Discrete(5))
+    np.testing.assert_array_equal(chain(3), [0, 0, 0, 1, 0])
+    assert default_featurizer(spaces.Discrete(5), tabular=True)(3)[0] == 3.0
+    box = default_featurizer(spaces.Box(0, 1, (2, 3)))
+    assert box.n_features == 6 and box(np.ones((2, 3))).shape == (6,)
+    mixed = spaces.Dict({"a": spaces.Box(0, 1, (2,)), "b": spaces.MultiBinary(3)})
+    mixed_featurize = default_featurizer(mixed)
+    assert mixed_featurize.n_features == 5
+    value = mixed_featurize({"a": np.array([0.5, 0.25]), "b": np.array([1, 0, 1])})
+    np.testing.assert_array_equal(value, [0.5, 0.25, 1, 0, 1])
+    with pytest.raises(EnvironmentMismatchError, match="tabular"):
+        default_featurizer(spaces.Box(0, 1, (2,)), tabular=True)
