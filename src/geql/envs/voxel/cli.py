@@ -83,7 +83,7 @@ def annotate(frame: np.ndarray, lines: list[str]) -> np.ndarray:
     height = frame.shape[0]
     panel = np.full((height, PANEL_WIDTH, 3), 24, dtype=np.uint8)
     scale = max(0.35, min(0.5, height / 480))
-    step = max(int(28 * scale / 0.5), 12)
+    step = max(min(int(28 * scale / 0.5), (height - 4) // max(len(lines), 1)), 10)
     for i, line in enumerate(lines):
         y = step * (i + 1)
         if y > height - 4:
