@@ -94,8 +94,17 @@ def test_trees_are_logs_under_leaves(terrain):
 
 
 def test_generate_terrain_returns_a_world_and_validates_size():
-    world = generate_terrain(3, size=(32, 32, 40), sea_level=SEA)
-    assert isinstance(world, World) and world.shape == (32, 32, 40)
+    world = generate_terrain(3, size=(48, 48, 40), sea_level=SEA, animals=4, weather=False)
+    assert isinstance(world, World) and world.shape == (48, 48, 40)
+    assert len(world.herd) == 4 and world.creature_boxes().shape == (4, 9)
+    start = world.sky.time_of_day
+    for _ in range(10):
+        world.tick()
+    assert world.sky.time_of_day == pytest.approx(start + 10 / 2400) and world.sky.rain == 0
+    again = generate_terrain(3, size=(48, 48, 40), sea_level=SEA, animals=4, weather=False)
+    for _ in range(10):
+        again.tick()
+    assert np.array_equal(again.herd.positions, world.herd.positions)
     with pytest.raises(ConfigError):
         generate_blocks(0, size=(4, 4, 64))
     with pytest.raises(ConfigError):

@@ -239,12 +239,30 @@ def generate_terrain(
     seed: int,
     size: tuple[int, int, int] = DEFAULT_SIZE,
     sea_level: int = DEFAULT_SEA_LEVEL,
-    **world_options,
+    animals: int = 0,
+    day_night: bool = True,
+    weather: bool = True,
+    day_length: int = 2400,
 ) -> World:
     """A :class:`~geql.envs.voxel.world.World` on freshly generated terrain.
 
-    ``world_options`` go to ``World`` (``animals``, ``day_night``, ``weather``, ...).
+    The agent is dropped into the middle column facing north; ``animals`` of them are spawned
+    around it; the sky starts at noon. The seed fixes the whole world, animals and weather too.
     """
+    from geql.envs.voxel.creatures import Herd
+    from geql.envs.voxel.weather import Sky
     from geql.envs.voxel.world import World
 
-    return World(generate_blocks(seed, size, sea_level), sea_level=sea_level, **world_options)
+    blocks = generate_blocks(seed, size, sea_level)
+    sky_seed, herd_seed = np.random.SeedSequence([int(seed), 0x5C1E]).spawn(2)
+    sky = Sky(
+        day_length=day_length,
+        day_night=day_night,
+        weather=weather,
+        rng=np.random.default_rng(sky_seed),
+    )
+    world = World(blocks, sea_level=sea_level, sky=sky)
+    if animals:
+        center = (world.agent.x, world.agent.y)
+        world.herd = Herd.spawn(blocks, np.random.default_rng(herd_seed), int(animals), center)
+    return world
