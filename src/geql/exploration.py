@@ -64,6 +64,7 @@ class StateCollapser:
             self.n_clusters_ = self.n_clusters
             return self
         from sklearn.cluster import KMeans
+        from threadpoolctl import threadpool_limits
 
         X = np.asarray(X, dtype=np.float64)
         self.mean_ = X.mean(axis=0)
@@ -73,7 +74,11 @@ class StateCollapser:
         n_distinct = len(np.unique(Z, axis=0))
         k = max(1, min(self.n_clusters, n_distinct))
         seed = int(rng.integers(2**31 - 1))
-        kmeans = KMeans(n_clusters=k, n_init=self.n_init, random_state=seed).fit(Z)
+        # One thread: OpenMP's start-up and spinning cost far more than this small fit (measured
+        # 1-4 s with the default pool on a busy 2-core machine, 0.05 s with one thread), and
+        # experiment workers already use every core.
+        with threadpool_limits(1):
+            kmeans = KMeans(n_clusters=k, n_init=self.n_init, random_state=seed).fit(Z)
         self.centers_ = np.ascontiguousarray(kmeans.cluster_centers_)
         self.n_clusters_ = k
         return self
