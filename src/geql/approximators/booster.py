@@ -19,7 +19,8 @@ moves every action's value at once, so the greedy choice stops depending on what
 ``window`` episodes instead of the last one, recomputed under the current ``Q``. Blackjack's
 episodes are one or two steps long, so with ``window=1`` almost every tree is fit to a single
 row: a constant shift of one action's value everywhere. The README's reproduction notes give the
-measurements behind the window the Blackjack experiment uses.
+measurements behind the window the Blackjack experiment uses;
+``benchmarks/ablation_booster.py`` measures both encodings and the window side by side.
 """
 
 from __future__ import annotations
