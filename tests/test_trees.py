@@ -194,6 +194,7 @@ def test_inputs_are_converted_before_reaching_numba() -> None:
     np.testing.assert_array_equal(ensemble.predict(X.astype(object)), expected)
     np.testing.assert_array_equal(ensemble.predict(np.asfortranarray(X)), expected)
     np.testing.assert_array_equal(ensemble.predict_row(list(X[0])), expected[0])
+    np.testing.assert_array_equal(ensemble.predict_row(X[2].astype(">f8")), expected[2])
     np.testing.assert_array_equal(
         ensemble.predict_row(X[0].astype(np.float32)),
         ensemble.predict_row(X[0].astype(np.float32).astype(float)),

@@ -53,15 +53,18 @@ def presort(X: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _best_split(xt, y, w, order, start, end, feature_order, node, max_features, mean):
-    """The best ``(feature, position)`` of a node's segment, or ``(-1, -1)`` if none is valid."""
+def _best_split(xt, w, r, order, start, end, feature_order, node, max_features):
+    """The best ``(feature, position)`` of a node's segment, or ``(-1, -1)`` if none is valid.
+
+    ``r`` holds ``w * (y - node mean)`` for the node's samples.
+    """
     n_features = xt.shape[0]
     w_total = 0.0
     s_total = 0.0
     for i in range(start, end):
         s = order[0, i]
         w_total += w[s]
-        s_total += w[s] * (y[s] - mean)
+        s_total += r[s]
     best = -np.inf
     best_feature = -1
     best_pos = -1
@@ -75,12 +78,16 @@ def _best_split(xt, y, w, order, start, end, feature_order, node, max_features, 
         visited += 1
         w_left = 0.0
         s_left = 0.0
+        s = order[f, start]
+        value = xt[f, s]
         for i in range(start, end - 1):
-            s = order[f, i]
             w_left += w[s]
-            s_left += w[s] * (y[s] - mean)
-            if xt[f, order[f, i + 1]] <= xt[f, s]:
+            s_left += r[s]
+            s = order[f, i + 1]
+            next_value = xt[f, s]
+            if next_value <= value:
                 continue
+            value = next_value
             w_right = w_total - w_left
             if w_left <= 0.0 or w_right <= 0.0:
                 continue
@@ -169,7 +176,10 @@ def fit_tree_kernel(
     seg_end = np.zeros(n_nodes, np.int64)
     split = np.zeros(n_internal, np.bool_)
     seg_end[0] = m
-    buffer = np.empty(m, np.int64)
+    left_buffer = np.empty(m + 1, np.int64)  # one spare slot for the branch-free partition
+    right_buffer = np.empty(m + 1, np.int64)
+    goes_left = np.zeros(n, np.int64)
+    r = np.empty(n)
     level = -1
     for node in range(n_internal):
         start = seg_start[node]
@@ -192,8 +202,12 @@ def fit_tree_kernel(
                 lo = min(lo, y[s])
                 hi = max(hi, y[s])
             if hi > lo:
+                mean = sy / w_node
+                for i in range(start, end):
+                    s = order[0, i]
+                    r[s] = w[s] * (y[s] - mean)
                 feature, pos = _best_split(
-                    xt, y, w, order, start, end, feature_order, node, max_features, sy / w_node
+                    xt, w, r, order, start, end, feature_order, node, max_features
                 )
         if feature < 0:
             feature_out[node] = 0
@@ -212,19 +226,26 @@ def fit_tree_kernel(
         feature_out[node] = feature
         threshold_out[node] = threshold
         n_left = pos + 1 - start
-        for f in range(n_features):
+        for i in range(start, end):
+            s = order[0, i]
+            goes_left[s] = xt[feature, s] <= threshold
+        # Children that will not split need only one feature's order, for their leaf values.
+        children_split = level + 1 < min(fit_depth, depth)
+        for f in range(n_features if children_split else 1):
             a = start
             b = start + n_left
             for i in range(start, end):
+                # Write to both sides and advance one: no branch to mispredict.
                 s = order[f, i]
-                if xt[feature, s] <= threshold:
-                    buffer[a] = s
-                    a += 1
-                else:
-                    buffer[b] = s
-                    b += 1
-            for i in range(start, end):
-                order[f, i] = buffer[i]
+                left_side = goes_left[s]
+                left_buffer[a] = s
+                right_buffer[b] = s
+                a += left_side
+                b += 1 - left_side
+            for i in range(start, start + n_left):
+                order[f, i] = left_buffer[i]
+            for i in range(start + n_left, end):
+                order[f, i] = right_buffer[i]
         seg_start[left] = start
         seg_end[left] = start + n_left
         seg_start[left + 1] = start + n_left

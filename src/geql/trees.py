@@ -25,6 +25,7 @@ from geql.tree_fit import NONFINITE_X, NONFINITE_Y, fit_tree_kernel, presort
 
 FORMAT_VERSION = 1
 MAX_DEPTH_LIMIT = 16
+_FLOAT64 = np.dtype(np.float64)
 _KEYS = ("meta", "bias", "feature", "threshold", "leaf", "output")
 
 
@@ -75,7 +76,7 @@ def _predict_one(x, feature, threshold, leaf, output, n_trees, depth, bias):
 
 
 def _as_float_matrix(X: object, n_features: int) -> np.ndarray:
-    if type(X) is not np.ndarray or X.dtype != np.float64 or not X.flags.c_contiguous:
+    if type(X) is not np.ndarray or X.dtype is not _FLOAT64 or not X.flags.c_contiguous:
         X = np.ascontiguousarray(X, dtype=np.float64)
     if X.ndim != 2 or X.shape[1] != n_features:
         raise ValueError(f"X must have shape (n, {n_features}), got {X.shape}")
@@ -262,7 +263,7 @@ class TreeEnsemble:
 
     def predict_row(self, x: object) -> np.ndarray:
         """One ``(n_features,)`` row -> ``(n_outputs,)``; the cheapest call for a single state."""
-        if type(x) is not np.ndarray or x.dtype != np.float64:
+        if type(x) is not np.ndarray or x.dtype is not _FLOAT64:
             x = np.ascontiguousarray(x, dtype=np.float64)
         if x.shape != (self.n_features,):
             raise ValueError(f"x must have shape ({self.n_features},), got {x.shape}")
