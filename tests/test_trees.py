@@ -7,7 +7,7 @@ import pytest
 from sklearn.ensemble import GradientBoostingRegressor, RandomForestRegressor
 from sklearn.tree import DecisionTreeRegressor
 
-from geql import trees as trees_module
+from geql import tree_fit
 from geql.errors import ConfigError, CorruptFileError
 from geql.trees import TreeEnsemble, gradient_boosting, random_forest
 
@@ -211,7 +211,7 @@ def test_inputs_are_converted_before_reaching_numba() -> None:
         ensemble.fit_tree([[np.nan, 0, 0]], [1.0])
     with pytest.raises(ValueError, match="NaN"):
         ensemble.fit_tree([[0, 0, 0]], [np.inf])
-    for kernel in (trees_module._predict_rows, trees_module._predict_one):
+    for kernel in (tree_fit.predict_rows, tree_fit.predict_one):
         for signature in kernel.signatures:
             assert "float64" in str(signature[0]) and "pyobject" not in str(signature)
 

@@ -1,4 +1,4 @@
-"""Exact greedy least-squares regression trees (CART) in numba, written into a complete layout.
+"""The numba kernels of ``TreeEnsemble``: exact greedy least-squares trees (CART) and prediction.
 
 A tree of layout depth ``d`` has ``2**d - 1`` internal nodes (node ``i`` has children ``2i+1`` and
 ``2i+2``) and ``2**d`` leaves; a row goes right when ``x[feature] > threshold``. A node that does
@@ -296,3 +296,53 @@ def fit_tree_kernel(
     for j in range(n_leaves):
         leaf_out[j] *= scale
     return sse
+
+
+@njit(cache=True)
+def predict_rows(X, feature, threshold, leaf, output, n_trees, depth, bias, out):
+    """Write ``bias + sum of trees`` for every row of ``X`` into ``out`` (n, n_outputs).
+
+    Trees outer, rows inner: a tree's few numbers stay in registers across all rows. Each row
+    still sums its trees in tree order, so the result equals ``predict_one`` bit for bit.
+    """
+    n_internal = (1 << depth) - 1
+    for i in range(X.shape[0]):
+        for o in range(out.shape[1]):
+            out[i, o] = bias[o]
+    for t in range(n_trees):
+        o = output[t]
+        if depth == 2:
+            # All three comparisons without branches: random rows would mispredict them.
+            f0, f1, f2 = feature[t, 0], feature[t, 1], feature[t, 2]
+            t0, t1, t2 = threshold[t, 0], threshold[t, 1], threshold[t, 2]
+            for i in range(X.shape[0]):
+                right = X[i, f0] > t0
+                j = 2 * right + (right & (X[i, f2] > t2)) + ((1 - right) & (X[i, f1] > t1))
+                out[i, o] += leaf[t, j]
+        else:
+            for i in range(X.shape[0]):
+                node = 0
+                for _ in range(depth):
+                    node = 2 * node + 1 + (X[i, feature[t, node]] > threshold[t, node])
+                out[i, o] += leaf[t, node - n_internal]
+
+
+@njit(cache=True)
+def predict_one(x, feature, threshold, leaf, output, n_trees, depth, bias):
+    """``bias + sum of trees`` for one row ``x``, as a new (n_outputs,) array."""
+    out = bias.copy()
+    n_internal = (1 << depth) - 1
+    if depth == 2:
+        for t in range(n_trees):
+            right = x[feature[t, 0]] > threshold[t, 0]
+            left_down = x[feature[t, 1]] > threshold[t, 1]
+            right_down = x[feature[t, 2]] > threshold[t, 2]
+            j = 2 * right + (right & right_down) + ((1 - right) & left_down)
+            out[output[t]] += leaf[t, j]
+        return out
+    for t in range(n_trees):
+        node = 0
+        for _ in range(depth):
+            node = 2 * node + 1 + (x[feature[t, node]] > threshold[t, node])
+        out[output[t]] += leaf[t, node - n_internal]
+    return out

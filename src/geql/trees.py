@@ -18,61 +18,21 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
 from geql.errors import ConfigError, CorruptFileError
-from geql.tree_fit import NONFINITE_X, NONFINITE_Y, fit_tree_kernel, presort
+from geql.tree_fit import (
+    NONFINITE_X,
+    NONFINITE_Y,
+    fit_tree_kernel,
+    predict_one,
+    predict_rows,
+    presort,
+)
 
 FORMAT_VERSION = 1
 MAX_DEPTH_LIMIT = 16
 _FLOAT64 = np.dtype(np.float64)
 _KEYS = ("meta", "bias", "feature", "threshold", "leaf", "output")
-
-
-@njit(cache=True)
-def _predict_rows(X, feature, threshold, leaf, output, n_trees, depth, bias, out):
-    # Trees outer, rows inner: a tree's few numbers stay in registers across all rows. Each row
-    # still sums its trees in tree order, so the result equals _predict_one bit for bit.
-    n_internal = (1 << depth) - 1
-    for i in range(X.shape[0]):
-        for o in range(out.shape[1]):
-            out[i, o] = bias[o]
-    for t in range(n_trees):
-        o = output[t]
-        if depth == 2:
-            # All three comparisons without branches: random rows would mispredict them.
-            f0, f1, f2 = feature[t, 0], feature[t, 1], feature[t, 2]
-            t0, t1, t2 = threshold[t, 0], threshold[t, 1], threshold[t, 2]
-            for i in range(X.shape[0]):
-                right = X[i, f0] > t0
-                j = 2 * right + (right & (X[i, f2] > t2)) + ((1 - right) & (X[i, f1] > t1))
-                out[i, o] += leaf[t, j]
-        else:
-            for i in range(X.shape[0]):
-                node = 0
-                for _ in range(depth):
-                    node = 2 * node + 1 + (X[i, feature[t, node]] > threshold[t, node])
-                out[i, o] += leaf[t, node - n_internal]
-
-
-@njit(cache=True)
-def _predict_one(x, feature, threshold, leaf, output, n_trees, depth, bias):
-    out = bias.copy()
-    n_internal = (1 << depth) - 1
-    if depth == 2:
-        for t in range(n_trees):
-            right = x[feature[t, 0]] > threshold[t, 0]
-            left_down = x[feature[t, 1]] > threshold[t, 1]
-            right_down = x[feature[t, 2]] > threshold[t, 2]
-            j = 2 * right + (right & right_down) + ((1 - right) & left_down)
-            out[output[t]] += leaf[t, j]
-        return out
-    for t in range(n_trees):
-        node = 0
-        for _ in range(depth):
-            node = 2 * node + 1 + (x[feature[t, node]] > threshold[t, node])
-        out[output[t]] += leaf[t, node - n_internal]
-    return out
 
 
 def _as_float_matrix(X: object, n_features: int) -> np.ndarray:
@@ -255,7 +215,7 @@ class TreeEnsemble:
         """``(n, n_features)`` rows -> ``(n, n_outputs)`` float64 predictions."""
         X = _as_float_matrix(X, self.n_features)
         out = np.empty((X.shape[0], self.n_outputs))
-        _predict_rows(
+        predict_rows(
             X, self._feature, self._threshold, self._leaf, self._output,
             self._n_trees, self.max_depth, self._bias, out,
         )  # fmt: skip
@@ -267,7 +227,7 @@ class TreeEnsemble:
             x = np.ascontiguousarray(x, dtype=np.float64)
         if x.shape != (self.n_features,):
             raise ValueError(f"x must have shape ({self.n_features},), got {x.shape}")
-        return _predict_one(
+        return predict_one(
             x, self._feature, self._threshold, self._leaf, self._output,
             self._n_trees, self.max_depth, self._bias,
         )  # fmt: skip
