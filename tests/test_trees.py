@@ -211,9 +211,12 @@ def test_inputs_are_converted_before_reaching_numba() -> None:
         ensemble.fit_tree([[np.nan, 0, 0]], [1.0])
     with pytest.raises(ValueError, match="NaN"):
         ensemble.fit_tree([[0, 0, 0]], [np.inf])
-    for kernel in (tree_fit.predict_rows, tree_fit.predict_one):
+    ensemble.fit_tree(X.astype(np.float32), np.arange(10), weight=1, output=np.int64(0))
+    for kernel in (tree_fit.predict_rows, tree_fit.predict_one, tree_fit.fit_tree_kernel):
         for signature in kernel.signatures:
             assert "float64" in str(signature[0]) and "pyobject" not in str(signature)
+    for signature in tree_fit.fit_tree_kernel.signatures:
+        assert str(signature[1]) == "array(float64, 1d, C)" and str(signature[7]) == "float64"
 
 
 def test_hyperparameters_are_validated() -> None:

@@ -65,7 +65,10 @@ def _best_split(xt, w, r, order, start, end, feature_order, node, max_features):
         s = order[0, i]
         w_total += w[s]
         s_total += r[s]
-    best = -np.inf
+    # The best S_L**2/W_L + S_R**2/W_R is kept as a fraction best_num / best_den and compared by
+    # cross-multiplying: two divisions per candidate would dominate the scan.
+    best_num = -1.0
+    best_den = 1.0
     best_feature = -1
     best_pos = -1
     visited = 0
@@ -92,9 +95,11 @@ def _best_split(xt, w, r, order, start, end, feature_order, node, max_features):
             if w_left <= 0.0 or w_right <= 0.0:
                 continue
             s_right = s_total - s_left
-            proxy = s_left * s_left / w_left + s_right * s_right / w_right
-            if proxy > best:
-                best = proxy
+            num = s_left * s_left * w_right + s_right * s_right * w_left
+            den = w_left * w_right
+            if num * best_den > best_num * den:
+                best_num = num
+                best_den = den
                 best_feature = f
                 best_pos = i
     return best_feature, best_pos
@@ -110,20 +115,24 @@ def fit_tree_kernel(
     max_features: int,
     fit_depth: int,
     scale: float,
-    feature_out: np.ndarray,
-    threshold_out: np.ndarray,
-    leaf_out: np.ndarray,
+    features: np.ndarray,
+    thresholds: np.ndarray,
+    leaves: np.ndarray,
+    slot: int,
     pred_out: np.ndarray,
 ) -> float:
-    """Fit one tree to ``(X, y, w)`` and write it into the given layout rows.
+    """Fit one tree to ``(X, y, w)`` and write it into row ``slot`` of the layout arrays.
 
     ``w`` may be empty (all ones); samples of weight 0 take no part in the fit. ``presorted`` is
     empty or ``presort(X)``. ``feature_order`` is empty (all features, in order) or one row per
     internal node giving the order in which features are drawn; at most ``max_features``
     non-constant ones are searched. Levels at or below ``fit_depth`` do not split. Leaves are
-    written multiplied by ``scale``; ``pred_out`` receives the unscaled training predictions.
-    Returns the weighted training SSE, or ``NONFINITE_X`` / ``NONFINITE_Y``.
+    written multiplied by ``scale``; ``pred_out`` (if not empty) receives the unscaled training
+    predictions. Returns the weighted training SSE, or ``NONFINITE_X`` / ``NONFINITE_Y``.
     """
+    feature_out = features[slot]
+    threshold_out = thresholds[slot]
+    leaf_out = leaves[slot]
     n, n_features = X.shape
     n_internal = feature_out.shape[0]
     n_leaves = leaf_out.shape[0]
@@ -288,7 +297,7 @@ def fit_tree_kernel(
             else:
                 leaf_out[node - n_internal] = leaf_out[src - n_internal]
 
-    for i in range(n):
+    for i in range(pred_out.shape[0]):
         node = 0
         for _ in range(depth):
             node = 2 * node + 1 + (X[i, feature_out[node]] > threshold_out[node])

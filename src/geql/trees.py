@@ -13,6 +13,7 @@ shared ensemble so that one model per action costs one predict call.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -44,8 +45,9 @@ def _as_float_matrix(X: object, n_features: int) -> np.ndarray:
 
 
 def _as_target(y: object, n: int, name: str = "y") -> np.ndarray:
-    y = np.ascontiguousarray(y, dtype=np.float64)
-    if y.shape != (n,):
+    if type(y) is not np.ndarray or y.dtype is not _FLOAT64 or not y.flags.c_contiguous:
+        y = np.ascontiguousarray(y, dtype=np.float64)
+    if y.ndim != 1 or y.shape[0] != n:
         raise ValueError(f"{name} must have shape ({n},), got {y.shape}")
     return y
 
@@ -70,6 +72,9 @@ class TreeEnsemble:
         self.max_depth = int(max_depth)
         self._bias = np.zeros(self.n_outputs)
         self._n_trees = 0
+        # Empty stand-ins for the kernel's optional arrays, made once: allocation costs ~0.2 us.
+        self._none_float = np.empty(0)
+        self._none_int = np.empty((0, 0), np.int64)
         self._allocate(8)
 
     def _allocate(self, capacity: int) -> None:
@@ -133,45 +138,37 @@ class TreeEnsemble:
             raise ValueError("cannot fit a tree to 0 rows")
         y = _as_target(y, n)
         if sample_weight is None:
-            w = np.empty(0)
+            w = self._none_float
         else:
             w = _as_target(sample_weight, n, "sample_weight")
             if not (np.all(w >= 0) and np.isfinite(w).all() and w.sum() > 0):
                 raise ValueError("sample_weight must be finite, >= 0, and not all 0")
-        depth = self.max_depth if max_depth is None else int(max_depth)
-        if not 1 <= depth <= self.max_depth:
-            raise ConfigError(f"max_depth must be in [1, {self.max_depth}], got {max_depth}")
-        no_order = np.empty((0, 0), np.int64)
-        sse, _ = self._fit(X, y, w, no_order, no_order, depth, float(weight), output)
-        return sse
+        depth = self.max_depth
+        if max_depth is not None:
+            depth = int(max_depth)
+            if not 1 <= depth <= self.max_depth:
+                raise ConfigError(f"max_depth must be in [1, {self.max_depth}], got {max_depth}")
+        none_int = self._none_int
+        return self._fit(X, y, w, none_int, none_int, depth, weight, output, self._none_float)
 
-    def _fit(self, X, y, w, presorted, feature_order, depth, weight, output, max_features=0):
-        """Fit into the next slot from validated arrays; returns (SSE, unscaled predictions)."""
-        if not np.isfinite(weight):
+    def _fit(self, X, y, w, presorted, feature_order, depth, weight, output, pred, max_features=0):
+        """Fit into the next slot from validated arrays, training predictions into ``pred`` (if
+        not empty); returns the SSE."""
+        if not math.isfinite(weight):
             raise ValueError(f"weight must be finite, got {weight}")
+        weight = float(weight)
         t = self._next_slot(output)
-        pred = np.empty(X.shape[0])
         sse = fit_tree_kernel(
-            X,
-            y,
-            w,
-            presorted,
-            feature_order,
-            max_features or self.n_features,
-            depth,
-            weight,
-            self._feature[t],
-            self._threshold[t],
-            self._leaf[t],
-            pred,
-        )
+            X, y, w, presorted, feature_order, max_features or self.n_features, depth, weight,
+            self._feature, self._threshold, self._leaf, t, pred,
+        )  # fmt: skip
         if sse == NONFINITE_X:
             raise ValueError("X contains NaN or infinity")
         if sse == NONFINITE_Y:
             raise ValueError("y contains NaN or infinity")
         self._output[t] = output
         self._n_trees = t + 1
-        return sse, pred
+        return sse
 
     def add_tree(
         self,
@@ -396,9 +393,10 @@ def gradient_boosting(
     order = presort(X)
     no_order = np.empty((0, 0), np.int64)
     no_weights = np.empty(0)
+    pred = np.empty(X.shape[0])
     for _ in range(n_trees):
-        _, pred = ensemble._fit(
-            X, y - current, no_weights, order, no_order, max_depth, learning_rate, output
+        ensemble._fit(
+            X, y - current, no_weights, order, no_order, max_depth, learning_rate, output, pred
         )
         current += learning_rate * pred
     return ensemble
@@ -433,11 +431,14 @@ def random_forest(
     n_internal = (1 << max_depth) - 1
     order = presort(X)
     no_order = np.empty((0, 0), np.int64)
+    no_pred = np.empty(0)
     for _ in range(n_trees):
         counts = np.bincount(rng.integers(0, n, n), minlength=n).astype(np.float64)
         if n_drawn < n_features:
             feature_order = np.argsort(rng.random((n_internal, n_features)), axis=1)
         else:
             feature_order = no_order
-        ensemble._fit(X, y, counts, order, feature_order, max_depth, 1.0 / n_trees, output, n_drawn)
+        ensemble._fit(
+            X, y, counts, order, feature_order, max_depth, 1.0 / n_trees, output, no_pred, n_drawn
+        )
     return ensemble
