@@ -1,0 +1,105 @@
+"""Frames per second of the voxel renderer at 320x240, measured side by side in one run.
+
+Scenes: a procedural hilly 128x128x64 world of our own (sin heightmap, water, trees) at ground
+level, the same world seen from its highest peak over the terrain (long view, view_distance 96,
+pitch 0 and pitch -0.2), and, when ``geql.envs.voxel.terrain`` is importable, a generated world.
+Variants: the column walk (default), the per-ray walk (``column_walk=False``) and the parallel
+kernel. Usage: ``python benchmarks/bench_render.py [--quick]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from geql.envs.voxel.blocks import Block
+from geql.envs.voxel.render import Renderer, SkyState
+
+
+def hilly_world(seed: int = 0) -> np.ndarray:
+    """128x128x64 hills from a sin heightmap, with stone, dirt, grass, a sea and trees."""
+    sx, sy, sz, sea = 128, 128, 64, 19
+    x, y = np.mgrid[0:sx, 0:sy]
+    h = (20 + 6 * np.sin(x / 9.0) + 5 * np.cos(y / 11.0) + 3 * np.sin((x + y) / 5.0)).astype(int)
+    z = np.arange(sz)[None, None, :]
+    top = h[..., None]
+    b = np.zeros((sx, sy, sz), np.uint8)
+    b[z < top - 3] = Block.STONE
+    b[(z >= top - 3) & (z < top - 1)] = Block.DIRT
+    b[z == top - 1] = Block.GRASS
+    b[(z < sea) & (b == 0)] = Block.WATER
+    b[(z == top - 1) & (top <= sea)] = Block.SAND
+    rng = np.random.default_rng(seed)
+    for _ in range(60):
+        tx, ty = rng.integers(3, sx - 3, 2)
+        g = h[tx, ty]
+        if g > sea:
+            b[tx - 2 : tx + 3, ty - 2 : ty + 3, g + 3 : g + 6] = Block.LEAVES
+            b[tx - 1 : tx + 2, ty - 1 : ty + 2, g + 6] = Block.LEAVES
+            b[tx, ty, g : g + 5] = Block.LOG
+    return b
+
+
+def ground_eye(blocks: np.ndarray, x: int, y: int) -> np.ndarray:
+    solid = np.nonzero(blocks[x, y] != 0)[0]
+    return np.array([x + 0.5, y + 0.5, (solid.max() + 1 if len(solid) else 0) + 1.6])
+
+
+def peak_eye(blocks: np.ndarray) -> np.ndarray:
+    height = np.where(blocks != 0, np.arange(blocks.shape[2]), -1).max(axis=2)
+    x, y = np.unravel_index(np.argmax(height), height.shape)
+    return np.array([x + 0.5, y + 0.5, height[x, y] + 2.6])
+
+
+def fps(
+    renderer: Renderer, blocks: np.ndarray, eye: np.ndarray, pitch: float, frames: int
+) -> float:
+    """Mean frames/s over four headings (the agent's four facings)."""
+    out = np.empty((renderer.height, renderer.width, 3), np.uint8)
+    for yaw in (0.0, np.pi / 2):  # warm-up: compile and fill the direction cache
+        renderer.render(blocks, eye, yaw, pitch, out=out)
+    start = time.perf_counter()
+    for k in range(frames):
+        renderer.render(blocks, eye, (k % 4) * np.pi / 2, pitch, sky=SkyState(), out=out)
+    return frames / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="few frames per case")
+    args = parser.parse_args()
+    frames = 8 if args.quick else 40
+
+    hills = hilly_world()
+    scenes = [
+        ("hills, ground level", hills, ground_eye(hills, 64, 40), 0.0),
+        ("hills, peak, long view", hills, peak_eye(hills), 0.0),
+        ("hills, peak, pitch -0.2", hills, peak_eye(hills), -0.2),
+    ]
+    try:
+        from geql.envs.voxel.terrain import generate_blocks
+
+        world = generate_blocks(0)
+        cx, cy = world.shape[0] // 2, world.shape[1] // 2
+        scenes.append(("terrain.py seed 0, ground", world, ground_eye(world, cx, cy), 0.0))
+        scenes.append(("terrain.py seed 0, peak", world, peak_eye(world), 0.0))
+    except Exception as error:  # the world helper's module may not exist yet
+        print(f"(terrain.py world skipped: {error})")
+
+    variants = [
+        ("column walk, 1 thread", Renderer(320, 240)),
+        ("per-ray walk, 1 thread", Renderer(320, 240, column_walk=False)),
+        ("column walk, parallel", Renderer(320, 240, parallel=True)),
+    ]
+    print(f"320x240, view_distance 96, {frames} frames per case")
+    print(f"{'scene':32s}" + "".join(f"{name:>26s}" for name, _ in variants) + "   col/ray")
+    for label, blocks, eye, pitch in scenes:
+        rates = [fps(r, blocks, eye, pitch, frames) for _, r in variants]
+        row = "".join(f"{rate:22.1f} f/s" for rate in rates)
+        print(f"{label:32s}{row}   {rates[0] / rates[1]:6.2f}x")
+
+
+if __name__ == "__main__":
+    main()
