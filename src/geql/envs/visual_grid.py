@@ -10,8 +10,8 @@ and white wool columns at seeded places (``scenery_seed``), so every cell has it
 
 Observation space
     ``Dict(rgb=Box(0, 255, (height, width, 3), uint8), occupancy=MultiBinary(36))``: the agent's
-    first-person view (320 x 240 by default; the agent always faces north, pitched down by
-    ``pitch`` radians) and its 4 x 3 x 3 occupancy grid (see ``geql.envs.voxel.occupancy``).
+    first-person view (320 x 240 by default; the agent always faces north, level by
+    default, ``pitch`` radians otherwise) and its 4 x 3 x 3 occupancy grid (see ``geql.envs.voxel.occupancy``).
 
 Action space
     ``Discrete(4)``: 0 north, 1 east, 2 south, 3 west (``env.unwrapped.action_names``). The agent
@@ -128,7 +128,8 @@ class VisualGridWorldEnv(gym.Env):
     ----------
     render_mode : None or "rgb_array".
     width, height : frame size in pixels.
-    pitch : view pitch in radians (negative looks down at the floor tiles).
+    pitch : view pitch in radians (negative looks down at the floor tiles). The default 0 keeps
+        the renderer on its fast level-view path.
     scenery_seed : seed of the trees, hills and coloured columns around the arena.
     time_of_day : fixed time of day of the (still, clear) sky.
     """
@@ -141,7 +142,7 @@ class VisualGridWorldEnv(gym.Env):
         render_mode: str | None = None,
         width: int = 320,
         height: int = 240,
-        pitch: float = -0.25,
+        pitch: float = 0.0,
         scenery_seed: int = 0,
         time_of_day: float = 0.25,
     ) -> None:
