@@ -18,7 +18,7 @@ from typing import Any, Protocol
 from geql.errors import ConfigError
 
 # Imported once by the fork server, so every worker it forks starts with these already loaded.
-_PRELOAD = ["geql.experiments.runner", "numpy", "gymnasium", "geql"]
+_PRELOAD = ["geql.experiments.trials", "numpy", "gymnasium", "geql"]
 
 
 class TaskCrashed(Exception):
@@ -60,7 +60,7 @@ class LocalBackend:
         if workers < 1:
             raise ConfigError(f"--workers must be >= 1, got {workers}")
         self.capacity = workers
-        self._futures: dict[Future, Any] = {}
+        self._futures: dict[Future, tuple[Any, ProcessPoolExecutor]] = {}
         self._pool = self._new_pool()
 
     def _new_pool(self) -> ProcessPoolExecutor:
@@ -78,26 +78,27 @@ class LocalBackend:
         except BrokenProcessPool:
             self._restart()
             future = self._pool.submit(fn, *args)
-        self._futures[future] = key
+        self._futures[future] = (key, self._pool)
 
     def wait_some(self) -> list[tuple[Any, Any]]:
         if not self._futures:
             return []
         done, _ = wait(list(self._futures), return_when=FIRST_COMPLETED)
         finished = []
-        broken = False
+        broken_pools = set()
         for future in done:
-            key = self._futures.pop(future)
+            key, pool = self._futures.pop(future)
             try:
                 finished.append((key, future.result()))
             except BrokenProcessPool as error:
-                broken = True
+                broken_pools.add(pool)
                 finished.append((key, TaskCrashed(f"worker process died: {error}")))
-        if broken:
-            # Every task still queued on a broken pool fails the same way; hand them all back.
-            for key in list(self._futures.values()):
+        # Every other task of a broken pool fails the same way; hand them back together.
+        for future, (key, pool) in list(self._futures.items()):
+            if pool in broken_pools:
+                del self._futures[future]
                 finished.append((key, TaskCrashed("worker pool broke while this task waited")))
-            self._futures.clear()
+        if self._pool in broken_pools:
             self._restart()
         return finished
 

@@ -13,107 +13,18 @@ from __future__ import annotations
 
 import math
 import time
-import traceback
 from collections import deque
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from geql.experiments.backends import Backend, TaskCrashed
 from geql.experiments.specs import ExperimentSpec
-from geql.experiments.store import CORE_COLUMNS, ResultStore
+from geql.experiments.store import ResultStore
+from geql.experiments.trials import TrialFn, TrialJob, run_chunk, run_trial
 
 SEEDING = "numpy.random.SeedSequence(entropy=root_seed, spawn_key=(config_index, trial_index))"
 MAX_CHUNK = 256
-
-
-@dataclass(frozen=True)
-class TrialJob:
-    """Everything a worker needs to run one trial, and nothing it would have to look up."""
-
-    config: str
-    config_index: int
-    trial: int
-    root_seed: int
-    env_id: str
-    env_kwargs: dict[str, Any]
-    featurizer: str | None
-    approximator: str
-    exploration: str | None
-    agent_kwargs: dict[str, Any]
-    episodes: int
-
-    @property
-    def spawn_key(self) -> tuple[int, int]:
-        return (self.config_index, self.trial)
-
-    def seed_sequence(self) -> np.random.SeedSequence:
-        """This trial's own seed, spawned from the spec's root seed by (config, trial)."""
-        return np.random.SeedSequence(entropy=self.root_seed, spawn_key=self.spawn_key)
-
-
-@dataclass
-class TrialOutcome:
-    """A finished trial: its columns, or the error that stopped it."""
-
-    config: str
-    trial: int
-    columns: dict[str, np.ndarray] | None
-    error: str | None
-    seconds: float
-
-
-TrialFn = Callable[[TrialJob], dict[str, np.ndarray]]
-
-
-def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
-    """Train one agent for ``job.episodes`` episodes and return its per-episode columns."""
-    import gymnasium as gym
-
-    import geql
-
-    env = gym.make(job.env_id, **job.env_kwargs)
-    try:
-        kwargs = dict(job.agent_kwargs)
-        if job.featurizer:
-            kwargs["featurizer"] = job.featurizer
-        agent = geql.make_agent(
-            env, job.approximator, job.exploration, seed=job.seed_sequence(), **kwargs
-        )
-        history = agent.learn(episodes=job.episodes, progress_bar=False)
-        return {name: np.asarray(values) for name, values in history.to_dict().items()}
-    finally:
-        env.close()
-
-
-def run_chunk(trial_fn: TrialFn, jobs: list[TrialJob]) -> list[TrialOutcome]:
-    """Run several trials in one task; a failing trial is reported, the others still run."""
-    outcomes = []
-    for job in jobs:
-        start = time.perf_counter()
-        try:
-            columns = trial_fn(job)
-            _check_columns(columns, job.episodes)
-            error = None
-        except Exception:  # noqa: BLE001 - a trial's failure is data for the retry logic
-            columns, error = None, traceback.format_exc(limit=8)
-        outcomes.append(
-            TrialOutcome(job.config, job.trial, columns, error, time.perf_counter() - start)
-        )
-    return outcomes
-
-
-def _check_columns(columns: dict[str, np.ndarray], episodes: int) -> None:
-    for name, dtype in CORE_COLUMNS.items():
-        if name not in columns:
-            raise ValueError(f"the agent's history has no {name!r} column")
-        columns[name] = np.asarray(columns[name], dtype=dtype)
-    for name, values in columns.items():
-        if len(values) != episodes:
-            raise ValueError(f"column {name!r} has {len(values)} rows, expected {episodes}")
 
 
 @dataclass(frozen=True)

@@ -29,10 +29,10 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from geql.errors import ConfigError, CorruptFileError
+from geql.experiments.trials import CORE_COLUMNS
 
 MANIFEST = "manifest.json"
 FAILURES = "failures.json"
-CORE_COLUMNS = {"return": np.float64, "length": np.int64, "wall_time": np.float64}
 _META_KEY = b"geql.trial"
 _TMP_SUFFIX = ".tmp"
 

@@ -1,0 +1,105 @@
+"""The worker side of a run: one trial job, and a chunk of them run in one task.
+
+This module is what worker processes import (the fork server preloads it), so it stays light:
+NumPy only at import time, geql and Gymnasium inside :func:`run_trial`. In particular it must not
+import PyArrow, whose allocator starts a background thread that a fork would copy mid-flight.
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+# The per-episode columns every trial has; agents may add any others (e.g. "final_elevation").
+CORE_COLUMNS = {"return": np.float64, "length": np.int64, "wall_time": np.float64}
+
+
+@dataclass(frozen=True)
+class TrialJob:
+    """Everything a worker needs to run one trial, and nothing it would have to look up."""
+
+    config: str
+    config_index: int
+    trial: int
+    root_seed: int
+    env_id: str
+    env_kwargs: dict[str, Any]
+    featurizer: str | None
+    approximator: str
+    exploration: str | None
+    agent_kwargs: dict[str, Any]
+    episodes: int
+
+    @property
+    def spawn_key(self) -> tuple[int, int]:
+        return (self.config_index, self.trial)
+
+    def seed_sequence(self) -> np.random.SeedSequence:
+        """This trial's own seed, spawned from the spec's root seed by (config, trial)."""
+        return np.random.SeedSequence(entropy=self.root_seed, spawn_key=self.spawn_key)
+
+
+@dataclass
+class TrialOutcome:
+    """A finished trial: its columns, or the error that stopped it."""
+
+    config: str
+    trial: int
+    columns: dict[str, np.ndarray] | None
+    error: str | None
+    seconds: float
+
+
+TrialFn = Callable[[TrialJob], dict[str, np.ndarray]]
+
+
+def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
+    """Train one agent for ``job.episodes`` episodes and return its per-episode columns."""
+    import gymnasium as gym
+
+    import geql
+
+    env = gym.make(job.env_id, **job.env_kwargs)
+    try:
+        kwargs = dict(job.agent_kwargs)
+        if job.featurizer:
+            kwargs["featurizer"] = job.featurizer
+        agent = geql.make_agent(
+            env, job.approximator, job.exploration, seed=job.seed_sequence(), **kwargs
+        )
+        history = agent.learn(episodes=job.episodes, progress_bar=False)
+        return {name: np.asarray(values) for name, values in history.to_dict().items()}
+    finally:
+        env.close()
+
+
+def run_chunk(trial_fn: TrialFn, jobs: list[TrialJob]) -> list[TrialOutcome]:
+    """Run several trials in one task; a failing trial is reported, the others still run."""
+    outcomes = []
+    for job in jobs:
+        start = time.perf_counter()
+        try:
+            columns = trial_fn(job)
+            _check_columns(columns, job.episodes)
+            error = None
+        except Exception:  # noqa: BLE001 - a trial's failure is data for the retry logic
+            columns, error = None, traceback.format_exc(limit=8)
+        outcomes.append(
+            TrialOutcome(job.config, job.trial, columns, error, time.perf_counter() - start)
+        )
+    return outcomes
+
+
+def _check_columns(columns: dict[str, np.ndarray], episodes: int) -> None:
+    for name, dtype in CORE_COLUMNS.items():
+        if name not in columns:
+            raise ValueError(f"the agent's history has no {name!r} column")
+        columns[name] = np.asarray(columns[name], dtype=dtype)
+    for name, values in columns.items():
+        if len(values) != episodes:
+            raise ValueError(f"column {name!r} has {len(values)} rows, expected {episodes}")
