@@ -26,15 +26,24 @@ except ImportError:  # LightGBM is a dev extra; its rows are skipped without it
     lightgbm = None
 
 
-def best_time(fn, budget: float, rounds: int = 5) -> float:
-    """Seconds per call: the best of ``rounds`` rounds after one warm-up call; fast calls are
-    repeated within a round until it lasts about ``budget / rounds`` seconds."""
-    fn()
-    first = timeit.timeit(fn, number=1)
-    if first * rounds >= budget:  # a slow call: single calls are precise enough
-        return min([first] + [timeit.timeit(fn, number=1) for _ in range(rounds - 1)])
-    number = max(1, int(budget / rounds / max(first, 1e-7)))
-    return min(timeit.repeat(fn, number=number, repeat=rounds)) / number
+def compare(case: str, methods: dict, budget: float, rounds: int = 5) -> list[tuple]:
+    """Time each method (the first is ours) in interleaved rounds, so that load from other
+    processes hits all of them alike; rows of (case, method, best seconds per call, ratio)."""
+    numbers = {}
+    for label, fn in methods.items():
+        fn()  # warm-up: numba compilation, caches
+        first = timeit.timeit(fn, number=1)
+        numbers[label] = max(1, int(budget / rounds / len(methods) / max(first, 1e-7)))
+    best = dict.fromkeys(methods, np.inf)
+    for _ in range(rounds):
+        for label, fn in methods.items():
+            seconds = timeit.timeit(fn, number=numbers[label]) / numbers[label]
+            best[label] = min(best[label], seconds)
+    ours = best[next(iter(methods))]
+    return [
+        (case if i == 0 else "", label, seconds, None if i == 0 else seconds / ours)
+        for i, (label, seconds) in enumerate(best.items())
+    ]
 
 
 def fmt(seconds: float) -> str:
@@ -74,39 +83,38 @@ def greedy_step_rows(rng, n_features: int, n_trees: int, budget: float) -> list[
     x = rng.uniform(-1, 1, size=n_features)
     row = x.reshape(1, -1)
     trees = [tree for model in sk_models for tree in model.estimators_[:, 0]]
-    ours = best_time(lambda: ensemble.predict_row(x), budget)
-    rows = [(f"greedy step, {n_features} features", "ours predict_row", ours, None)]
-    loop = best_time(lambda: [tree.predict(row) for tree in trees], budget)
-    rows.append(("", f"python loop over {len(trees)} sklearn trees", loop, loop / ours))
-    sk = best_time(lambda: [model.predict(row) for model in sk_models], budget)
-    rows.append(("", "sklearn GradientBoostingRegressor.predict x2", sk, sk / ours))
+    methods = {
+        "ours predict_row": lambda: ensemble.predict_row(x),
+        f"python loop over {len(trees)} sklearn trees": lambda: [t.predict(row) for t in trees],
+        "sklearn GradientBoostingRegressor.predict x2": lambda: [m.predict(row) for m in sk_models],
+    }
     if lgb_models:
-        lgb = best_time(lambda: [model.predict(row, num_threads=1) for model in lgb_models], budget)
-        rows.append(("", "LightGBM Booster.predict x2", lgb, lgb / ours))
+        methods["LightGBM Booster.predict x2"] = lambda: [
+            m.predict(row, num_threads=1) for m in lgb_models
+        ]
+    rows = compare(f"greedy step, {n_features} features", methods, budget)
     batch = rng.uniform(-1, 1, size=(1000, n_features))
-    ours_batch = best_time(lambda: ensemble.predict(batch), budget)
-    rows.append(("  1000 states", "ours predict", ours_batch, None))
-    sk_batch = best_time(lambda: [model.predict(batch) for model in sk_models], budget)
-    rows.append(
-        ("", "sklearn GradientBoostingRegressor.predict x2", sk_batch, sk_batch / ours_batch)
-    )
+    methods = {
+        "ours predict": lambda: ensemble.predict(batch),
+        "sklearn GradientBoostingRegressor.predict x2": lambda: [
+            m.predict(batch) for m in sk_models
+        ],
+    }
     if lgb_models:
-        lgb_batch = best_time(
-            lambda: [model.predict(batch, num_threads=1) for model in lgb_models], budget
-        )
-        rows.append(("", "LightGBM Booster.predict x2", lgb_batch, lgb_batch / ours_batch))
-    return rows
+        methods["LightGBM Booster.predict x2"] = lambda: [
+            m.predict(batch, num_threads=1) for m in lgb_models
+        ]
+    return rows + compare(f"1000 states, {n_features} features", methods, budget)
 
 
 def fit_rows(rng, n: int, n_features: int, budget: float) -> list[tuple]:
     X, y = task(rng, n, n_features)
     ensemble = TreeEnsemble(n_features)
-    ours = best_time(lambda: ensemble.fit_tree(X, y), budget)
-    sk = best_time(lambda: DecisionTreeRegressor(max_depth=2).fit(X, y), budget)
-    return [
-        (f"fit 1 tree, {n} x {n_features}", "ours fit_tree", ours, None),
-        ("", "sklearn DecisionTreeRegressor.fit", sk, sk / ours),
-    ]
+    methods = {
+        "ours fit_tree": lambda: ensemble.fit_tree(X, y),
+        "sklearn DecisionTreeRegressor.fit": lambda: DecisionTreeRegressor(max_depth=2).fit(X, y),
+    }
+    return compare(f"fit 1 tree, {n} x {n_features}", methods, budget)
 
 
 def batch_rows(rng, n: int, n_features: int, n_trees: int, budget: float) -> list[tuple]:
@@ -116,28 +124,28 @@ def batch_rows(rng, n: int, n_features: int, n_trees: int, budget: float) -> lis
         return f"{np.mean((predict(X).reshape(-1) - y) ** 2):.6f}"
 
     label = f"{n_trees} trees, {n} x {n_features}"
-    ours_gb = best_time(lambda: gradient_boosting(X, y, n_trees), budget)
-    gb = gradient_boosting(X, y, n_trees)
-    sk_gb_model = GradientBoostingRegressor(max_depth=2, n_estimators=n_trees, random_state=0)
-    sk_gb = best_time(lambda: sk_gb_model.fit(X, y), budget)
-    rows = [
-        (f"boosting {label}", f"ours gradient_boosting (mse {mse(gb.predict)})", ours_gb, None),
-        ("", f"sklearn GradientBoosting (mse {mse(sk_gb_model.predict)})", sk_gb, sk_gb / ours_gb),
-    ]
+    sk_gb = GradientBoostingRegressor(max_depth=2, n_estimators=n_trees, random_state=0)
+    boosters = {
+        "ours gradient_boosting": lambda: gradient_boosting(X, y, n_trees),
+        "sklearn GradientBoostingRegressor": lambda: sk_gb.fit(X, y),
+    }
     if lightgbm is not None:
-        lgb = best_time(lambda: lightgbm_model(X, y, n_trees), budget)
-        model = lightgbm_model(X, y, n_trees)
-        rows.append(("", f"LightGBM train (mse {mse(model.predict)})", lgb, lgb / ours_gb))
+        boosters["LightGBM train"] = lambda: lightgbm_model(X, y, n_trees)
     forest_rng = np.random.default_rng(0)
-    ours_rf = best_time(lambda: random_forest(X, y, n_trees, rng=forest_rng), budget)
-    rf = random_forest(X, y, n_trees, rng=forest_rng)
-    sk_rf_model = RandomForestRegressor(n_trees, max_depth=2, random_state=0)
-    sk_rf = best_time(lambda: sk_rf_model.fit(X, y), budget)
-    rows += [
-        (f"forest {label}", f"ours random_forest (mse {mse(rf.predict)})", ours_rf, None),
-        ("", f"sklearn RandomForest (mse {mse(sk_rf_model.predict)})", sk_rf, sk_rf / ours_rf),
+    sk_rf = RandomForestRegressor(n_trees, max_depth=2, random_state=0)
+    forests = {
+        "ours random_forest": lambda: random_forest(X, y, n_trees, rng=forest_rng),
+        "sklearn RandomForestRegressor": lambda: sk_rf.fit(X, y),
+    }
+    rounds = 2 if budget < 0.5 else 3  # these calls take up to seconds each
+    rows = compare(f"boosting {label}", boosters, budget, rounds)
+    rows += compare(f"forest {label}", forests, budget, rounds)
+    # Training error of each, from one more fit, beside its time: equal quality at that speed.
+    models = [fn() for fn in boosters.values()] + [fn() for fn in forests.values()]
+    return [
+        (case, f"{method} (train mse {mse(model.predict)})", seconds, ratio)
+        for (case, method, seconds, ratio), model in zip(rows, models, strict=True)
     ]
-    return rows
 
 
 def main() -> None:
