@@ -72,7 +72,10 @@ def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
         agent = geql.make_agent(
             env, job.approximator, job.exploration, seed=job.seed_sequence(), **kwargs
         )
-        history = agent.learn(episodes=job.episodes, progress_bar=False)
+        result = agent.learn(episodes=job.episodes, progress_bar=False)
+        # The contract returns an EpisodeHistory; agents that return only the returns array keep
+        # the full per-episode record in ``history_`` (one learn call, so they are the same).
+        history = result if hasattr(result, "to_dict") else agent.history_
         return {name: np.asarray(values) for name, values in history.to_dict().items()}
     finally:
         env.close()

@@ -1,0 +1,158 @@
+"""End to end through the real CLI with real agents, at small scale."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from geql.cli import main
+from geql.experiments.runner import make_plan
+from geql.experiments.specs import load_spec
+from geql.experiments.store import ResultStore
+
+NCHAIN = ["run", "nchain", "--scale", "quick", "--workers", "2", "--no-progress"]
+
+
+def returns_in(run_dir: Path, spec_name: str, trials: int, episodes: int) -> dict:
+    spec = load_spec(spec_name)
+    store = ResultStore(run_dir)
+    spec_hash = spec.spec_hash(episodes)
+    return {(c.name, t): store.read_trial(c.name, t, episodes, spec_hash)["return"]
+            for c in spec.configs for t in range(trials)}
+
+
+def assert_same_returns(a: dict, b: dict) -> None:
+    assert a.keys() == b.keys()
+    for key in a:
+        assert a[key].tobytes() == b[key].tobytes(), key
+
+
+def test_run_report_rerun_refusal_and_force(tmp_path, capsys):
+    out = tmp_path / "results"
+    args = [*NCHAIN, "--trials", "4", "--episodes", "6", "--out", str(out)]
+    assert main(args) == 0
+    run_dir = out / "nchain-quick"
+    assert sorted(p.name for p in (run_dir / "rmax").iterdir()) == [
+        f"trial-{i}.parquet" for i in range(4)]
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    assert manifest["spec"]["name"] == "nchain" and manifest["trials"] == 4
+    assert manifest["configs"][1]["spawn_keys"] == [[1, t] for t in range(4)]
+    first = returns_in(run_dir, "nchain", 4, 6)
+
+    capsys.readouterr()
+    assert main(args) == 0
+    assert "0 trial(s) run, 12 already done" in capsys.readouterr().out
+
+    assert main(["report", str(run_dir)]) == 0
+    report = (run_dir / "report.md").read_text()
+    assert "RMax significantly outperforms" in report and "running-average.png" in report
+    assert (run_dir / "running-average.png").read_bytes()[:4] == b"\x89PNG"
+
+    changed = [*NCHAIN, "--trials", "4", "--episodes", "7", "--out", str(out)]
+    assert main(changed) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("geql: error:") and "--force" in err and err.count("\n") == 1
+    assert main([*changed, "--force"]) == 0
+    backups = list(out.glob("nchain-quick.backup-*"))
+    assert len(backups) == 1
+    assert_same_returns(returns_in(backups[0], "nchain", 4, 6), first)
+    assert main(["run", "no-such-spec", "--out", str(out)]) == 2
+
+
+def test_corrupt_truncated_and_temp_files_are_recomputed(tmp_path, capsys):
+    out = tmp_path / "results"
+    args = [*NCHAIN, "--trials", "3", "--episodes", "5", "--out", str(out)]
+    assert main(args) == 0
+    run_dir = out / "nchain-quick"
+    before = returns_in(run_dir, "nchain", 3, 5)
+    truncated = run_dir / "rmax" / "trial-1.parquet"
+    truncated.write_bytes(truncated.read_bytes()[:100])
+    garbage = run_dir / "tabular-iauu" / "trial-2.parquet"
+    garbage.write_bytes(b"\0" * 64)
+    (run_dir / "tabular-iauu" / ".trial-0.parquet.999.tmp").write_bytes(b"half a file")
+    capsys.readouterr()
+    assert main(args) == 0
+    assert "2 trial(s) run, 7 already done, 2 corrupt" in capsys.readouterr().out
+    assert (run_dir / "rmax" / "trial-1.parquet.corrupt").exists()
+    assert (run_dir / "tabular-iauu" / "trial-2.parquet.corrupt").exists()
+    assert not list(run_dir.glob("*/.*.tmp"))
+    assert_same_returns(returns_in(run_dir, "nchain", 3, 5), before)
+
+
+def test_failing_trials_are_retried_reported_and_exit_nonzero(tmp_path, capsys):
+    spec = Path(__file__).parent / "../src/geql/experiments/specs/nchain.toml"
+    broken = tmp_path / "broken.toml"
+    # An unknown agent option makes every trial fail inside the worker, like a real bug would.
+    broken.write_text(spec.read_text().replace("[agent_kwargs]", "[agent_kwargs]\nbogus = 1"))
+    out = tmp_path / "results"
+    code = main(["run", str(broken), "--scale", "quick", "--trials", "1", "--episodes", "2",
+                 "--retries", "1", "--workers", "2", "--no-progress", "--out", str(out)])
+    assert code == 1
+    err = capsys.readouterr().err
+    assert err.count("FAILED") == 3 and "after 2 attempt(s)" in err and "bogus" in err
+    failures = json.loads((out / "nchain-quick" / "failures.json").read_text())
+    assert {f["config"] for f in failures} == {"tabular-iauu", "rmax", "tabular-uniform"}
+    assert main(["report", str(out / "nchain-quick")]) == 0
+    assert "FAILED rmax trial 0" in (out / "nchain-quick" / "report.md").read_text()
+
+
+def test_blackjack_reproduce_writes_reports_and_index(tmp_path):
+    out = tmp_path / "results"
+    code = main(["reproduce", "--scale", "quick", "--trials", "2", "--episodes", "12",
+                 "--workers", "2", "--no-progress", "--out", str(out)])
+    assert code == 0
+    index = (out / "README.md").read_text()
+    assert "Blackjack" in index and "n-Chain" in index
+    for name in ("blackjack-quick", "nchain-quick"):
+        assert (out / name / "report.md").exists() and (out / name / "running-average.png").exists()
+    returns = returns_in(out / "blackjack-quick", "blackjack", 2, 12)
+    assert len(returns) == 16 and all(np.all(np.isin(r, [-1.0, 0.0, 1.0, 1.5])) for r in
+                                      returns.values())
+
+
+def test_kill_minus_nine_then_resume_equals_an_uninterrupted_run(tmp_path):
+    trials, episodes = 150, 30
+    args = [*NCHAIN, "--trials", str(trials), "--episodes", str(episodes)]
+    killed_out = tmp_path / "killed"
+    run_dir = killed_out / "nchain-quick"
+    # Own session, so kill -9 reaches the run's workers and fork server too (its process group).
+    proc = subprocess.Popen([sys.executable, "-m", "geql", *args, "--out", str(killed_out)],
+                            start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 60
+        # Kill while the parent writes the first big chunk's files: some done, many not.
+        while time.monotonic() < deadline and len(list(run_dir.glob("*/trial-*"))) < 50:
+            assert proc.poll() is None, proc.stderr.read().decode()
+            time.sleep(0.02)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        proc.stderr.close()
+    done = len(list(run_dir.glob("*/trial-*.parquet")))
+    assert 0 < done < 3 * trials, "the kill must land mid-run"
+
+    assert main([*args, "--out", str(killed_out)]) == 0
+    clean_out = tmp_path / "clean"
+    assert main([*args, "--out", str(clean_out)]) == 0
+    assert_same_returns(returns_in(run_dir, "nchain", trials, episodes),
+                        returns_in(clean_out / "nchain-quick", "nchain", trials, episodes))
+
+
+def test_ray_backend_gives_the_local_results(tmp_path):
+    pytest.importorskip("ray")
+    args = ["run", "nchain", "--scale", "quick", "--trials", "3", "--episodes", "8",
+            "--workers", "2", "--no-progress"]
+    assert main([*args, "--backend", "ray", "--out", str(tmp_path / "ray")]) == 0
+    assert main([*args, "--out", str(tmp_path / "local")]) == 0
+    plan = make_plan(load_spec("nchain"), "quick", 3, 8)
+    assert_same_returns(returns_in(tmp_path / "ray" / plan.folder_name, "nchain", 3, 8),
+                        returns_in(tmp_path / "local" / plan.folder_name, "nchain", 3, 8))
