@@ -162,3 +162,13 @@ def test_report_checks_claims_on_fake_data(tmp_path, backend):
     assert "running-average.png" in text and "| rmax | 20 |" in text
     assert (tmp_path / "run" / "running-average.png").stat().st_size > 1000
     assert summary.trials_loaded == summary.trials_expected == 60
+
+
+def test_a_second_writer_on_the_same_folder_is_refused(tmp_path, backend):
+    plan = make_plan(toy_spec(), "quick", trials=1)
+    store = ResultStore(tmp_path / "run")
+    with store.lock():
+        with pytest.raises(ConfigError, match="another geql run"):
+            run_experiment(plan, tmp_path / "run", backend, progress=False, trial_fn=fake_trial)
+    assert run_experiment(plan, tmp_path / "run", backend, progress=False,
+                          trial_fn=fake_trial).completed == 3

@@ -1,0 +1,7 @@
+"""Experiments: the paper's figures as specs, run by local or Ray workers, stored and reported.
+
+``specs`` (what a figure is), ``trials`` (what a worker runs), ``runner`` and ``backends`` (how
+trials are scheduled), ``store`` (the results folder), ``stats``, ``claims``, ``plots`` and
+``report`` (what is made of it), ``cli`` (``geql run | report | reproduce | list``). Kept free of
+imports here: workers import ``geql.experiments.trials`` and must not pull in PyArrow.
+"""

@@ -169,21 +169,22 @@ def run_experiment(
     start = time.perf_counter()
     store = ResultStore(run_dir)
     backup = store.prepare(plan.manifest(), force=force)
-    store.remove_temp_files()
-    jobs = plan.jobs()
-    pending: deque[TrialJob] = deque()
-    corrupt = 0
-    for job in jobs:
-        status = store.check_trial(job.config, job.trial, plan.episodes, plan.spec_hash)
-        corrupt += status == "corrupt"
-        if status != "ok":
-            pending.append(job)
-    summary = RunSummary(
-        Path(run_dir), len(jobs), len(jobs) - len(pending), 0, corrupt, backup=backup
-    )
-    meta = {"spec_hash": plan.spec_hash, "spec_name": plan.spec.name}
-    _execute(store, pending, backend, summary, meta, retries, progress, trial_fn,
-             target_task_seconds, f"{plan.spec.name} ({plan.scale})")
+    with store.lock():
+        store.remove_temp_files()
+        jobs = plan.jobs()
+        pending: deque[TrialJob] = deque()
+        corrupt = 0
+        for job in jobs:
+            status = store.check_trial(job.config, job.trial, plan.episodes, plan.spec_hash)
+            corrupt += status == "corrupt"
+            if status != "ok":
+                pending.append(job)
+        summary = RunSummary(
+            Path(run_dir), len(jobs), len(jobs) - len(pending), 0, corrupt, backup=backup
+        )
+        meta = {"spec_hash": plan.spec_hash, "spec_name": plan.spec.name}
+        _execute(store, pending, backend, summary, meta, retries, progress, trial_fn,
+                 target_task_seconds, f"{plan.spec.name} ({plan.scale})")
     summary.seconds = time.perf_counter() - start
     return summary
 

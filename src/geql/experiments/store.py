@@ -17,10 +17,13 @@ data.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import shutil
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -117,7 +120,10 @@ class ResultStore:
         """
         backup = None
         old = None
-        if self.run_dir.exists() and any(self.run_dir.iterdir()):
+        # Dot files (the lock, temp files) are bookkeeping, not results.
+        if self.run_dir.exists() and any(
+            not p.name.startswith(".") for p in self.run_dir.iterdir()
+        ):
             try:
                 old = self.read_manifest()
             except CorruptFileError:
@@ -147,6 +153,26 @@ class ResultStore:
             counter += 1
         shutil.move(str(self.run_dir), str(target))
         return target
+
+    @contextmanager
+    def lock(self) -> Iterator[None]:
+        """Hold the folder's writer lock, so two runs never fill the same folder at once.
+
+        An ``flock`` on ``.lock``: the kernel drops it when the holder dies, even by ``kill -9``,
+        so a killed run never leaves a stale lock behind.
+        """
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        with open(self.run_dir / ".lock", "w") as handle:
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError as error:
+                raise ConfigError(
+                    f"another geql run is writing to {self.run_dir}; wait for it or use --out"
+                ) from error
+            try:
+                yield
+            finally:
+                fcntl.flock(handle, fcntl.LOCK_UN)
 
     # -- trials ---------------------------------------------------------------------------
 
