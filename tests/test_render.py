@@ -77,17 +77,81 @@ def test_identical_inputs_give_identical_bytes(renderer):
     assert a.tobytes() == b.tobytes()
 
 
-def test_column_walk_matches_per_ray_walk():
+def scattered_world() -> np.ndarray:
     rng = np.random.default_rng(0)
     blocks = flat_world(24, 12)
     blocks[rng.integers(0, 24, 60), rng.integers(0, 24, 60), rng.integers(3, 9, 60)] = rng.choice(
         [Block.STONE, Block.LEAVES, Block.WATER, Block.LOG], 60
     )
-    eye = np.array([12.3, 3.4, 5.1])
-    fast = Renderer(80, 60).render(blocks, eye, 0.4)
-    slow = Renderer(80, 60, column_walk=False).render(blocks, eye, 0.4)
+    return blocks
+
+
+def pooled_world() -> np.ndarray:
+    """The scattered world with its water in a pond on the ground, not floating in the air."""
+    blocks = scattered_world()
+    blocks[blocks == Block.WATER] = Block.STONE
+    blocks[4:10, 8:14, 3] = Block.WATER
+    blocks[4:10, 8:14, 2] = Block.SAND
+    return blocks
+
+
+def test_column_walk_matches_per_ray_walk():
+    blocks, eye = scattered_world(), np.array([12.3, 3.4, 5.1])
+    fast = Renderer(80, 60, method="raycast").render(blocks, eye, 0.4)
+    slow = Renderer(80, 60, method="raycast", column_walk=False).render(blocks, eye, 0.4)
     diff = np.abs(fast.astype(int) - slow)
     assert diff.mean() < 0.5 and (diff.max(axis=-1) > 8).mean() < 0.005
+
+
+@pytest.mark.parametrize("yaw", [0.4, np.pi / 2, 2.0])
+def test_columns_match_the_ray_caster_at_pitch_zero(yaw):
+    # Same geometry, textures, water and sky; only table quantization and the simpler water
+    # record (length from the first water face to the hit; the ray caster also notices a ray
+    # leaving the water, which only matters for water floating in the air) move a few pixels.
+    blocks, eye = pooled_world(), np.array([12.3, 3.4, 5.1])
+    creature = np.array([[11.0, 9.0, 4.0, 12.2, 10.5, 5.1, 240.0, 120.0, 160.0]])
+    sky = SkyState(time_of_day=0.1, rain=0.4, cloud_offset=2.0)
+    args = (blocks, eye, yaw, 0.0, sky, creature)
+    new = Renderer(80, 60, draw_arm=True).render(*args)
+    old = Renderer(80, 60, draw_arm=True, method="raycast").render(*args)
+    diff = np.abs(new.astype(int) - old)
+    assert diff.mean() < 0.6 and (diff.max(axis=-1) > 8).mean() < 0.01
+
+
+def test_pitched_columns_match_the_ray_caster():
+    # The pitched view is resampled from a level one: edges agree, texels shift by < 1 pixel.
+    blocks, eye = pooled_world(), np.array([12.3, 3.4, 5.1])
+    new = Renderer(160, 120).render(blocks, eye, 0.4, -0.25)
+    old = Renderer(160, 120, method="raycast").render(blocks, eye, 0.4, -0.25)
+    # Measured: 5.1 raw (texel-edge aliasing of the grass), 1.9 once blurred.
+    assert np.abs(new.astype(int) - old).mean() < 6.0
+    blur = [cv2.GaussianBlur(img, (7, 7), 2.0).astype(int) for img in (new, old)]
+    assert np.abs(blur[0] - blur[1]).mean() < 2.5
+    sky = [np.all(img == img[0, 0], axis=-1) for img in (new, old)]  # the plain sky pixels
+    assert (sky[0] != sky[1]).mean() < 0.01
+
+
+def test_steep_pitch_falls_back_to_the_ray_caster():
+    blocks, eye = scattered_world(), np.array([12.3, 3.4, 5.1])
+    new = Renderer(48, 36).render(blocks, eye, 0.4, 1.3)
+    old = Renderer(48, 36, method="raycast").render(blocks, eye, 0.4, 1.3)
+    assert np.array_equal(new, old)
+
+
+def test_world_height_need_not_be_a_multiple_of_eight():
+    blocks, eye = scattered_world(), np.array([12.3, 3.4, 5.1])
+    padded = np.zeros((24, 24, 16), dtype=np.uint8)
+    padded[:, :, :12] = blocks
+    renderer = Renderer(64, 48)
+    assert np.array_equal(renderer.render(blocks, eye, 0.4), renderer.render(padded, eye, 0.4))
+
+
+def test_in_place_edits_of_the_world_are_seen():
+    blocks, eye = flat_world(), np.array([16.5, 10.5, 5.6])
+    renderer = Renderer(64, 48)
+    before = renderer.render(blocks, eye, 0.0).copy()
+    blocks[14:19, 13, 4:7] = Block.STONE
+    assert not np.array_equal(before, renderer.render(blocks, eye, 0.0))
 
 
 def test_red_block_north_is_in_the_centre_only_when_facing_north(renderer):
@@ -181,11 +245,12 @@ def test_rain_and_arm_change_the_frame(renderer):
     assert np.array_equal(arm[:30, :40], dry[:30, :40])
 
 
-def test_parallel_matches_serial():
+@pytest.mark.parametrize("method", ["columns", "raycast"])
+def test_parallel_matches_serial(method):
     blocks, eye, creature = golden_world()
-    serial = Renderer(64, 48).render(blocks, eye, 0.0, creatures=creature)
-    parallel = Renderer(64, 48, parallel=True).render(blocks, eye, 0.0, creatures=creature)
-    assert np.array_equal(serial, parallel)
+    serial = Renderer(64, 48, method=method).render(blocks, eye, 0.0, creatures=creature)
+    parallel = Renderer(64, 48, method=method, parallel=True)
+    assert np.array_equal(serial, parallel.render(blocks, eye, 0.0, creatures=creature))
 
 
 def test_textures_feed_keypoint_detectors():
@@ -211,6 +276,8 @@ def test_bad_arguments_raise_config_errors(renderer):
         Renderer(width=0)
     with pytest.raises(ConfigError):
         Renderer(fov_deg=180.0)
+    with pytest.raises(ConfigError):
+        Renderer(method="magic")
     with pytest.raises(ConfigError):
         Renderer(atlas=np.zeros((3, 3, 16, 16, 3), dtype=np.uint8))
     with pytest.raises(ConfigError):

@@ -1,58 +1,37 @@
-"""First-person renderer of the voxel world: a numba ray caster, one ray per pixel.
+"""First-person renderer of the voxel world.
 
-The ray walk lives in ``raymarch.py`` (two-level column DDA; rays of a screen column walked
-together when the camera pitch is 0). This module shades what the rays hit: textured faces with
-per-face brightness, fading to the mean texture colour with distance, light from the time of
-day, semi-transparent water, textured creature boxes, distance fog, sky, rain streaks and the
-agent's arm. Rendering is a pure function of its inputs; a ``Renderer`` only caches ray
-directions and reuses scratch buffers, so one instance should not be shared between threads.
+Two methods draw the same picture. ``"columns"`` (the default, ``columns.py``) walks one 2-D DDA
+per screen column, which is exact for a level camera; a pitched camera is drawn by rendering a
+level view that covers the pitched frustum and resampling it through the rotation's homography
+(nearest pixel), so each output pixel is the level ray within half a pixel of its own ray. Very
+steep pitches (where that level view would be huge) fall back to ``"raycast"`` (``raycast.py``):
+one ray per pixel, the original reference path, correct for any pitch but several times slower.
+
+Rendering is a pure function of the inputs; a ``Renderer`` only caches tables derived from its
+arguments (per screen, per sky state, per block array shape) and reuses scratch buffers, so one
+instance should not be shared between threads.
 """
 
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
-from numba import njit, prange
 
+from geql.envs.voxel import columns
 from geql.envs.voxel.blocks import LIQUID, N_BLOCK_TYPES, OPAQUE, Block
-from geql.envs.voxel.raymarch import (
-    BIG,
-    I_AXIS,
-    I_BLOCK,
-    I_HIT,
-    I_SAXIS,
-    KIND_AIR,
-    KIND_CUTOUT,
-    KIND_LIQUID,
-    KIND_OPAQUE,
-    N_I,
-    N_S,
-    S_IHL,
-    S_M,
-    S_SEND,
-    S_T,
-    S_TSURF,
-    S_WFIRST,
-    S_WLEN,
-    TILE_SHIFT,
-    heightmaps,
-    march_group,
-    texel,
-)
+from geql.envs.voxel.raycast import FACE_SHADE, SKIN, raycast_columns, raycast_parallel
+from geql.envs.voxel.raymarch import KIND_AIR, KIND_CUTOUT, KIND_LIQUID, KIND_OPAQUE, TILE_SHIFT
+from geql.envs.voxel.raymarch import heightmaps as tile_heightmaps
 from geql.envs.voxel.sky import (
-    FASTMATH,
-    P_HORIZON,
+    P_CLOUD_OFFSET,
     P_LIGHT,
     P_MIP_FAR,
     P_MIP_NEAR,
-    P_VIEW_DISTANCE,
+    P_RAIN,
     SkyState,
-    fog_factor,
-    hash2,
     make_cloud_mask,
-    rain_streak,
-    sky_color,
     sky_params,
 )
 from geql.envs.voxel.textures import make_atlas
@@ -60,240 +39,111 @@ from geql.errors import ConfigError
 
 __all__ = ["Renderer", "SkyState", "camera_directions"]
 
-# Brightness by face: top, east/west, north/south, bottom (Minecraft-like directional shading).
-FACE_SHADE = (1.0, 0.82, 0.68, 0.5)
-SKIN = (205.0, 152.0, 112.0)
-S_TC = N_S  # extra per-ray slots used here: nearest creature distance, index, face axis
-I_C, I_CAXIS = N_I, N_I + 1
+METHODS = ("columns", "raycast")
 _DIRECTION_CACHE_SIZE = 64
+_SCREEN_CACHE_SIZE = 16
 _CLEAR_SKY = SkyState()
 _WATER = int(Block.WATER)
 _N_IDS = 256  # every uint8 id gets a table entry, so unknown ids cannot index out of bounds
+_MAX_VIRTUAL_PIXELS = 4.0  # a pitched view may cost at most this many output frames of pixels
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
-def _nearest_creature(creatures, ox, oy, oz, invx, invy, invz, t_max):
-    """Index, distance and face axis of the nearest creature box the ray hits before t_max."""
-    best, best_t, best_axis = -1, t_max, 0
-    for c in range(creatures.shape[0]):
-        t0x, t1x = (creatures[c, 0] - ox) * invx, (creatures[c, 3] - ox) * invx
-        t0y, t1y = (creatures[c, 1] - oy) * invy, (creatures[c, 4] - oy) * invy
-        t0z, t1z = (creatures[c, 2] - oz) * invz, (creatures[c, 5] - oz) * invz
-        t0x, t1x = min(t0x, t1x), max(t0x, t1x)
-        t0y, t1y = min(t0y, t1y), max(t0y, t1y)
-        t0z, t1z = min(t0z, t1z), max(t0z, t1z)
-        near = max(t0x, t0y, t0z)
-        if near < min(t1x, t1y, t1z) and 0.0 < near < best_t:
-            best, best_t = c, near
-            best_axis = 0 if near == t0x else (1 if near == t0y else 2)
-    return best, best_t, best_axis
+class _Screen:
+    """Geometry and scratch buffers of the column renderer for one screen layout.
 
+    Column ``j`` looks along ``forward + ucol[j] * right``, row ``i`` has slope ``srow[i]`` (height
+    gained per unit of camera depth); both are evenly spaced. A pitched view is rendered level on
+    a larger screen and resampled through ``rows`` and ``cols`` (None for a level view).
+    """
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
-def _creature_color(creatures, c, px, py, pz, axis, dz):
-    """Procedural skin of a creature box: mottled spots, darker belly and a pair of eyes."""
-    lo_x, lo_y, lo_z = creatures[c, 0], creatures[c, 1], creatures[c, 2]
-    u_span = (creatures[c, 4] - lo_y) if axis == 0 else (creatures[c, 3] - lo_x)
-    u = ((py - lo_y) if axis == 0 else (px - lo_x)) / max(u_span, 1e-6)
-    if axis == 2:
-        v = (py - lo_y) / max(creatures[c, 4] - lo_y, 1e-6)
-    else:
-        v = (pz - lo_z) / max(creatures[c, 5] - lo_z, 1e-6)
-    cu, cv = int(u * 8.0), int(v * 8.0)
-    shade = 0.9 + 0.2 * ((hash2(cu * 31 + cv, c * 7 + axis) % 64) / 64.0)
-    if hash2(cu + 101 * axis, cv * 13 + c) % 5 == 0:
-        shade *= 0.65  # spots
-    if axis != 2:
-        if v < 0.25:
-            shade *= 0.8  # belly and legs
-        elif 0.68 < v < 0.84 and (0.18 < u < 0.36 or 0.64 < u < 0.82):
-            return 20.0, 20.0, 24.0  # eyes
-    elif dz > 0.0:
-        shade *= 0.6  # underside
-    return creatures[c, 6] * shade, creatures[c, 7] * shade, creatures[c, 8] * shade
-
-
-@njit(cache=True, fastmath=FASTMATH, inline="always")
-def _shade(i, j, st, ist, atlas, mean, dirs, eye, p, creatures, cloud_mask, arm, out):
-    """Colour pixel (i, j) from its ray's walk record and write it to ``out``."""
-    ox, oy, oz = eye[0], eye[1], eye[2]
-    dx, dy, dz = dirs[j, i, 0], dirs[j, i, 1], dirs[j, i, 2]
-    t = st[i, S_T]
-    c = ist[i, I_C]
-    solid = True
-    if ist[i, I_HIT]:
-        block, axis = ist[i, I_BLOCK], ist[i, I_AXIS]
-        face = 1 if axis != 2 else (0 if dz < 0.0 else 2)
-        u, v = texel(ox + t * dx, oy + t * dy, oz + t * dz, axis)
-        shade = FACE_SHADE[0 if axis == 2 and dz < 0.0 else (3 if axis == 2 else axis + 1)]
-        mip = min(max((t - p[P_MIP_NEAR]) / (p[P_MIP_FAR] - p[P_MIP_NEAR]), 0.0), 1.0)
-        r = atlas[block, face, v, u, 0] + mip * (mean[block, face, 0] - atlas[block, face, v, u, 0])
-        g = atlas[block, face, v, u, 1] + mip * (mean[block, face, 1] - atlas[block, face, v, u, 1])
-        b = atlas[block, face, v, u, 2] + mip * (mean[block, face, 2] - atlas[block, face, v, u, 2])
-        r, g, b = r * shade, g * shade, b * shade
-    elif c >= 0:
-        t, caxis = st[i, S_TC], ist[i, I_CAXIS]
-        r, g, b = _creature_color(creatures, c, ox + t * dx, oy + t * dy, oz + t * dz, caxis, dz)
-        shade = FACE_SHADE[0 if caxis == 2 and dz < 0.0 else (3 if caxis == 2 else caxis + 1)]
-        r, g, b = r * shade, g * shade, b * shade
-    else:
-        solid = False
-        r, g, b = sky_color(ox, oy, oz, dx, dy, dz, p, cloud_mask)
-    if solid:
-        r, g, b = r * p[P_LIGHT], g * p[P_LIGHT + 1], b * p[P_LIGHT + 2]
-    w_first = st[i, S_WFIRST]
-    if w_first >= 0.0:
-        # Water: the surface texture over what lies beneath, thicker with the depth crossed.
-        w_len, s_axis = st[i, S_WLEN], ist[i, I_SAXIS]
-        if s_axis >= 0:
-            t_surf = st[i, S_TSURF]
-            u, v = texel(ox + t_surf * dx, oy + t_surf * dy, oz + t_surf * dz, s_axis)
-            wf = 1 if s_axis != 2 else 0
-            sr, sg, sb = (
-                atlas[_WATER, wf, v, u, 0],
-                atlas[_WATER, wf, v, u, 1],
-                atlas[_WATER, wf, v, u, 2],
-            )
-            alpha = 0.5 + 0.4 * (1.0 - np.exp(-w_len * 0.35))
-        else:  # seen from under water the surface is the dark body of the water
-            dark = 0.6
-            sr, sg, sb = (
-                dark * mean[_WATER, 0, 0],
-                dark * mean[_WATER, 0, 1],
-                dark * mean[_WATER, 0, 2],
-            )
-            alpha = 0.35 + 0.6 * (1.0 - np.exp(-w_len * 0.12))
-        sr, sg, sb = sr * p[P_LIGHT], sg * p[P_LIGHT + 1], sb * p[P_LIGHT + 2]
-        r, g, b = r + alpha * (sr - r), g + alpha * (sg - g), b + alpha * (sb - b)
-        if not solid:
-            solid, t = True, w_first
-    if solid:
-        f = fog_factor(t, p)
-        r = r + f * (p[P_HORIZON] - r)
-        g = g + f * (p[P_HORIZON + 1] - g)
-        b = b + f * (p[P_HORIZON + 2] - b)
-    s = rain_streak(i, j, p)
-    if s > 0.0:
-        r, g, b = r + s * (200.0 - r), g + s * (205.0 - g), b + s * (220.0 - b)
-    a = arm[j, i, 0]
-    if a > 0.0:
-        k = arm[j, i, 1]
-        r = r + a * (SKIN[0] * k * p[P_LIGHT] - r)
-        g = g + a * (SKIN[1] * k * p[P_LIGHT + 1] - g)
-        b = b + a * (SKIN[2] * k * p[P_LIGHT + 2] - b)
-    out[j, i, 0] = min(max(int(r + 0.5), 0), 255)
-    out[j, i, 1] = min(max(int(g + 0.5), 0), 255)
-    out[j, i, 2] = min(max(int(b + 0.5), 0), 255)
-
-
-@njit(cache=True, fastmath=FASTMATH)
-def _render_columns(
-    j0,
-    j1,
-    coherent,
-    blocks,
-    hm,
-    tile_hm,
-    top,
-    kind,
-    holes,
-    atlas,
-    mean,
-    dirs,
-    eye,
-    p,
-    creatures,
-    cloud_mask,
-    arm,
-    out,
-):
-    """Render screen columns [j0, j1): set up each ray, walk, shade."""
-    height = out.shape[1]
-    st = np.empty((height, N_S + 1), dtype=np.float64)
-    ist = np.empty((height, N_I + 2), dtype=np.int64)
-    rows = np.arange(height)
-    ox, oy, oz = eye[0], eye[1], eye[2]
-    vd = p[P_VIEW_DISTANCE]
-    for j in range(j0, j1):
-        for i in range(height):
-            dx, dy, dz = dirs[j, i, 0], dirs[j, i, 1], dirs[j, i, 2]
-            invx = 1.0 / dx if dx != 0.0 else BIG
-            invy = 1.0 / dy if dy != 0.0 else BIG
-            invz = 1.0 / dz if dz != 0.0 else BIG
-            c, tc, caxis = _nearest_creature(creatures, ox, oy, oz, invx, invy, invz, vd)
-            hl = max(np.sqrt(dx * dx + dy * dy), 1e-12)
-            st[i, S_M], st[i, S_IHL], st[i, S_SEND], st[i, S_TC] = dz / hl, 1.0 / hl, tc * hl, tc
-            ist[i, I_C], ist[i, I_CAXIS] = c, caxis
-            if not coherent:
-                march_group(
-                    blocks,
-                    hm,
-                    tile_hm,
-                    top,
-                    kind,
-                    holes,
-                    ox,
-                    oy,
-                    oz,
-                    dx / hl,
-                    dy / hl,
-                    rows[i : i + 1],
-                    st,
-                    ist,
-                )
-        if coherent:
-            mid = height // 2
-            dx, dy = dirs[j, mid, 0], dirs[j, mid, 1]
-            hl = max(np.sqrt(dx * dx + dy * dy), 1e-12)
-            march_group(
-                blocks, hm, tile_hm, top, kind, holes, ox, oy, oz, dx / hl, dy / hl, rows, st, ist
-            )
-        for i in range(height):
-            _shade(i, j, st, ist, atlas, mean, dirs, eye, p, creatures, cloud_mask, arm, out)
-
-
-@njit(cache=True, fastmath=FASTMATH, parallel=True)
-def _render_parallel(
-    coherent,
-    blocks,
-    hm,
-    tile_hm,
-    top,
-    kind,
-    holes,
-    atlas,
-    mean,
-    dirs,
-    eye,
-    p,
-    creatures,
-    cloud_mask,
-    arm,
-    out,
-):
-    width = out.shape[0]
-    n_chunks = 16
-    for k in prange(n_chunks):
-        _render_columns(
-            k * width // n_chunks,
-            (k + 1) * width // n_chunks,
-            coherent,
-            blocks,
-            hm,
-            tile_hm,
-            top,
-            kind,
-            holes,
-            atlas,
-            mean,
-            dirs,
-            eye,
-            p,
-            creatures,
-            cloud_mask,
-            arm,
-            out,
+    def __init__(
+        self,
+        ucol: np.ndarray,
+        srow: np.ndarray,
+        rows: np.ndarray | None = None,
+        cols: np.ndarray | None = None,
+    ) -> None:
+        self.ucol = np.ascontiguousarray(ucol, dtype=np.float64)
+        self.srow = np.ascontiguousarray(srow, dtype=np.float64)
+        safe = np.where(self.srow != 0.0, self.srow, 1.0)
+        self.inv_s = np.where(self.srow != 0.0, 1.0 / safe, columns.BIG)
+        nrm = np.sqrt(1.0 + self.ucol[None, :] ** 2 + self.srow[:, None] ** 2)
+        self.nrm = np.ascontiguousarray(nrm, dtype=np.float32)
+        self.skyw = np.sqrt(np.clip(self.srow[:, None] / nrm, 0.0, 1.0)).astype(np.float32)
+        n, w = len(self.srow), len(self.ucol)
+        self.rows, self.cols = rows, cols
+        self.frame = np.empty((n, w, 3), dtype=np.uint8) if rows is not None else None
+        self.depth = np.empty((n, w), dtype=np.float32)
+        self.row_buffers = (
+            np.empty(n, dtype=np.uint8),  # filled
+            np.empty(n, dtype=np.uint8),  # wet
+            np.empty(n, dtype=np.float64),  # depth of the water entry
+            np.empty((n, 3), dtype=np.float64),  # water surface colour
+            np.empty(n, dtype=np.int64),  # water opacity table: 0 surface, 1 seen from inside
         )
+
+
+def _level_screen(width: int, height: int, half: float) -> _Screen:
+    ucol = (2.0 * (np.arange(width) + 0.5) / width - 1.0) * half
+    srow = (1.0 - 2.0 * (np.arange(height) + 0.5) / height) * half * height / width
+    return _Screen(ucol, srow)
+
+
+def _pitched_screen(width: int, height: int, half: float, pitch: float) -> _Screen | None:
+    """A level screen covering the pitched frustum, with the map back to the pitched pixels.
+
+    A pure rotation of the camera maps images by a homography: the pitched pixel with tangents
+    (u, v) sees the level tangents u0 = u / den, v0 = (sin p + v cos p) / den, den = cos p -
+    v sin p. The level screen is sampled at least as densely as the output everywhere.
+    """
+    u = (2.0 * (np.arange(width) + 0.5) / width - 1.0) * half
+    v = (1.0 - 2.0 * (np.arange(height) + 0.5) / height) * half * height / width
+    den = math.cos(pitch) - v * math.sin(pitch)
+    if den.min() < 0.25:
+        return None
+    density = width / (2.0 * half) / den.min()  # pixels per unit tangent
+    u0 = u[None, :] / den[:, None]
+    v0 = (math.sin(pitch) + v * math.cos(pitch)) / den
+    n_cols = int(math.ceil(2.0 * np.abs(u0).max() * density)) + 2
+    n_rows = int(math.ceil((v0.max() - v0.min()) * density)) + 2
+    if n_cols * n_rows > _MAX_VIRTUAL_PIXELS * width * height:
+        return None
+    ucol = (np.arange(n_cols) + 0.5 - n_cols / 2.0) / density
+    s_top = v0.max() + 0.5 / density
+    srow = s_top - (np.arange(n_rows) + 0.5) / density
+    cols = np.rint(u0 * density + n_cols / 2.0 - 0.5).astype(np.int64)
+    rows = np.rint((s_top - v0) * density - 0.5).astype(np.int64)
+    rows = np.broadcast_to(rows[:, None], (height, width))
+    cols = np.clip(cols, 0, n_cols - 1)
+    rows = np.ascontiguousarray(np.clip(rows, 0, n_rows - 1))
+    return _Screen(ucol, srow, rows, np.ascontiguousarray(cols))
+
+
+class _FrameTables:
+    """Everything one sky state fixes: the parameter vector, lit texels, fog, rain lanes."""
+
+    def __init__(self, renderer: Renderer, sky: SkyState) -> None:
+        vd = renderer.view_distance
+        p = sky_params(sky, vd, renderer.cloud_height)
+        p[P_MIP_NEAR], p[P_MIP_FAR] = renderer._mip
+        self.p = p
+        light = p[P_LIGHT : P_LIGHT + 3].astype(np.float32)
+        self.texl = renderer._tex_shaded * light
+        self.meanl = renderer._mean_shaded * light
+        self.wtex = renderer._water_tex * light
+        self.wdark = 0.6 * renderer._mean[_WATER, 0].astype(np.float64) * light
+        t = (np.arange(columns.N_FOG) + 0.5) * (vd / columns.N_FOG)
+        fog = np.clip((t - 0.66 * vd) / (0.34 * vd), 0.0, 1.0)
+        density = sky.fog + 0.3 * sky.rain
+        if density > 0.0:
+            fog = 1.0 - (1.0 - fog) * np.exp(-density * t / 24.0)
+        self.fog = fog
+        n_lanes = renderer.width + (renderer.height >> 2) + 1
+        self.lane_on = np.zeros(n_lanes, dtype=np.uint8)
+        self.lane_phase = np.zeros(n_lanes, dtype=np.int64)
+        if p[P_RAIN] > 0.0:
+            columns.rain_lanes(p[P_RAIN], p[P_CLOUD_OFFSET], self.lane_on, self.lane_phase)
+        self.skin = np.array(SKIN) * p[P_LIGHT : P_LIGHT + 3]
 
 
 def _block_tables(atlas: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -369,12 +219,16 @@ class Renderer:
     draw_arm : bool
         Draw the agent's arm in the lower right corner.
     parallel : bool
-        Render rows on all cores (numba ``prange``) instead of one thread.
+        Render on all cores (numba ``prange`` over chunks of columns) instead of one thread.
     cloud_height : float
         Height of the cloud layer in blocks.
     column_walk : bool
-        At pitch 0, walk the rays of each screen column together (same pixels, much faster);
-        ``False`` walks every ray alone, the reference path.
+        Only for ``method="raycast"``: at pitch 0, walk the rays of each screen column together
+        (same pixels, faster); ``False`` walks every ray alone.
+    method : {"columns", "raycast"}
+        ``"columns"``: one 2-D walk per screen column (pitched views resampled from a level one;
+        pitches steeper than about 60 degrees use the ray caster). ``"raycast"``: one ray per
+        pixel, the slower reference.
     """
 
     def __init__(
@@ -388,6 +242,7 @@ class Renderer:
         parallel: bool = False,
         cloud_height: float = 110.0,
         column_walk: bool = True,
+        method: str = "columns",
     ):
         for name, value in (("width", width), ("height", height)):
             if not isinstance(value, (int, np.integer)) or not 1 <= value <= 8192:
@@ -398,6 +253,8 @@ class Renderer:
             raise ConfigError(f"view_distance must be in [1, 4096], got {view_distance!r}")
         if not (isinstance(cloud_height, (int, float)) and math.isfinite(cloud_height)):
             raise ConfigError(f"cloud_height must be a finite number, got {cloud_height!r}")
+        if method not in METHODS:
+            raise ConfigError(f"method must be one of {METHODS}, got {method!r}")
         if atlas is None:
             atlas = make_atlas(0)
         atlas = np.asarray(atlas)
@@ -416,22 +273,47 @@ class Renderer:
         self.draw_arm, self.parallel = bool(draw_arm), bool(parallel)
         self.cloud_height = float(cloud_height)
         self.column_walk = bool(column_walk)
+        self.method = method
         self._kind, self._holes, self._texels, self._mean = _block_tables(atlas)
+        # The column renderer's tables stop at the first unknown id (a magenta checker).
+        n_known = atlas.shape[0]
+        self._tex_id = np.minimum(np.arange(_N_IDS), min(n_known, _N_IDS - 1)).astype(np.uint8)
+        n_tab = min(n_known + 1, _N_IDS)
+        shade = np.array(FACE_SHADE, dtype=np.float32)[None, :, None, None, None]
+        faces = list(columns.TEXTURE_FACE)
+        self._tex_shaded = np.ascontiguousarray(self._texels[:n_tab][:, faces] * shade)
+        self._mean_shaded = np.ascontiguousarray(self._mean[:n_tab][:, faces] * shade[..., 0, 0])
+        self._holes_c = np.ascontiguousarray(self._holes[:n_tab])
+        self._water_tex = np.ascontiguousarray(self._texels[_WATER, :2])
         self._cloud_mask = make_cloud_mask()
-        # Kernels walk the frame column by column, so their per-pixel arrays are stored
-        # column-major (width, height, ...): row-major ones cost a cache miss per pixel.
         arm = (
             _arm_layer(self.width, self.height)
             if draw_arm
             else np.zeros((self.height, self.width, 2), dtype=np.float32)
         )
+        # The ray caster walks the frame column by column, so its per-pixel arrays are stored
+        # column-major (width, height, ...): row-major ones cost a cache miss per pixel.
         self._arm = np.ascontiguousarray(arm.transpose(1, 0, 2))
+        self._arm_pix = np.argwhere(arm[..., 0] > 0.0).astype(np.int64)
+        self._arm_val = arm[arm[..., 0] > 0.0].astype(np.float64).reshape(-1, 2)
         self._frame_t = np.empty((self.width, self.height, 3), dtype=np.uint8)
         # Textures fade to their mean colour once a texel shrinks below about a pixel.
         texel_pixels = self.width / (2.0 * math.tan(math.radians(self.fov_deg) / 2.0)) / 16.0
         self._mip = (1.1 * texel_pixels, 3.5 * texel_pixels)
+        t = (np.arange(columns.N_FOG) + 0.5) * (self.view_distance / columns.N_FOG)
+        self._mip_lut = np.clip((t - self._mip[0]) / (self._mip[1] - self._mip[0]), 0.0, 1.0)
+        length = (np.arange(columns.N_WATER) + 0.5) * (self.view_distance / columns.N_WATER)
+        self._walpha = np.stack(
+            [
+                0.5 + 0.4 * (1.0 - np.exp(-length * 0.35)),
+                0.35 + 0.6 * (1.0 - np.exp(-length * 0.12)),
+            ]
+        )
         self._directions: dict[tuple[float, float], np.ndarray] = {}
+        self._screens: dict[float, _Screen | None] = {}
+        self._frame_tables: tuple[SkyState, _FrameTables] | None = None
         self._heights: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+        self._column_maps: tuple[np.ndarray, np.ndarray] | None = None
         self._no_creatures = np.zeros((0, 9), dtype=np.float64)
 
     def directions(self, yaw: float, pitch: float) -> np.ndarray:
@@ -488,33 +370,91 @@ class Renderer:
             and out.flags.c_contiguous
         ):
             raise ConfigError(f"out must be a C-contiguous uint8 array of shape {shape}")
+        screen = self._screen(float(pitch)) if self.method == "columns" else None
+        if screen is None:
+            return self._raycast(blocks, eye, yaw, pitch, sky, creatures, out)
+        tables = self._tables(sky)
+        hm, hsolid, top = self._column_heights(blocks)
+        c, s = math.cos(yaw), math.sin(yaw)
+        yaw4 = np.array([s, c, c, -s])
+        x, y, z = (int(math.floor(e)) for e in eye)
+        inside = all(0 <= a < n for a, n in zip((x, y, z), blocks.shape, strict=True))
+        eye_wet = 1 if inside and self._kind[blocks[x, y, z]] == KIND_LIQUID else 0
+        target = out if screen.frame is None else screen.frame
+        args = (
+            blocks, hm, hsolid, top, self._kind, self._tex_id, self._holes_c, tables.texl,
+            tables.meanl, tables.wtex, tables.wdark, self._mip_lut, tables.fog, self._walpha, eye,
+            yaw4, screen.ucol, screen.srow, screen.inv_s, screen.nrm, screen.skyw, self._cloud_mask,
+            tables.p, eye_wet, target, screen.depth,
+        )  # fmt: skip
+        if self.parallel:
+            columns.render_columns_parallel(*args)
+        else:
+            columns.render_columns(0, target.shape[1], *args, *screen.row_buffers)
+        if len(creatures):
+            columns.draw_creatures(
+                creatures, eye, yaw4, screen.ucol, screen.srow, screen.nrm, tables.p,
+                tables.fog, target, screen.depth,
+            )  # fmt: skip
+        if screen.frame is not None:
+            columns.gather(screen.frame, screen.rows, screen.cols, out)
+        columns.overlay(
+            out, tables.lane_on, tables.lane_phase, tables.p[P_RAIN], self._arm_pix,
+            self._arm_val, tables.skin,
+        )  # fmt: skip
+        return out
+
+    def _screen(self, pitch: float) -> _Screen | None:
+        """The column renderer's screen for this pitch, None if it must use the ray caster."""
+        if pitch not in self._screens:
+            if len(self._screens) >= _SCREEN_CACHE_SIZE:
+                self._screens = {0.0: self._screens.get(0.0)} if 0.0 in self._screens else {}
+            half = math.tan(math.radians(self.fov_deg) / 2.0)
+            self._screens[pitch] = (
+                _level_screen(self.width, self.height, half)
+                if pitch == 0.0
+                else _pitched_screen(self.width, self.height, half, pitch)
+            )
+        return self._screens[pitch]
+
+    def _tables(self, sky: SkyState) -> _FrameTables:
+        if self._frame_tables is None or self._frame_tables[0] != sky:
+            self._frame_tables = (sky, _FrameTables(self, sky))
+        return self._frame_tables[1]
+
+    def _column_heights(self, blocks: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+        """Per-column top heights, recomputed every frame (about 0.1 ms for 128 x 128 x 64)."""
+        shape = blocks.shape
+        if self._column_maps is None or self._column_maps[0].shape != shape[:2]:
+            self._column_maps = (
+                np.zeros(shape[:2], dtype=np.int32),
+                np.zeros(shape[:2], dtype=np.int32),
+            )
+        hm, hsolid = self._column_maps
+        if shape[2] % 8 == 0 and sys.byteorder == "little":
+            words = blocks.view(np.uint64)
+        else:
+            words = np.zeros((shape[0], shape[1], 0), dtype=np.uint64)
+        top = columns.column_heights(blocks, words, self._kind, hm, hsolid)
+        return hm, hsolid, int(top)
+
+    def _raycast(self, blocks, eye, yaw, pitch, sky, creatures, out) -> np.ndarray:
+        """The reference path: one ray per pixel (``raycast.py``)."""
         hm, tile_hm = self._height_buffers(blocks.shape)
-        top = heightmaps(blocks, hm, tile_hm)
+        top = tile_heightmaps(blocks, hm, tile_hm)
         p = sky_params(sky, self.view_distance, self.cloud_height)
         p[P_MIP_NEAR], p[P_MIP_FAR] = self._mip
         args = (
-            blocks,
-            hm,
-            tile_hm,
-            top,
-            self._kind,
-            self._holes,
-            self._texels,
-            self._mean,
-            self.directions(yaw, pitch),
-            eye,
-            p,
-            creatures,
-            self._cloud_mask,
-            self._arm,
+            blocks, hm, tile_hm, top, self._kind, self._holes, self._texels, self._mean,
+            self.directions(yaw, pitch), eye, p, creatures, self._cloud_mask, self._arm,
             self._frame_t,
-        )
+        )  # fmt: skip
         # At pitch 0 the rows of a screen column share one vertical plane: walk them together.
         coherent = self.column_walk and pitch == 0.0
         if self.parallel:
-            _render_parallel(coherent, *args)
+            raycast_parallel(coherent, *args)
         else:
-            _render_columns(0, self.width, coherent, *args)
+            raycast_columns(0, self.width, coherent, *args)
         out[...] = self._frame_t.transpose(1, 0, 2)
         return out
 

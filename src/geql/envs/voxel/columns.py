@@ -1,0 +1,495 @@
+"""The fast renderer: one 2-D walk per screen column at pitch 0.
+
+With the camera level, every screen column is a vertical plane through the eye, so its rays cross
+the same grid columns (x, y) in the same order. One 2-D DDA per screen column walks them front to
+back along the horizontal direction ``h = forward + u * right``; the walk parameter ``t`` is the
+camera depth (point = eye + t * (hx, hy, s)), so row ``i`` with slope ``s_i`` is at height
+``eye_z + s_i * t``. Each grid column visited in [t0, t1] is tested only against the block heights
+that the still unfilled rows can reach there, clamped to the column's top. For one block the rows
+it can cover follow from the projections of its bottom and top at t0 and t1; each such row gets its
+exact face hit (side at t0, else top or bottom), and is shaded at once from per-frame tables
+(lit texels, mip and fog by quantized distance). Rising rows see lower blocks first and falling
+rows higher blocks first, so the two halves of the column are walked as two row sets.
+
+Water is not a hit: it records a per-row tint, entry depth and surface colour that the later
+opaque hit (or the sky) is blended with. Leaves' cut-out texels leave the row unfilled. Unfilled
+rows get the sky when the walk ends. Creature boxes are drawn afterwards against the depth buffer.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from geql.envs.voxel.raycast import creature_color
+from geql.envs.voxel.raymarch import BIG, KIND_AIR, KIND_CUTOUT, KIND_LIQUID
+from geql.envs.voxel.sky import (
+    CLOUD_CELL,
+    CLOUD_MASK_SIZE,
+    FASTMATH,
+    P_CLOUD_COLOR,
+    P_CLOUD_HEIGHT,
+    P_CLOUD_OFFSET,
+    P_CLOUDS,
+    P_HORIZON,
+    P_LIGHT,
+    P_MOON_COLOR,
+    P_RAIN,
+    P_STARS,
+    P_SUN_COLOR,
+    P_SUN_DIR,
+    P_VIEW_DISTANCE,
+    P_ZENITH,
+    hash2,
+)
+
+N_FOG = 1024  # distance buckets of the mip and fog tables over [0, view_distance)
+N_WATER = 512  # water-length buckets of the water opacity tables over [0, view_distance)
+# Shaded faces: 0 top, 1 east/west side, 2 north/south side, 3 bottom; their texture faces.
+TEXTURE_FACE = (0, 1, 1, 2)
+_JIT = {"cache": True, "fastmath": FASTMATH, "boundscheck": False}
+
+
+@njit(**_JIT)
+def column_heights(blocks, words, kind, hm, hsolid):
+    """Per column (x, y): hm = 1 + its highest non-air z, hsolid = 1 + its highest z that is
+    neither air nor liquid (0 if none); return the maximum of hm.
+
+    ``words`` is the same array seen as little-endian 64-bit words along z (8 blocks per read),
+    or an empty (sx, sy, 0) array when that view is not available.
+    """
+    sx, sy, sz = blocks.shape
+    nw = words.shape[2]
+    top = 0
+    for x in range(sx):
+        for y in range(sy):
+            h = 0
+            if nw > 0:
+                for w in range(nw - 1, -1, -1):
+                    word = words[x, y, w]
+                    if word != 0:
+                        k = 7
+                        while (word >> np.uint64(8 * k)) & np.uint64(0xFF) == 0:
+                            k -= 1
+                        h = 8 * w + k + 1
+                        break
+            else:
+                for z in range(sz - 1, -1, -1):
+                    if blocks[x, y, z] != 0:
+                        h = z + 1
+                        break
+            hm[x, y] = h
+            top = max(top, h)
+            z = h - 1
+            while z >= 0 and (blocks[x, y, z] == 0 or kind[blocks[x, y, z]] == KIND_LIQUID):
+                z -= 1
+            hsolid[x, y] = z + 1
+    return top
+
+
+@njit(inline="always", **_JIT)
+def _unit(f):
+    """Texture coordinate (0..15) of the fractional part of f."""
+    return min(max(int((f - np.floor(f)) * 16.0), 0), 15)
+
+
+@njit(inline="always", **_JIT)
+def _row_at(s, s0, inv_ds, n):
+    """The (fractional) row whose slope is s, clamped to [-1, n] before the int conversion."""
+    return min(max((s0 - s) * inv_ds, -1.0), float(n))
+
+
+@njit(**_JIT)
+def render_columns(
+    j0, j1, blocks, hm, hsolid, top, kind, tex_id, holes, texl, meanl, wtex, wdark, mip, fog,
+    walpha, eye, yaw4, ucol, srow, inv_s, nrm, skyw, cloud_mask, p, eye_wet,
+    out, depth, filled, wet, wt, wcol, wkind,
+):  # fmt: skip
+    """Render screen columns [j0, j1) of ``out`` (rows have slopes ``srow``, columns ``ucol``).
+
+    ``yaw4`` is (forward x, forward y, right x, right y); ``filled``, ``wet``, ``wt``, ``wcol`` and
+    ``wkind`` are per-row scratch buffers; ``depth`` receives the camera depth of every pixel's
+    hit (water surface included, BIG for the sky). The per-cell and per-pixel work is written out
+    in this one function on purpose: numba does not inline calls between its compiled functions,
+    and passing a dozen arrays per call (or ``inline="always"``, which adds reference counting)
+    cost more than the work itself.
+    """
+    n = srow.shape[0]
+    sx, sy = blocks.shape[0], blocks.shape[1]
+    ex, ey, ez = eye[0], eye[1], eye[2]
+    fx, fy, rx, ry = yaw4[0], yaw4[1], yaw4[2], yaw4[3]
+    vd = p[P_VIEW_DISTANCE]
+    n_fog, n_water = fog.shape[0], walpha.shape[1]
+    qscale, wscale = n_fog / vd, n_water / vd
+    hz_r, hz_g, hz_b = p[P_HORIZON], p[P_HORIZON + 1], p[P_HORIZON + 2]
+    s0 = srow[0]
+    inv_ds = 1.0 / (srow[0] - srow[1]) if n > 1 else 1.0
+    n_up = 0  # rows 0 .. n_up - 1 rise (s > 0), the others are level or fall
+    while n_up < n and srow[n_up] > 0.0:
+        n_up += 1
+    for j in range(j0, j1):
+        hx, hy = fx + ucol[j] * rx, fy + ucol[j] * ry
+        filled[:] = 0
+        wet[:] = eye_wet
+        if eye_wet:  # seen from inside, the water is its dark body, whatever the ray meets
+            for i in range(n):
+                wt[i], wkind[i] = 0.0, 1
+                wcol[i, 0], wcol[i, 1], wcol[i, 2] = wdark[0], wdark[1], wdark[2]
+        lo_a, hi_a, lo_b, hi_b = 0, n_up - 1, n_up, n - 1
+        lo_d, hi_d = (n, -1) if eye_wet else (lo_b, hi_b)  # falling rows not in water yet
+        # Clip the walk to the world's xy box (outside it is air) and to the view distance.
+        invx = 1.0 / hx if hx != 0.0 else BIG
+        invy = 1.0 / hy if hy != 0.0 else BIG
+        stepx = 1 if hx > 0.0 else (-1 if hx < 0.0 else 0)
+        stepy = 1 if hy > 0.0 else (-1 if hy < 0.0 else 0)
+        tx0, tx1, ty0, ty1 = -BIG, BIG, -BIG, BIG
+        walk = True
+        if stepx == 0:
+            walk = 0.0 <= ex < sx
+        else:
+            tx0, tx1 = min(-ex * invx, (sx - ex) * invx), max(-ex * invx, (sx - ex) * invx)
+        if stepy == 0:
+            walk = walk and 0.0 <= ey < sy
+        else:
+            ty0, ty1 = min(-ey * invy, (sy - ey) * invy), max(-ey * invy, (sy - ey) * invy)
+        t0 = max(tx0, ty0, 0.0)
+        t_out = min(tx1, ty1, vd / max(np.sqrt(hx * hx + hy * hy), 1e-12))
+        walk = walk and t0 < t_out
+        ax = -1 if t0 == 0.0 else (0 if tx0 >= ty0 else 1)
+        ix = min(max(int(np.floor(ex + t0 * hx)), 0), sx - 1)
+        iy = min(max(int(np.floor(ey + t0 * hy)), 0), sy - 1)
+        if ax == 0:
+            ix = 0 if stepx > 0 else sx - 1
+        elif ax == 1:
+            iy = 0 if stepy > 0 else sy - 1
+        tnx = ((ix + 1 if stepx > 0 else ix) - ex) * invx if stepx != 0 else BIG
+        tny = ((iy + 1 if stepy > 0 else iy) - ey) * invy if stepy != 0 else BIG
+        dtx, dty = abs(invx), abs(invy)
+        while walk:
+            t1 = min(tnx, tny, t_out)
+            t0s = max(t0, 1e-9)
+            h = hm[ix, iy]
+            hs = hsolid[ix, iy]
+            for job in range(3):
+                # Job 0: rising rows, lower blocks first. Falling rows meet higher blocks first:
+                # job 1 the water above the column's solid top, which only rows still dry can
+                # see, then job 2 the solid part for every falling row.
+                if job == 0:
+                    if lo_a > hi_a:
+                        continue
+                    low = ez + srow[hi_a] * t0  # the flattest rising row, at entry
+                    if low >= top:
+                        lo_a = n  # above every block for good: the sky pass paints them
+                        continue
+                    z_first = max(int(np.floor(low)), 0)
+                    z_last = min(int(np.floor(ez + srow[lo_a] * t1)), h - 1)
+                    ra, rb, z_step = lo_a, hi_a, 1
+                else:
+                    if lo_b > hi_b:
+                        continue
+                    high = ez + srow[lo_b] * t0  # the flattest falling row, at entry
+                    if high < 0.0:
+                        lo_b = n  # below the world's floor: only sky down there
+                        continue
+                    if job == 1:
+                        if lo_d > hi_d or hs >= h:
+                            continue
+                        z_first = min(int(np.floor(ez + srow[lo_d] * t0)), h - 1)
+                        z_last = max(int(np.floor(ez + srow[hi_d] * t1)), hs)
+                        ra, rb = lo_d, hi_d
+                    else:
+                        z_first = min(int(np.floor(high)), hs - 1)
+                        z_last = max(int(np.floor(ez + srow[hi_b] * t1)), 0)
+                        ra, rb = lo_b, hi_b
+                    z_step = -1
+                if (z_last - z_first) * z_step < 0:
+                    continue
+                changed = False
+                z = z_first - z_step
+                while z != z_last:
+                    z += z_step
+                    block = blocks[ix, iy, z]
+                    kd = kind[block]
+                    if kd == KIND_AIR:
+                        continue
+                    # Rows whose ray is inside [z, z + 1] somewhere in [t0, t1].
+                    lo_h, hi_h = z - ez, z + 1.0 - ez
+                    s_min = lo_h / t1 if lo_h >= 0.0 else lo_h / t0s
+                    s_max = hi_h / t0s if hi_h >= 0.0 else hi_h / t1
+                    ia = max(int(np.floor(_row_at(s_max, s0, inv_ds, n))), ra)
+                    ib = min(int(np.ceil(_row_at(s_min, s0, inv_ds, n))), rb)
+                    tb = tex_id[block]
+                    for i in range(ia, ib + 1):
+                        if filled[i] or (kd == KIND_LIQUID and wet[i]):
+                            continue
+                        s = srow[i]
+                        zh = ez + s * t0
+                        if z <= zh < z + 1.0:
+                            if ax < 0:
+                                continue  # the eye's own block
+                            td = t0
+                            sf = 1 if ax == 0 else 2
+                            u = _unit(ey + t0 * hy) if ax == 0 else _unit(ex + t0 * hx)
+                            v = min(max(int((z + 1.0 - zh) * 16.0), 0), 15)
+                        else:
+                            if s < 0.0 and zh >= z + 1.0:
+                                td, sf = hi_h * inv_s[i], 0
+                            elif s > 0.0 and zh < z:
+                                td, sf = lo_h * inv_s[i], 3
+                            else:
+                                continue
+                            if td > t1:
+                                continue
+                            u, v = _unit(ex + td * hx), _unit(ey + td * hy)
+                        nrm_ij = nrm[i, j]
+                        tt = td * nrm_ij
+                        if tt >= vd:
+                            continue
+                        if kd == KIND_LIQUID:
+                            wet[i], wt[i], wkind[i] = 1, td, 0
+                            wf = 0 if sf == 0 or sf == 3 else 1
+                            wcol[i, 0] = wtex[wf, v, u, 0]
+                            wcol[i, 1] = wtex[wf, v, u, 1]
+                            wcol[i, 2] = wtex[wf, v, u, 2]
+                            changed = True
+                            continue
+                        if kd == KIND_CUTOUT and holes[tb, TEXTURE_FACE[sf], v, u]:
+                            continue
+                        q = min(int(tt * qscale), n_fog - 1)
+                        m = mip[q]
+                        r = texl[tb, sf, v, u, 0]
+                        g = texl[tb, sf, v, u, 1]
+                        b = texl[tb, sf, v, u, 2]
+                        r += m * (meanl[tb, sf, 0] - r)
+                        g += m * (meanl[tb, sf, 1] - g)
+                        b += m * (meanl[tb, sf, 2] - b)
+                        if wet[i]:
+                            length = max(tt - wt[i] * nrm_ij, 0.0)
+                            aw = walpha[wkind[i], min(int(length * wscale), n_water - 1)]
+                            r += aw * (wcol[i, 0] - r)
+                            g += aw * (wcol[i, 1] - g)
+                            b += aw * (wcol[i, 2] - b)
+                        f = fog[q]
+                        out[i, j, 0] = min(int(r + f * (hz_r - r) + 0.5), 255)
+                        out[i, j, 1] = min(int(g + f * (hz_g - g) + 0.5), 255)
+                        out[i, j, 2] = min(int(b + f * (hz_b - b) + 0.5), 255)
+                        depth[i, j] = td
+                        filled[i] = 1
+                        changed = True
+                if changed:
+                    if job == 0:
+                        while lo_a <= hi_a and filled[lo_a]:
+                            lo_a += 1
+                        while hi_a >= lo_a and filled[hi_a]:
+                            hi_a -= 1
+                    else:
+                        while lo_b <= hi_b and filled[lo_b]:
+                            lo_b += 1
+                        while hi_b >= lo_b and filled[hi_b]:
+                            hi_b -= 1
+                        lo_d, hi_d = max(lo_d, lo_b), min(hi_d, hi_b)
+                        while lo_d <= hi_d and (filled[lo_d] or wet[lo_d]):
+                            lo_d += 1
+                        while hi_d >= lo_d and (filled[hi_d] or wet[hi_d]):
+                            hi_d -= 1
+            if (lo_a > hi_a and lo_b > hi_b) or t1 >= t_out:
+                break
+            if tnx <= tny:
+                ix += stepx
+                t0, ax = tnx, 0
+                tnx += dtx
+            else:
+                iy += stepy
+                t0, ax = tny, 1
+                tny += dty
+            if ix < 0 or ix >= sx or iy < 0 or iy >= sy:
+                break
+        # The sky behind every unfilled row: gradient, sun glow and disc, moon, stars, clouds.
+        sun_h = hx * p[P_SUN_DIR] + hy * p[P_SUN_DIR + 1]
+        for i in range(n):
+            if filled[i]:
+                continue
+            s = srow[i]
+            nrm_ij = nrm[i, j]
+            inv_n = 1.0 / nrm_ij
+            dz = s * inv_n
+            w = skyw[i, j]
+            r = hz_r + (p[P_ZENITH] - hz_r) * w
+            g = hz_g + (p[P_ZENITH + 1] - hz_g) * w
+            b = hz_b + (p[P_ZENITH + 2] - hz_b) * w
+            if dz > -0.02:
+                c = (sun_h + s * p[P_SUN_DIR + 2]) * inv_n
+                if c > 0.0 and p[P_SUN_DIR + 2] > -0.08:
+                    if c > 0.8:  # below that the glow (0.35 c^32) is far under one grey level
+                        c2 = c * c
+                        c8 = c2 * c2 * c2 * c2
+                        glow = 0.35 * c8 * c8 * c8 * c8 * (1.0 - p[P_RAIN])
+                        r += glow * (p[P_SUN_COLOR] - r)
+                        g += glow * (p[P_SUN_COLOR + 1] - g)
+                        b += glow * (p[P_SUN_COLOR + 2] - b)
+                        if c > 0.9993:
+                            r, g, b = p[P_SUN_COLOR], p[P_SUN_COLOR + 1], p[P_SUN_COLOR + 2]
+                elif c < -0.9995 and p[P_SUN_DIR + 2] < 0.08:
+                    r, g, b = p[P_MOON_COLOR], p[P_MOON_COLOR + 1], p[P_MOON_COLOR + 2]
+                elif p[P_STARS] > 0.05 and dz > 0.05:
+                    star = hash2(
+                        int(np.floor(hx * inv_n * 400.0)) * 7919
+                        + int(np.floor(hy * inv_n * 400.0)),
+                        int(np.floor(dz * 400.0)),
+                    )
+                    if star % 1000 < 2:
+                        lum = 220.0 * p[P_STARS] * (1.0 - p[P_RAIN])
+                        r, g, b = max(r, lum), max(g, lum), max(b, lum)
+            if p[P_CLOUDS] > 0.5 and dz > 0.01 and ez < p[P_CLOUD_HEIGHT]:
+                k = (p[P_CLOUD_HEIGHT] - ez) * inv_s[i]  # depth where the ray meets the clouds
+                cx = int(np.floor((ex + k * hx + p[P_CLOUD_OFFSET]) / CLOUD_CELL))
+                cy = int(np.floor((ey + k * hy) / CLOUD_CELL))
+                a = cloud_mask[cx & (CLOUD_MASK_SIZE - 1), cy & (CLOUD_MASK_SIZE - 1)]
+                a *= 0.9 * max(0.0, 1.0 - k * nrm_ij / 900.0)
+                r += a * (p[P_CLOUD_COLOR] - r)
+                g += a * (p[P_CLOUD_COLOR + 1] - g)
+                b += a * (p[P_CLOUD_COLOR + 2] - b)
+            depth[i, j] = BIG
+            if wet[i]:  # the ray ended in water: the sky through the water, fogged at its surface
+                length = max(vd - wt[i] * nrm_ij, 0.0)
+                aw = walpha[wkind[i], min(int(length * wscale), n_water - 1)]
+                r += aw * (wcol[i, 0] - r)
+                g += aw * (wcol[i, 1] - g)
+                b += aw * (wcol[i, 2] - b)
+                f = fog[min(int(wt[i] * nrm_ij * qscale), n_fog - 1)]
+                r, g, b = r + f * (hz_r - r), g + f * (hz_g - g), b + f * (hz_b - b)
+                depth[i, j] = wt[i]
+            out[i, j, 0] = min(max(int(r + 0.5), 0), 255)
+            out[i, j, 1] = min(max(int(g + 0.5), 0), 255)
+            out[i, j, 2] = min(max(int(b + 0.5), 0), 255)
+
+
+@njit(parallel=True, **_JIT)
+def render_columns_parallel(
+    blocks, hm, hsolid, top, kind, tex_id, holes, texl, meanl, wtex, wdark, mip, fog, walpha,
+    eye, yaw4, ucol, srow, inv_s, nrm, skyw, cloud_mask, p, eye_wet, out, depth,
+):  # fmt: skip
+    """``render_columns`` on all cores: chunks of columns, each with its own row buffers."""
+    width, n = out.shape[1], out.shape[0]
+    n_chunks = 16
+    for k in prange(n_chunks):
+        filled = np.empty(n, dtype=np.uint8)
+        wet = np.empty(n, dtype=np.uint8)
+        wt = np.empty(n, dtype=np.float64)
+        wcol = np.empty((n, 3), dtype=np.float64)
+        wkind = np.empty(n, dtype=np.int64)
+        render_columns(
+            k * width // n_chunks, (k + 1) * width // n_chunks, blocks, hm, hsolid, top, kind,
+            tex_id, holes, texl, meanl, wtex, wdark, mip, fog, walpha, eye, yaw4, ucol, srow, inv_s,
+            nrm, skyw, cloud_mask, p, eye_wet, out, depth, filled, wet, wt, wcol, wkind,
+        )  # fmt: skip
+
+
+@njit(**_JIT)
+def draw_creatures(creatures, eye, yaw4, ucol, srow, nrm, p, fog, out, depth):
+    """Draw creature boxes over the frame where they are nearer than ``depth`` (camera depth).
+
+    Each box is ray-tested only inside the screen rectangle its corners project to.
+    """
+    n_rows, n_cols = out.shape[0], out.shape[1]
+    ex, ey, ez = eye[0], eye[1], eye[2]
+    fx, fy, rx, ry = yaw4[0], yaw4[1], yaw4[2], yaw4[3]
+    vd = p[P_VIEW_DISTANCE]
+    qscale = fog.shape[0] / vd
+    inv_du = 1.0 / (ucol[1] - ucol[0]) if n_cols > 1 else 1.0
+    inv_ds = 1.0 / (srow[0] - srow[1]) if n_rows > 1 else 1.0
+    for c in range(creatures.shape[0]):
+        j_lo, j_hi, i_lo, i_hi = BIG, -BIG, BIG, -BIG
+        for corner in range(8):
+            dx = creatures[c, 3 if corner & 1 else 0] - ex
+            dy = creatures[c, 4 if corner & 2 else 1] - ey
+            dz = creatures[c, 5 if corner & 4 else 2] - ez
+            d = dx * fx + dy * fy
+            if d <= 1e-3:  # a corner behind the eye: test the whole screen
+                j_lo, j_hi, i_lo, i_hi = 0.0, n_cols - 1.0, 0.0, n_rows - 1.0
+                break
+            col = ((dx * rx + dy * ry) / d - ucol[0]) * inv_du
+            row = (srow[0] - dz / d) * inv_ds
+            j_lo, j_hi = min(j_lo, col), max(j_hi, col)
+            i_lo, i_hi = min(i_lo, row), max(i_hi, row)
+        ja, jb = max(int(max(j_lo, -2.0)) - 1, 0), min(int(min(j_hi, n_cols + 1.0)) + 1, n_cols - 1)
+        ia, ib = max(int(max(i_lo, -2.0)) - 1, 0), min(int(min(i_hi, n_rows + 1.0)) + 1, n_rows - 1)
+        for j in range(ja, jb + 1):
+            hx, hy = fx + ucol[j] * rx, fy + ucol[j] * ry
+            invx = 1.0 / hx if hx != 0.0 else BIG
+            invy = 1.0 / hy if hy != 0.0 else BIG
+            t0x, t1x = (creatures[c, 0] - ex) * invx, (creatures[c, 3] - ex) * invx
+            t0y, t1y = (creatures[c, 1] - ey) * invy, (creatures[c, 4] - ey) * invy
+            t0x, t1x = min(t0x, t1x), max(t0x, t1x)
+            t0y, t1y = min(t0y, t1y), max(t0y, t1y)
+            for i in range(ia, ib + 1):
+                s = srow[i]
+                invz = 1.0 / s if s != 0.0 else BIG
+                t0z, t1z = (creatures[c, 2] - ez) * invz, (creatures[c, 5] - ez) * invz
+                t0z, t1z = min(t0z, t1z), max(t0z, t1z)
+                near = max(t0x, t0y, t0z)
+                if not (near < min(t1x, t1y, t1z) and 0.0 < near < depth[i, j]):
+                    continue
+                tt = near * nrm[i, j]
+                if tt >= vd:
+                    continue
+                axis = 0 if near == t0x else (1 if near == t0y else 2)
+                r, g, b = creature_color(
+                    creatures, c, ex + near * hx, ey + near * hy, ez + near * s, axis, s
+                )
+                shade = 0.82 if axis == 0 else (0.68 if axis == 1 else (1.0 if s < 0.0 else 0.5))
+                r *= shade * p[P_LIGHT]
+                g *= shade * p[P_LIGHT + 1]
+                b *= shade * p[P_LIGHT + 2]
+                f = fog[min(int(tt * qscale), fog.shape[0] - 1)]
+                r, g, b = min(max(r, 0.0), 255.0), min(max(g, 0.0), 255.0), min(max(b, 0.0), 255.0)
+                out[i, j, 0] = min(int(r + f * (p[P_HORIZON] - r) + 0.5), 255)
+                out[i, j, 1] = min(int(g + f * (p[P_HORIZON + 1] - g) + 0.5), 255)
+                out[i, j, 2] = min(int(b + f * (p[P_HORIZON + 2] - b) + 0.5), 255)
+                depth[i, j] = near
+
+
+@njit(**_JIT)
+def rain_lanes(rain, cloud_offset, lane_on, lane_phase):
+    """Which slanted rain lanes carry a streak this frame, and their phase (see rain_streak)."""
+    limit = int(rain * 220.0)
+    shift = int(np.floor(cloud_offset * 40.0))
+    for lane in range(lane_on.shape[0]):
+        h = hash2(lane, 17)
+        lane_on[lane] = (h % 1000) < limit
+        lane_phase[lane] = (h >> 10) % 97 + shift
+
+
+@njit(**_JIT)
+def overlay(out, lane_on, lane_phase, rain, arm_pix, arm_val, skin):
+    """Screen-space layers: rain streaks (per slanted lane) and the agent's arm (listed pixels)."""
+    n_rows, n_cols = out.shape[0], out.shape[1]
+    if rain > 0.0:
+        a = 0.35 * rain
+        for i in range(n_rows):
+            for j in range(n_cols):
+                lane = j + (i >> 2)
+                if lane_on[lane] and (i + lane_phase[lane]) % 37 < 7:
+                    r = out[i, j, 0] + a * (200.0 - out[i, j, 0])
+                    g = out[i, j, 1] + a * (205.0 - out[i, j, 1])
+                    b = out[i, j, 2] + a * (220.0 - out[i, j, 2])
+                    out[i, j, 0] = min(max(int(r + 0.5), 0), 255)
+                    out[i, j, 1] = min(max(int(g + 0.5), 0), 255)
+                    out[i, j, 2] = min(max(int(b + 0.5), 0), 255)
+    for q in range(arm_pix.shape[0]):
+        i, j = arm_pix[q, 0], arm_pix[q, 1]
+        a, k = arm_val[q, 0], arm_val[q, 1]
+        for ch in range(3):
+            x = out[i, j, ch] + a * (skin[ch] * k - out[i, j, ch])
+            out[i, j, ch] = min(max(int(x + 0.5), 0), 255)
+
+
+@njit(**_JIT)
+def gather(src, rows, cols, out):
+    """out[i, j] = src[rows[i, j], cols[i, j]]: the pitched view resampled from a level one."""
+    for i in range(out.shape[0]):
+        for j in range(out.shape[1]):
+            a, b = rows[i, j], cols[i, j]
+            out[i, j, 0] = src[a, b, 0]
+            out[i, j, 1] = src[a, b, 1]
+            out[i, j, 2] = src[a, b, 2]
