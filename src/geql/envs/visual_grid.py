@@ -11,7 +11,8 @@ and white wool columns at seeded places (``scenery_seed``), so every cell has it
 Observation space
     ``Dict(rgb=Box(0, 255, (height, width, 3), uint8), occupancy=MultiBinary(36))``: the agent's
     first-person view (320 x 240 by default; the agent always faces north, level by
-    default, ``pitch`` radians otherwise) and its 4 x 3 x 3 occupancy grid (see ``geql.envs.voxel.occupancy``).
+    default, ``pitch`` radians otherwise) and its 4 x 3 x 3 occupancy grid (see
+    ``geql.envs.voxel.occupancy``).
 
 Action space
     ``Discrete(4)``: 0 north, 1 east, 2 south, 3 west (``env.unwrapped.action_names``). The agent

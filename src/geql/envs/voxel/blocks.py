@@ -38,7 +38,7 @@ SOLID = np.ones(N_BLOCK_TYPES, dtype=np.bool_)
 SOLID[Block.AIR] = False
 SOLID[Block.WATER] = False
 
-# OCCUPIED: what the paper's occupancy grid marks with 1: "solid (dirt, grass, stone, ...) or water".
+# OCCUPIED: what the paper's occupancy grid marks with 1: "solid (dirt, grass, ...) or water".
 OCCUPIED = SOLID.copy()
 OCCUPIED[Block.WATER] = True
 
