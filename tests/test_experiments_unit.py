@@ -67,15 +67,37 @@ def test_grid_expands_and_round_trips_through_to_dict():
     assert again == spec and again.spec_hash(4) == spec.spec_hash(4)
 
 
+def test_grid_gives_per_approximator_agent_kwargs():
+    grid = {
+        "approximators": ["tabular", "linear"],
+        "explorations": ["iauu"],
+        "agent_kwargs": {"tabular": {"rho": 0.5}},
+    }
+    spec = spec_from_dict(small_spec_dict(grid=grid))
+    assert spec.merged_agent_kwargs(spec.config("tabular-iauu"))["rho"] == 0.5
+    assert "rho" not in spec.merged_agent_kwargs(spec.config("linear-iauu"))
+    assert (
+        load_spec("blackjack").merged_agent_kwargs(
+            load_spec("blackjack").config("booster-uniform")
+        )["window"]
+        == 5
+    )
+    with pytest.raises(ConfigError, match="not in the grid"):
+        spec_from_dict(small_spec_dict(grid=dict(grid, agent_kwargs={"forest": {}})))
+
+
 def test_hash_covers_results_but_not_trials_claims_or_prose():
     base = spec_from_dict(small_spec_dict())
     assert base.spec_hash(4) != base.spec_hash(5)
     assert base.spec_hash(4) != spec_from_dict(small_spec_dict(seed=8)).spec_hash(4)
     assert base.spec_hash(4) != spec_from_dict(
-        small_spec_dict(agent_kwargs={"gamma": 0.9})).spec_hash(4)
-    prose = spec_from_dict(small_spec_dict(
-        description="other words", claims=[],
-        scales={"quick": {"trials": 99, "episodes": 4}}))
+        small_spec_dict(agent_kwargs={"gamma": 0.9})
+    ).spec_hash(4)
+    prose = spec_from_dict(
+        small_spec_dict(
+            description="other words", claims=[], scales={"quick": {"trials": 99, "episodes": 4}}
+        )
+    )
     assert prose.spec_hash(4) == base.spec_hash(4)
 
 
@@ -85,8 +107,10 @@ def test_hash_covers_results_but_not_trials_claims_or_prose():
         ({"configs": [{"name": "x", "approximator": "deep"}]}, "approximator"),
         ({"configs": [{"name": "x", "approximator": "rmax", "exploration": "iauu"}]}, "rmax"),
         ({"configs": [{"name": "tabular-iauu", "approximator": "rmax"}]}, "unique"),
-        ({"claims": [{"id": "c", "text": "t", "kind": "greater", "pairs": [["rmax", "nope"]]}]},
-         "unknown configs"),
+        (
+            {"claims": [{"id": "c", "text": "t", "kind": "greater", "pairs": [["rmax", "nope"]]}]},
+            "unknown configs",
+        ),
         ({"claims": [{"id": "c", "text": "t", "kind": "better", "pairs": []}]}, "kind"),
         ({"scales": {"quick": {"trials": 0, "episodes": 4}}}, "trials >= 1"),
         ({"colour": "red"}, "unknown keys"),
@@ -165,8 +189,9 @@ def test_manifest_hash_mismatch_is_refused_and_force_moves_aside(tmp_path):
     store.write_trial("a", 0, columns(3), {"spec_hash": "one"})
     with pytest.raises(ConfigError, match="--force"):
         store.prepare({"spec_hash": "two", "trials": 2, "episodes": 4, "configs": []})
-    backup = store.prepare({"spec_hash": "two", "trials": 2, "episodes": 4, "configs": []},
-                           force=True)
+    backup = store.prepare(
+        {"spec_hash": "two", "trials": 2, "episodes": 4, "configs": []}, force=True
+    )
     assert backup is not None and (backup / "a" / "trial-0.parquet").exists()
     assert json.loads((backup / "manifest.json").read_text())["spec_hash"] == "one"
     assert store.read_manifest()["spec_hash"] == "two"
@@ -212,8 +237,10 @@ def test_welch_matches_scipy_and_handles_constant_samples():
 
 def metrics_for(means, trials=200, episodes=20, seed=0):
     rng = np.random.default_rng(seed)
-    return {name: trial_metrics(rng.normal(mu, 1.0, size=(trials, episodes)), 5)
-            for name, mu in means.items()}
+    return {
+        name: trial_metrics(rng.normal(mu, 1.0, size=(trials, episodes)), 5)
+        for name, mu in means.items()
+    }
 
 
 def test_claim_kinds_decide_correctly_on_clear_data():
@@ -229,7 +256,8 @@ def test_claim_kinds_decide_correctly_on_clear_data():
     flat = ClaimSpec("l", "learns", "learns", configs=("good",))
     assert evaluate_claim(flat, metrics).holds is False  # stationary returns: no learning
     rising = np.tile(np.linspace(0, 1, 20), (50, 1)) + np.random.default_rng(1).normal(
-        0, 0.1, (50, 20))
+        0, 0.1, (50, 20)
+    )
     assert evaluate_claim(flat, {"good": trial_metrics(rising, 5)}).holds is True
     assert evaluate_claim(greater, {"good": metrics["good"]}).holds is None
 
@@ -242,7 +270,10 @@ def test_styles_follow_the_paper_legend_and_plot_writes_a_png(tmp_path):
     custom = style_for(ConfigSpec("rmax", "rmax", None, linestyle=":", band=True))
     assert custom.linestyle == ":" and custom.band
     curve = (np.linspace(0, 1, 10), np.full(10, 0.1))
-    path = plot_running_average({"booster-iauu": curve, "linear-uniform": curve},
-                                {"booster-iauu": booster, "linear-uniform": linear},
-                                tmp_path / "f.png", "Toy")
+    path = plot_running_average(
+        {"booster-iauu": curve, "linear-uniform": curve},
+        {"booster-iauu": booster, "linear-uniform": linear},
+        tmp_path / "f.png",
+        "Toy",
+    )
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -217,7 +217,9 @@ def spec_from_dict(data: dict[str, Any]) -> ExperimentSpec:
     """Build a spec from TOML-shaped data; a ``grid`` table expands to ``approx-exploration``.
 
     ``grid = {approximators = [...], explorations = [...]}`` adds one config per pair, named
-    ``"<approximator>-<exploration>"``, before any explicit ``[[configs]]``.
+    ``"<approximator>-<exploration>"``, before any explicit ``[[configs]]``. An optional
+    ``[grid.agent_kwargs.<approximator>]`` table gives that approximator's configs extra
+    ``make_agent`` keyword arguments (e.g. the booster's ``window``).
     """
     data = dict(data)
     known = {f for f in ExperimentSpec.__dataclass_fields__} | {"grid"}
@@ -228,10 +230,22 @@ def spec_from_dict(data: dict[str, Any]) -> ExperimentSpec:
         configs = []
         grid = data.pop("grid", None)
         if grid:
+            per_approximator = grid.get("agent_kwargs", {})
+            unknown_grid = sorted(set(per_approximator) - set(grid["approximators"]))
+            if unknown_grid:
+                raise ConfigError(
+                    f"spec {data.get('name')!r}: grid.agent_kwargs names approximators "
+                    f"{unknown_grid} that are not in the grid"
+                )
             for approximator in grid["approximators"]:
                 for exploration in grid["explorations"]:
                     configs.append(
-                        ConfigSpec(f"{approximator}-{exploration}", approximator, exploration)
+                        ConfigSpec(
+                            f"{approximator}-{exploration}",
+                            approximator,
+                            exploration,
+                            agent_kwargs=dict(per_approximator.get(approximator, {})),
+                        )
                     )
         for raw in data.pop("configs", []):
             raw = dict(raw)
@@ -246,9 +260,7 @@ def spec_from_dict(data: dict[str, Any]) -> ExperimentSpec:
                 raise ConfigError(f"claim {raw.get('id')!r}: each pair needs two config names")
             claims.append(ClaimSpec(**raw))
         scales = {k: Scale(**v) for k, v in data.pop("scales", {}).items()}
-        return ExperimentSpec(
-            configs=tuple(configs), claims=tuple(claims), scales=scales, **data
-        )
+        return ExperimentSpec(configs=tuple(configs), claims=tuple(claims), scales=scales, **data)
     except (TypeError, KeyError) as error:
         raise ConfigError(f"spec {data.get('name')!r} is malformed: {error}") from error
 
