@@ -85,8 +85,22 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _evaluate(args: argparse.Namespace) -> int:
+    import geql
+
+    env_id = resolve_env_id(args.env)
+    agent = geql.load(args.model, env=gym.make(env_id))
+    greedy = evaluate_greedy(agent, gym.make(env_id), args.episodes, seed=args.seed)
+    stderr = greedy.std(ddof=1) / np.sqrt(len(greedy)) if len(greedy) > 1 else 0.0
+    print(f"env {env_id}  agent {agent.name}  trained {agent.episodes_done_} episodes")
+    print(
+        f"greedy policy return   {greedy.mean():.4f} +- {2 * stderr:.4f} ({args.episodes} episodes)"
+    )
+    return 0
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add ``geql train`` to the ``geql`` parser."""
+    """Add ``geql train`` and ``geql evaluate`` to the ``geql`` parser."""
     from geql.api import APPROXIMATORS, EXPLORATIONS
 
     train = subparsers.add_parser(
@@ -118,3 +132,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--save", metavar="PATH", help="save the trained agent (.npz)")
     train.add_argument("--progress", action="store_true", help="show a progress bar")
     train.set_defaults(handler=_train)
+
+    evaluate = subparsers.add_parser(
+        "evaluate",
+        help="play a saved agent's greedy policy and print its mean return",
+        description="Load an agent saved by `geql train --save` and play its greedy policy.",
+    )
+    evaluate.add_argument("model", help="the agent file (.npz)")
+    evaluate.add_argument("env", help="the environment it acts in (short name or Gymnasium id)")
+    evaluate.add_argument("--episodes", "-n", type=int, default=1000)
+    evaluate.add_argument("--seed", "-s", type=int, default=0)
+    evaluate.set_defaults(handler=_evaluate)

@@ -1,0 +1,83 @@
+"""End-to-end tests of ``geql train`` and ``geql evaluate`` through the real console entry point."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from geql.cli import main
+
+
+def _geql(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "geql", *args], capture_output=True, text=True, timeout=300
+    )
+
+
+def test_train_save_and_evaluate_through_the_console(tmp_path) -> None:
+    model = tmp_path / "agent.npz"
+    trained = _geql(
+        "train",
+        "blackjack",
+        "-a",
+        "booster",
+        "-e",
+        "iauu",
+        "-n",
+        "60",
+        "--set",
+        "window=5",
+        "--eval",
+        "200",
+        "--save",
+        str(model),
+    )
+    assert trained.returncode == 0, trained.stderr
+    assert "agent booster-iauu" in trained.stdout and "greedy policy return" in trained.stdout
+    assert model.exists()
+    evaluated = _geql("evaluate", str(model), "blackjack", "-n", "100")
+    assert evaluated.returncode == 0, evaluated.stderr
+    assert "trained 60 episodes" in evaluated.stdout
+
+
+def test_train_prints_the_same_summary_for_the_same_seed(capsys) -> None:
+    outputs = []
+    for _ in range(2):
+        assert main(["train", "nchain", "-a", "tabular", "-e", "uniform", "-n", "3"]) == 0
+        out = capsys.readouterr().out
+        outputs.append([line for line in out.splitlines() if "return" in line])
+    assert outputs[0] == outputs[1] and outputs[0]
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["train", "no-such-env"], "unknown environment 'no-such-env'"),
+        (["train", "Pendulum-v1"], "Discrete action space"),
+        (["train", "blackjack", "--set", "rho"], "KEY=VALUE"),
+        (["train", "blackjack", "--set", "alpha=0.1"], "unknown hyperparameter"),
+        (["evaluate", "missing.npz", "blackjack"], "does not exist"),
+    ],
+)
+def test_user_errors_are_one_line_with_exit_code_2(args, message, tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    result = _geql(*args)
+    assert result.returncode == 2
+    assert message in result.stderr
+    assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_corrupt_model_file_is_refused_and_kept(tmp_path) -> None:
+    model = tmp_path / "agent.npz"
+    model.write_bytes(b"PK\x03\x04 truncated")
+    result = _geql("evaluate", str(model), "blackjack")
+    assert result.returncode == 2 and "corrupt" in result.stderr
+    assert model.read_bytes() == b"PK\x03\x04 truncated"
+
+
+def test_help_lists_every_command() -> None:
+    result = _geql("--help")
+    for command in ("train", "evaluate", "run", "report", "reproduce", "list", "render", "play"):
+        assert command in result.stdout
