@@ -159,3 +159,15 @@ def test_default_featurizers_follow_the_observation_space() -> None:
     np.testing.assert_array_equal(value, [0.5, 0.25, 1, 0, 1])
     with pytest.raises(EnvironmentMismatchError, match="tabular"):
         default_featurizer(spaces.Box(0, 1, (2,)), tabular=True)
+
+
+def test_featurizers_resolve_by_name() -> None:
+    from geql.featurizers import Featurizer, resolve_featurizer
+
+    space = spaces.Discrete(4)
+    assert resolve_featurizer("default", space, tabular=True).n_states == 4
+    assert resolve_featurizer(None, space, tabular=False).n_features == 4
+    custom = Featurizer(lambda obs: np.array([float(obs)]), 1, name="mine")
+    assert resolve_featurizer(custom, space, tabular=False) is custom
+    with pytest.raises(EnvironmentMismatchError, match="unknown featurizer 'pixels'"):
+        resolve_featurizer("pixels", space, tabular=False)

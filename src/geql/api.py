@@ -18,7 +18,7 @@ from geql.approximators.linear import LinearQ
 from geql.approximators.tabular import TabularQ
 from geql.errors import ConfigError, CorruptFileError, EnvironmentMismatchError
 from geql.exploration import IAUU, EpsilonUniform, StateCollapser
-from geql.featurizers import Featurizer, default_featurizer
+from geql.featurizers import Featurizer, resolve_featurizer
 from geql.schedules import HarmonicSchedule
 
 APPROXIMATORS = ("booster", "linear", "batchboost", "forest", "tabular", "rmax")
@@ -91,13 +91,13 @@ def _build(
     env: gym.Env,
     config: dict[str, Any],
     seed: int | np.random.SeedSequence | None,
-    featurizer: Featurizer | None,
+    featurizer: Featurizer | str | None,
     fit: bool,
 ) -> Agent:
     approximator, exploration = config["approximator"], config["exploration"]
     n_actions = _check_action_space(env)
     tabular = approximator in ("tabular", "rmax")
-    featurizer = featurizer or default_featurizer(env.observation_space, tabular=tabular)
+    featurizer = resolve_featurizer(featurizer, env.observation_space, tabular)
     if tabular and featurizer.n_states is None:
         raise EnvironmentMismatchError(f"{approximator} needs a featurizer with discrete states")
     gamma = config["gamma"]
@@ -172,15 +172,16 @@ def make_agent(
     exploration: str | None = "uniform",
     *,
     seed: int | np.random.SeedSequence | None = None,
-    featurizer: Featurizer | None = None,
+    featurizer: Featurizer | str | None = None,
     **hyperparameters: Any,
 ) -> Agent:
     """Build an agent for ``env``.
 
     ``approximator`` is one of booster (GEQL), linear, batchboost, forest, tabular (each Q-learning
     with that approximator) or rmax; ``exploration`` is uniform or iauu (ignored by rmax).
-    ``hyperparameters`` override :data:`DEFAULTS`. The same seed gives the same agent and the
-    same learning run, bit for bit.
+    ``featurizer`` is a :class:`~geql.featurizers.Featurizer`, a registered name, or ``None`` for
+    the default one of the observation space. ``hyperparameters`` override :data:`DEFAULTS`.
+    The same seed gives the same agent and the same learning run, bit for bit.
     """
     if approximator not in APPROXIMATORS:
         raise ConfigError(f"unknown approximator {approximator!r}; choose one of {APPROXIMATORS}")

@@ -107,3 +107,20 @@ def default_featurizer(observation_space: spaces.Space, tabular: bool = False) -
         )
     size = _flat_size(space)
     return Featurizer(lambda obs: _flat_values(space, obs), size, None, "flatten")
+
+
+# Featurizers that specs and the CLI can name; each is built from the env's observation space.
+FEATURIZER_NAMES = ("default",)
+
+
+def resolve_featurizer(
+    featurizer: Featurizer | str | None, observation_space: spaces.Space, tabular: bool
+) -> Featurizer:
+    """A ``Featurizer`` from an instance, a registered name, or ``None`` (the default one)."""
+    if isinstance(featurizer, Featurizer):
+        return featurizer
+    if featurizer is None or featurizer == "default":
+        return default_featurizer(observation_space, tabular=tabular)
+    raise EnvironmentMismatchError(
+        f"unknown featurizer {featurizer!r}; pass a Featurizer or one of {FEATURIZER_NAMES}"
+    )
