@@ -1,10 +1,12 @@
 """Frames per second of the voxel renderer at 320x240, measured side by side in one run.
 
-Scenes: a procedural hilly 128x128x64 world of our own (sin heightmap, water, trees) at ground
-level, the same world seen from its highest peak over the terrain (long view, view_distance 96,
-pitch 0 and pitch -0.2), and, when ``geql.envs.voxel.terrain`` is importable, a generated world.
-Variants: the column walk (default), the per-ray walk (``column_walk=False``) and the parallel
-kernel. Usage: ``python benchmarks/bench_render.py [--quick]``.
+Scenes: the generated world (``terrain.generate_blocks(0)``) at the hill-climbing start and from
+its highest peak (the long-view worst case, view_distance 96), the Visual Grid World arena at
+its start, and a procedural hilly 128x128x64 world of our own at ground level and from its peak;
+pitch 0 (what both tasks use) and two pitched cases (resampled from a level view). Variants: the
+column renderer (``method="columns"``, the default), the per-pixel ray caster it replaced
+(``method="raycast"``) and the column renderer on all cores. Each rate is the mean over the four
+facings. Usage: ``python benchmarks/bench_render.py [--quick]``.
 """
 
 from __future__ import annotations
@@ -72,33 +74,37 @@ def main() -> None:
     args = parser.parse_args()
     frames = 8 if args.quick else 40
 
+    from geql.envs.hill_climb import find_start
+    from geql.envs.visual_grid import VisualGridWorldEnv
+    from geql.envs.voxel.terrain import DEFAULT_SEA_LEVEL, generate_blocks
+
+    world = generate_blocks(0)
+    x, y, z = find_start(world, DEFAULT_SEA_LEVEL)
+    start = np.array([x + 0.5, y + 0.5, z + 1.6])
+    grid = VisualGridWorldEnv()
+    grid.reset(seed=0)
     hills = hilly_world()
     scenes = [
+        ("terrain seed 0, hill-climb start", world, start, 0.0),
+        ("terrain seed 0, peak, long view", world, peak_eye(world), 0.0),
+        ("grid world, start", grid.world.blocks, grid.world.agent.eye(), 0.0),
+        ("grid world, start, pitch -0.25", grid.world.blocks, grid.world.agent.eye(), -0.25),
         ("hills, ground level", hills, ground_eye(hills, 64, 40), 0.0),
         ("hills, peak, long view", hills, peak_eye(hills), 0.0),
         ("hills, peak, pitch -0.2", hills, peak_eye(hills), -0.2),
     ]
-    try:
-        from geql.envs.voxel.terrain import generate_blocks
-
-        world = generate_blocks(0)
-        cx, cy = world.shape[0] // 2, world.shape[1] // 2
-        scenes.append(("terrain.py seed 0, ground", world, ground_eye(world, cx, cy), 0.0))
-        scenes.append(("terrain.py seed 0, peak", world, peak_eye(world), 0.0))
-    except Exception as error:  # the world helper's module may not exist yet
-        print(f"(terrain.py world skipped: {error})")
 
     variants = [
-        ("column walk, 1 thread", Renderer(320, 240)),
-        ("per-ray walk, 1 thread", Renderer(320, 240, column_walk=False)),
-        ("column walk, parallel", Renderer(320, 240, parallel=True)),
+        ("columns, 1 thread", Renderer(320, 240)),
+        ("raycast (old), 1 thread", Renderer(320, 240, method="raycast")),
+        ("columns, parallel", Renderer(320, 240, parallel=True)),
     ]
     print(f"320x240, view_distance 96, {frames} frames per case")
-    print(f"{'scene':32s}" + "".join(f"{name:>26s}" for name, _ in variants) + "   col/ray")
+    print(f"{'scene':34s}" + "".join(f"{name:>26s}" for name, _ in variants) + "   new/old")
     for label, blocks, eye, pitch in scenes:
         rates = [fps(r, blocks, eye, pitch, frames) for _, r in variants]
         row = "".join(f"{rate:22.1f} f/s" for rate in rates)
-        print(f"{label:32s}{row}   {rates[0] / rates[1]:6.2f}x")
+        print(f"{label:34s}{row}   {rates[0] / rates[1]:6.2f}x")
 
 
 if __name__ == "__main__":

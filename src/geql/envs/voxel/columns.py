@@ -107,6 +107,10 @@ def render_columns(
 ):  # fmt: skip
     """Render screen columns [j0, j1) of ``out`` (rows have slopes ``srow``, columns ``ucol``).
 
+    ``out`` (width, height, 3) and the per-pixel ``nrm``, ``skyw``, ``depth`` (width, height) are
+    column-major: a column is walked top to bottom, and row-major arrays cost a cache miss per
+    pixel there.
+
     ``yaw4`` is (forward x, forward y, right x, right y); ``filled``, ``wet``, ``wt``, ``wcol`` and
     ``wkind`` are per-row scratch buffers; ``depth`` receives the camera depth of every pixel's
     hit (water surface included, BIG for the sky). The per-cell and per-pixel work is written out
@@ -241,7 +245,7 @@ def render_columns(
                             if td > t1:
                                 continue
                             u, v = _unit(ex + td * hx), _unit(ey + td * hy)
-                        nrm_ij = nrm[i, j]
+                        nrm_ij = nrm[j, i]
                         tt = td * nrm_ij
                         if tt >= vd:
                             continue
@@ -270,10 +274,10 @@ def render_columns(
                             g += aw * (wcol[i, 1] - g)
                             b += aw * (wcol[i, 2] - b)
                         f = fog[q]
-                        out[i, j, 0] = min(int(r + f * (hz_r - r) + 0.5), 255)
-                        out[i, j, 1] = min(int(g + f * (hz_g - g) + 0.5), 255)
-                        out[i, j, 2] = min(int(b + f * (hz_b - b) + 0.5), 255)
-                        depth[i, j] = td
+                        out[j, i, 0] = min(int(r + f * (hz_r - r) + 0.5), 255)
+                        out[j, i, 1] = min(int(g + f * (hz_g - g) + 0.5), 255)
+                        out[j, i, 2] = min(int(b + f * (hz_b - b) + 0.5), 255)
+                        depth[j, i] = td
                         filled[i] = 1
                         changed = True
                 if changed:
@@ -310,10 +314,10 @@ def render_columns(
             if filled[i]:
                 continue
             s = srow[i]
-            nrm_ij = nrm[i, j]
+            nrm_ij = nrm[j, i]
             inv_n = 1.0 / nrm_ij
             dz = s * inv_n
-            w = skyw[i, j]
+            w = skyw[j, i]
             r = hz_r + (p[P_ZENITH] - hz_r) * w
             g = hz_g + (p[P_ZENITH + 1] - hz_g) * w
             b = hz_b + (p[P_ZENITH + 2] - hz_b) * w
@@ -349,7 +353,7 @@ def render_columns(
                 r += a * (p[P_CLOUD_COLOR] - r)
                 g += a * (p[P_CLOUD_COLOR + 1] - g)
                 b += a * (p[P_CLOUD_COLOR + 2] - b)
-            depth[i, j] = BIG
+            depth[j, i] = BIG
             if wet[i]:  # the ray ended in water: the sky through the water, fogged at its surface
                 length = max(vd - wt[i] * nrm_ij, 0.0)
                 aw = walpha[wkind[i], min(int(length * wscale), n_water - 1)]
@@ -358,10 +362,10 @@ def render_columns(
                 b += aw * (wcol[i, 2] - b)
                 f = fog[min(int(wt[i] * nrm_ij * qscale), n_fog - 1)]
                 r, g, b = r + f * (hz_r - r), g + f * (hz_g - g), b + f * (hz_b - b)
-                depth[i, j] = wt[i]
-            out[i, j, 0] = min(max(int(r + 0.5), 0), 255)
-            out[i, j, 1] = min(max(int(g + 0.5), 0), 255)
-            out[i, j, 2] = min(max(int(b + 0.5), 0), 255)
+                depth[j, i] = wt[i]
+            out[j, i, 0] = min(max(int(r + 0.5), 0), 255)
+            out[j, i, 1] = min(max(int(g + 0.5), 0), 255)
+            out[j, i, 2] = min(max(int(b + 0.5), 0), 255)
 
 
 @njit(parallel=True, **_JIT)
@@ -370,7 +374,7 @@ def render_columns_parallel(
     eye, yaw4, ucol, srow, inv_s, nrm, skyw, cloud_mask, p, eye_wet, out, depth,
 ):  # fmt: skip
     """``render_columns`` on all cores: chunks of columns, each with its own row buffers."""
-    width, n = out.shape[1], out.shape[0]
+    width, n = out.shape[0], out.shape[1]
     n_chunks = 16
     for k in prange(n_chunks):
         filled = np.empty(n, dtype=np.uint8)
@@ -391,7 +395,7 @@ def draw_creatures(creatures, eye, yaw4, ucol, srow, nrm, p, fog, out, depth):
 
     Each box is ray-tested only inside the screen rectangle its corners project to.
     """
-    n_rows, n_cols = out.shape[0], out.shape[1]
+    n_cols, n_rows = out.shape[0], out.shape[1]
     ex, ey, ez = eye[0], eye[1], eye[2]
     fx, fy, rx, ry = yaw4[0], yaw4[1], yaw4[2], yaw4[3]
     vd = p[P_VIEW_DISTANCE]
@@ -428,9 +432,9 @@ def draw_creatures(creatures, eye, yaw4, ucol, srow, nrm, p, fog, out, depth):
                 t0z, t1z = (creatures[c, 2] - ez) * invz, (creatures[c, 5] - ez) * invz
                 t0z, t1z = min(t0z, t1z), max(t0z, t1z)
                 near = max(t0x, t0y, t0z)
-                if not (near < min(t1x, t1y, t1z) and 0.0 < near < depth[i, j]):
+                if not (near < min(t1x, t1y, t1z) and 0.0 < near < depth[j, i]):
                     continue
-                tt = near * nrm[i, j]
+                tt = near * nrm[j, i]
                 if tt >= vd:
                     continue
                 axis = 0 if near == t0x else (1 if near == t0y else 2)
@@ -443,10 +447,10 @@ def draw_creatures(creatures, eye, yaw4, ucol, srow, nrm, p, fog, out, depth):
                 b *= shade * p[P_LIGHT + 2]
                 f = fog[min(int(tt * qscale), fog.shape[0] - 1)]
                 r, g, b = min(max(r, 0.0), 255.0), min(max(g, 0.0), 255.0), min(max(b, 0.0), 255.0)
-                out[i, j, 0] = min(int(r + f * (p[P_HORIZON] - r) + 0.5), 255)
-                out[i, j, 1] = min(int(g + f * (p[P_HORIZON + 1] - g) + 0.5), 255)
-                out[i, j, 2] = min(int(b + f * (p[P_HORIZON + 2] - b) + 0.5), 255)
-                depth[i, j] = near
+                out[j, i, 0] = min(int(r + f * (p[P_HORIZON] - r) + 0.5), 255)
+                out[j, i, 1] = min(int(g + f * (p[P_HORIZON + 1] - g) + 0.5), 255)
+                out[j, i, 2] = min(int(b + f * (p[P_HORIZON + 2] - b) + 0.5), 255)
+                depth[j, i] = near
 
 
 @njit(**_JIT)
@@ -486,10 +490,24 @@ def overlay(out, lane_on, lane_phase, rain, arm_pix, arm_val, skin):
 
 @njit(**_JIT)
 def gather(src, rows, cols, out):
-    """out[i, j] = src[rows[i, j], cols[i, j]]: the pitched view resampled from a level one."""
+    """out[i, j] = src[cols[i, j], rows[i, j]]: the pitched view resampled from a level one
+    (``src`` column-major)."""
     for i in range(out.shape[0]):
         for j in range(out.shape[1]):
-            a, b = rows[i, j], cols[i, j]
+            a, b = cols[i, j], rows[i, j]
             out[i, j, 0] = src[a, b, 0]
             out[i, j, 1] = src[a, b, 1]
             out[i, j, 2] = src[a, b, 2]
+
+
+@njit(**_JIT)
+def transpose_into(src, out):
+    """out[i, j] = src[j, i] in 8 x 8 blocks, so neither side misses the cache on every pixel."""
+    n_rows, n_cols = out.shape[0], out.shape[1]
+    for i0 in range(0, n_rows, 8):
+        for j0 in range(0, n_cols, 8):
+            for i in range(i0, min(i0 + 8, n_rows)):
+                for j in range(j0, min(j0 + 8, n_cols)):
+                    out[i, j, 0] = src[j, i, 0]
+                    out[i, j, 1] = src[j, i, 1]
+                    out[i, j, 2] = src[j, i, 2]

@@ -53,7 +53,8 @@ class _Screen:
 
     Column ``j`` looks along ``forward + ucol[j] * right``, row ``i`` has slope ``srow[i]`` (height
     gained per unit of camera depth); both are evenly spaced. A pitched view is rendered level on
-    a larger screen and resampled through ``rows`` and ``cols`` (None for a level view).
+    a larger screen and resampled through ``rows`` and ``cols`` (None for a level view). The
+    frame is drawn column-major into ``frame`` and then copied into the caller's array.
     """
 
     def __init__(
@@ -67,13 +68,14 @@ class _Screen:
         self.srow = np.ascontiguousarray(srow, dtype=np.float64)
         safe = np.where(self.srow != 0.0, self.srow, 1.0)
         self.inv_s = np.where(self.srow != 0.0, 1.0 / safe, columns.BIG)
-        nrm = np.sqrt(1.0 + self.ucol[None, :] ** 2 + self.srow[:, None] ** 2)
+        # Per-pixel tables are column-major (width, height), the order the kernel walks them.
+        nrm = np.sqrt(1.0 + self.ucol[:, None] ** 2 + self.srow[None, :] ** 2)
         self.nrm = np.ascontiguousarray(nrm, dtype=np.float32)
-        self.skyw = np.sqrt(np.clip(self.srow[:, None] / nrm, 0.0, 1.0)).astype(np.float32)
+        self.skyw = np.sqrt(np.clip(self.srow[None, :] / nrm, 0.0, 1.0)).astype(np.float32)
         n, w = len(self.srow), len(self.ucol)
         self.rows, self.cols = rows, cols
-        self.frame = np.empty((n, w, 3), dtype=np.uint8) if rows is not None else None
-        self.depth = np.empty((n, w), dtype=np.float32)
+        self.frame = np.empty((w, n, 3), dtype=np.uint8)
+        self.depth = np.empty((w, n), dtype=np.float32)
         self.row_buffers = (
             np.empty(n, dtype=np.uint8),  # filled
             np.empty(n, dtype=np.uint8),  # wet
@@ -380,7 +382,7 @@ class Renderer:
         x, y, z = (int(math.floor(e)) for e in eye)
         inside = all(0 <= a < n for a, n in zip((x, y, z), blocks.shape, strict=True))
         eye_wet = 1 if inside and self._kind[blocks[x, y, z]] == KIND_LIQUID else 0
-        target = out if screen.frame is None else screen.frame
+        target = screen.frame
         args = (
             blocks, hm, hsolid, top, self._kind, self._tex_id, self._holes_c, tables.texl,
             tables.meanl, tables.wtex, tables.wdark, self._mip_lut, tables.fog, self._walpha, eye,
@@ -390,14 +392,16 @@ class Renderer:
         if self.parallel:
             columns.render_columns_parallel(*args)
         else:
-            columns.render_columns(0, target.shape[1], *args, *screen.row_buffers)
+            columns.render_columns(0, target.shape[0], *args, *screen.row_buffers)
         if len(creatures):
             columns.draw_creatures(
                 creatures, eye, yaw4, screen.ucol, screen.srow, screen.nrm, tables.p,
                 tables.fog, target, screen.depth,
             )  # fmt: skip
-        if screen.frame is not None:
-            columns.gather(screen.frame, screen.rows, screen.cols, out)
+        if screen.rows is None:
+            columns.transpose_into(target, out)
+        else:
+            columns.gather(target, screen.rows, screen.cols, out)
         columns.overlay(
             out, tables.lane_on, tables.lane_phase, tables.p[P_RAIN], self._arm_pix,
             self._arm_val, tables.skin,
