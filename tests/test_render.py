@@ -222,6 +222,20 @@ def test_creatures_appear_and_hide_behind_walls(renderer):
     assert np.array_equal(hidden, wall_only)
 
 
+def test_creatures_behind_the_eye_or_beside_it_are_handled(renderer):
+    blocks = flat_world()
+    eye = np.array([16.5, 16.5, 5.6])
+    plain = renderer.render(blocks, eye, 0.0)
+    behind = np.array([[16.0, 12.0, 4.0, 17.0, 13.5, 5.0, 240.0, 120.0, 160.0]])
+    assert np.array_equal(renderer.render(blocks, eye, 0.0, creatures=behind), plain)
+    # A box straddling the eye's plane (partly behind it) is still drawn where it is in front.
+    beside = np.array([[17.2, 15.5, 4.0, 18.2, 18.5, 6.0, 240.0, 120.0, 160.0]])
+    drawn = renderer.render(blocks, eye, 0.0, creatures=beside)
+    assert (np.abs(drawn.astype(int) - plain).max(axis=-1) > 30)[:, 48:].mean() > 0.2
+    old = Renderer(96, 72, method="raycast").render(blocks, eye, 0.0, creatures=beside)
+    assert np.abs(drawn.astype(int) - old).mean() < 2.0
+
+
 def test_water_lets_the_floor_show_through(renderer):
     blocks = flat_world()
     blocks[10:24, 14:24, 3] = Block.WATER

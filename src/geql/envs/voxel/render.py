@@ -19,7 +19,7 @@ import sys
 
 import numpy as np
 
-from geql.envs.voxel import columns
+from geql.envs.voxel import columns, layers
 from geql.envs.voxel.blocks import LIQUID, N_BLOCK_TYPES, OPAQUE, Block
 from geql.envs.voxel.raycast import FACE_SHADE, SKIN, raycast_columns, raycast_parallel
 from geql.envs.voxel.raymarch import KIND_AIR, KIND_CUTOUT, KIND_LIQUID, KIND_OPAQUE, TILE_SHIFT
@@ -35,6 +35,7 @@ from geql.envs.voxel.sky import (
     sky_params,
 )
 from geql.envs.voxel.textures import make_atlas
+from geql.envs.voxel.views import Screen, level_screen, pitched_screen
 from geql.errors import ConfigError
 
 __all__ = ["Renderer", "SkyState", "camera_directions"]
@@ -45,95 +46,39 @@ _SCREEN_CACHE_SIZE = 16
 _CLEAR_SKY = SkyState()
 _WATER = int(Block.WATER)
 _N_IDS = 256  # every uint8 id gets a table entry, so unknown ids cannot index out of bounds
-_MAX_VIRTUAL_PIXELS = 4.0  # a pitched view may cost at most this many output frames of pixels
-
-
-class _Screen:
-    """Geometry and scratch buffers of the column renderer for one screen layout.
-
-    Column ``j`` looks along ``forward + ucol[j] * right``, row ``i`` has slope ``srow[i]`` (height
-    gained per unit of camera depth); both are evenly spaced. A pitched view is rendered level on
-    a larger screen and resampled through ``rows`` and ``cols`` (None for a level view). The
-    frame is drawn column-major into ``frame`` and then copied into the caller's array.
-    """
-
-    def __init__(
-        self,
-        ucol: np.ndarray,
-        srow: np.ndarray,
-        rows: np.ndarray | None = None,
-        cols: np.ndarray | None = None,
-    ) -> None:
-        self.ucol = np.ascontiguousarray(ucol, dtype=np.float64)
-        self.srow = np.ascontiguousarray(srow, dtype=np.float64)
-        safe = np.where(self.srow != 0.0, self.srow, 1.0)
-        self.inv_s = np.where(self.srow != 0.0, 1.0 / safe, columns.BIG)
-        # Per-pixel tables are column-major (width, height), the order the kernel walks them.
-        nrm = np.sqrt(1.0 + self.ucol[:, None] ** 2 + self.srow[None, :] ** 2)
-        self.nrm = np.ascontiguousarray(nrm, dtype=np.float32)
-        self.skyw = np.sqrt(np.clip(self.srow[None, :] / nrm, 0.0, 1.0)).astype(np.float32)
-        n, w = len(self.srow), len(self.ucol)
-        self.rows, self.cols = rows, cols
-        self.frame = np.empty((w, n, 3), dtype=np.uint8)
-        self.depth = np.empty((w, n), dtype=np.float32)
-        self.row_buffers = (
-            np.empty(n, dtype=np.uint8),  # filled
-            np.empty(n, dtype=np.uint8),  # wet
-            np.empty(n, dtype=np.float64),  # depth of the water entry
-            np.empty((n, 3), dtype=np.float64),  # water surface colour
-            np.empty(n, dtype=np.int64),  # water opacity table: 0 surface, 1 seen from inside
-        )
-
-
-def _level_screen(width: int, height: int, half: float) -> _Screen:
-    ucol = (2.0 * (np.arange(width) + 0.5) / width - 1.0) * half
-    srow = (1.0 - 2.0 * (np.arange(height) + 0.5) / height) * half * height / width
-    return _Screen(ucol, srow)
-
-
-def _pitched_screen(width: int, height: int, half: float, pitch: float) -> _Screen | None:
-    """A level screen covering the pitched frustum, with the map back to the pitched pixels.
-
-    A pure rotation of the camera maps images by a homography: the pitched pixel with tangents
-    (u, v) sees the level tangents u0 = u / den, v0 = (sin p + v cos p) / den, den = cos p -
-    v sin p. The level screen is sampled at least as densely as the output everywhere.
-    """
-    u = (2.0 * (np.arange(width) + 0.5) / width - 1.0) * half
-    v = (1.0 - 2.0 * (np.arange(height) + 0.5) / height) * half * height / width
-    den = math.cos(pitch) - v * math.sin(pitch)
-    if den.min() < 0.25:
-        return None
-    density = width / (2.0 * half) / den.min()  # pixels per unit tangent
-    u0 = u[None, :] / den[:, None]
-    v0 = (math.sin(pitch) + v * math.cos(pitch)) / den
-    n_cols = int(math.ceil(2.0 * np.abs(u0).max() * density)) + 2
-    n_rows = int(math.ceil((v0.max() - v0.min()) * density)) + 2
-    if n_cols * n_rows > _MAX_VIRTUAL_PIXELS * width * height:
-        return None
-    ucol = (np.arange(n_cols) + 0.5 - n_cols / 2.0) / density
-    s_top = v0.max() + 0.5 / density
-    srow = s_top - (np.arange(n_rows) + 0.5) / density
-    cols = np.rint(u0 * density + n_cols / 2.0 - 0.5).astype(np.int64)
-    rows = np.rint((s_top - v0) * density - 0.5).astype(np.int64)
-    rows = np.broadcast_to(rows[:, None], (height, width))
-    cols = np.clip(cols, 0, n_cols - 1)
-    rows = np.ascontiguousarray(np.clip(rows, 0, n_rows - 1))
-    return _Screen(ucol, srow, rows, np.ascontiguousarray(cols))
 
 
 class _FrameTables:
     """Everything one sky state fixes: the parameter vector, lit texels, fog, rain lanes."""
 
-    def __init__(self, renderer: Renderer, sky: SkyState) -> None:
+    def __init__(
+        self, renderer: Renderer, sky: SkyState, previous: _FrameTables | None = None
+    ) -> None:
         vd = renderer.view_distance
         p = sky_params(sky, vd, renderer.cloud_height)
         p[P_MIP_NEAR], p[P_MIP_FAR] = renderer._mip
         self.p = p
-        light = p[P_LIGHT : P_LIGHT + 3].astype(np.float32)
-        self.texl = renderer._tex_shaded * light
-        self.meanl = renderer._mean_shaded * light
-        self.wtex = renderer._water_tex * light
-        self.wdark = 0.6 * renderer._mean[_WATER, 0].astype(np.float64) * light
+        # The clock moves every step, but the light is constant most of the day and night, and
+        # fog and rain change rarely: reuse what the previous frame's tables already hold.
+        self.light = p[P_LIGHT : P_LIGHT + 3].astype(np.float32)
+        if previous is not None and np.array_equal(previous.light, self.light):
+            self.texl, self.meanl = previous.texl, previous.meanl
+            self.wtex, self.wdark, self.skin = previous.wtex, previous.wdark, previous.skin
+        else:
+            light = self.light
+            self.texl = renderer._tex_shaded * light
+            self.meanl = renderer._mean_shaded * light
+            self.wtex = renderer._water_tex * light
+            self.wdark = 0.6 * renderer._mean[_WATER, 0].astype(np.float64) * light
+            self.skin = np.array(SKIN) * p[P_LIGHT : P_LIGHT + 3]
+        self.weather = (sky.fog, sky.rain, sky.cloud_offset if sky.rain > 0.0 else 0.0)
+        if previous is not None and previous.weather == self.weather:
+            self.fog, self.lane_on, self.lane_phase = (
+                previous.fog,
+                previous.lane_on,
+                previous.lane_phase,
+            )
+            return
         t = (np.arange(columns.N_FOG) + 0.5) * (vd / columns.N_FOG)
         fog = np.clip((t - 0.66 * vd) / (0.34 * vd), 0.0, 1.0)
         density = sky.fog + 0.3 * sky.rain
@@ -144,8 +89,7 @@ class _FrameTables:
         self.lane_on = np.zeros(n_lanes, dtype=np.uint8)
         self.lane_phase = np.zeros(n_lanes, dtype=np.int64)
         if p[P_RAIN] > 0.0:
-            columns.rain_lanes(p[P_RAIN], p[P_CLOUD_OFFSET], self.lane_on, self.lane_phase)
-        self.skin = np.array(SKIN) * p[P_LIGHT : P_LIGHT + 3]
+            layers.rain_lanes(p[P_RAIN], p[P_CLOUD_OFFSET], self.lane_on, self.lane_phase)
 
 
 def _block_tables(atlas: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -312,7 +256,7 @@ class Renderer:
             ]
         )
         self._directions: dict[tuple[float, float], np.ndarray] = {}
-        self._screens: dict[float, _Screen | None] = {}
+        self._screens: dict[float, Screen | None] = {}
         self._frame_tables: tuple[SkyState, _FrameTables] | None = None
         self._heights: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
         self._column_maps: tuple[np.ndarray, np.ndarray] | None = None
@@ -394,36 +338,37 @@ class Renderer:
         else:
             columns.render_columns(0, target.shape[0], *args, *screen.row_buffers)
         if len(creatures):
-            columns.draw_creatures(
+            layers.draw_creatures(
                 creatures, eye, yaw4, screen.ucol, screen.srow, screen.nrm, tables.p,
                 tables.fog, target, screen.depth,
             )  # fmt: skip
         if screen.rows is None:
-            columns.transpose_into(target, out)
+            layers.transpose_into(target, out)
         else:
-            columns.gather(target, screen.rows, screen.cols, out)
-        columns.overlay(
+            layers.gather(target, screen.rows, screen.cols, out)
+        layers.overlay(
             out, tables.lane_on, tables.lane_phase, tables.p[P_RAIN], self._arm_pix,
             self._arm_val, tables.skin,
         )  # fmt: skip
         return out
 
-    def _screen(self, pitch: float) -> _Screen | None:
+    def _screen(self, pitch: float) -> Screen | None:
         """The column renderer's screen for this pitch, None if it must use the ray caster."""
         if pitch not in self._screens:
             if len(self._screens) >= _SCREEN_CACHE_SIZE:
                 self._screens = {0.0: self._screens.get(0.0)} if 0.0 in self._screens else {}
             half = math.tan(math.radians(self.fov_deg) / 2.0)
             self._screens[pitch] = (
-                _level_screen(self.width, self.height, half)
+                level_screen(self.width, self.height, half)
                 if pitch == 0.0
-                else _pitched_screen(self.width, self.height, half, pitch)
+                else pitched_screen(self.width, self.height, half, pitch)
             )
         return self._screens[pitch]
 
     def _tables(self, sky: SkyState) -> _FrameTables:
         if self._frame_tables is None or self._frame_tables[0] != sky:
-            self._frame_tables = (sky, _FrameTables(self, sky))
+            previous = None if self._frame_tables is None else self._frame_tables[1]
+            self._frame_tables = (sky, _FrameTables(self, sky, previous))
         return self._frame_tables[1]
 
     def _column_heights(self, blocks: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
