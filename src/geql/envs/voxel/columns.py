@@ -12,8 +12,12 @@ exact face hit (side at t0, else top or bottom), and is shaded at once from per-
 rows higher blocks first, so the two halves of the column are walked as two row sets.
 
 Water is not a hit: it records a per-row tint, entry depth and surface colour that the later
-opaque hit (or the sky) is blended with. Leaves' cut-out texels leave the row unfilled. Unfilled
-rows get the sky when the walk ends. Creature boxes are drawn afterwards against the depth buffer.
+opaque hit (or the sky) is blended with, thicker with the length from the first water face to the
+hit (the ray caster measures only the length inside water; the two differ for a ray that leaves
+the water into air, i.e. for water hanging in the air). Water above a column's solid top is
+tested only against rows still dry, so deep water costs no more than shallow. Leaves' cut-out
+texels leave the row unfilled. Unfilled rows get the sky when the walk ends. Creature boxes are
+drawn afterwards against the depth buffer (``layers.py``).
 """
 
 from __future__ import annotations

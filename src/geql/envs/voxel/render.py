@@ -6,6 +6,7 @@ level view that covers the pitched frustum and resampling it through the rotatio
 (nearest pixel), so each output pixel is the level ray within half a pixel of its own ray. Very
 steep pitches (where that level view would be huge) fall back to ``"raycast"`` (``raycast.py``):
 one ray per pixel, the original reference path, correct for any pitch but several times slower.
+``views.py`` holds the screen layouts, ``layers.py`` what is drawn after the terrain walk.
 
 Rendering is a pure function of the inputs; a ``Renderer`` only caches tables derived from its
 arguments (per screen, per sky state, per block array shape) and reuses scratch buffers, so one
