@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import deque
 from typing import Protocol
 
 import numpy as np
@@ -51,3 +52,30 @@ def as_matrix(X: np.ndarray, n_features: int) -> np.ndarray:
     if X.ndim != 2 or X.shape[1] != n_features:
         raise ValueError(f"expected features of shape (n, {n_features}), got {X.shape}")
     return X
+
+
+def saved_array(
+    arrays: dict[str, np.ndarray], key: str, expected_shape: tuple[int, ...], what: str
+) -> np.ndarray:
+    """A float64 copy of ``arrays[key]``, or a ConfigError if its shape is not the expected one."""
+    value = np.array(arrays[key], dtype=np.float64)
+    if value.shape != expected_shape:
+        raise ConfigError(f"saved {what} has shape {value.shape}, expected {expected_shape}")
+    return value
+
+
+class EpisodeWindow:
+    """The last ``size`` episodes' transitions, which a per-episode learner fits on together."""
+
+    def __init__(self, size: int) -> None:
+        if size < 1:
+            raise ConfigError(f"window must be >= 1 episode, got {size}")
+        self.size = int(size)
+        self._episodes: deque[Transitions] = deque(maxlen=self.size)
+
+    def add(self, batch: Transitions) -> Transitions:
+        """Remember ``batch``; return the transitions of the window's episodes, oldest first."""
+        self._episodes.append(batch)
+        if self.size == 1:
+            return batch
+        return Transitions.concatenate(list(self._episodes))

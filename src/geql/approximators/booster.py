@@ -25,11 +25,9 @@ measurements behind the window the Blackjack experiment uses;
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 
-from geql.approximators.base import as_matrix, check_sizes
+from geql.approximators.base import EpisodeWindow, as_matrix, check_sizes
 from geql.errors import ConfigError
 from geql.schedules import HarmonicSchedule
 from geql.transitions import Transitions, td_targets
@@ -66,10 +64,8 @@ class BoostedQ:
         self.alpha = alpha or HarmonicSchedule(0.15, 0.04)
         self.max_depth = int(max_depth)
         self.action_encoding = action_encoding
-        if window < 1:
-            raise ConfigError(f"window must be >= 1 episode, got {window}")
         self.window = int(window)
-        self._recent: deque[Transitions] = deque(maxlen=self.window)
+        self._recent = EpisodeWindow(window)
         if action_encoding == "per_action":
             self.ensemble_ = TreeEnsemble(n_features, n_outputs=n_actions, max_depth=max_depth)
         else:
@@ -101,9 +97,7 @@ class BoostedQ:
 
     def update(self, batch: Transitions, t: int) -> None:
         """Fit ``h`` to the episode's TD residuals (Eq. 2) and add it with weight ``alpha_t``."""
-        self._recent.append(batch)
-        if self.window > 1:
-            batch = Transitions.concatenate(list(self._recent))
+        batch = self._recent.add(batch)
         if len(batch) == 0:
             return
         targets = td_targets(batch, self.values(batch.X2), self.gamma)

@@ -9,13 +9,10 @@ each step moves ``Q(x, a)`` a fraction ``alpha_t`` of the way to its target.
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 from numba import njit
 
-from geql.approximators.base import as_matrix, check_sizes
-from geql.errors import ConfigError
+from geql.approximators.base import EpisodeWindow, as_matrix, check_sizes, saved_array
 from geql.schedules import HarmonicSchedule
 from geql.transitions import Transitions, td_targets
 
@@ -54,10 +51,8 @@ class LinearQ:
         self.n_features = int(n_features)
         self.gamma = float(gamma)
         self.alpha = alpha or HarmonicSchedule(0.15, 0.04)
-        if window < 1:
-            raise ConfigError(f"window must be >= 1 episode, got {window}")
         self.window = int(window)
-        self._recent: deque[Transitions] = deque(maxlen=self.window)
+        self._recent = EpisodeWindow(window)
         self.weights_ = np.zeros((n_actions, n_features + 1))  # last column: bias
 
     def values(self, X: np.ndarray) -> np.ndarray:
@@ -68,9 +63,7 @@ class LinearQ:
         return self.weights_[:, :-1] @ x + self.weights_[:, -1]
 
     def update(self, batch: Transitions, t: int) -> None:
-        self._recent.append(batch)
-        if self.window > 1:
-            batch = Transitions.concatenate(list(self._recent))
+        batch = self._recent.add(batch)
         if len(batch) == 0:
             return
         targets = td_targets(batch, self.values(batch.X2), self.gamma)
@@ -81,9 +74,5 @@ class LinearQ:
         return {f"{prefix}weights": self.weights_}
 
     def load_arrays(self, arrays: dict[str, np.ndarray], prefix: str = "") -> None:
-        weights = np.asarray(arrays[f"{prefix}weights"], dtype=np.float64)
-        if weights.shape != self.weights_.shape:
-            raise ConfigError(
-                f"saved linear weights have shape {weights.shape}, expected {self.weights_.shape}"
-            )
-        self.weights_ = weights.copy()
+        key, shape = f"{prefix}weights", self.weights_.shape
+        self.weights_ = saved_array(arrays, key, shape, "linear weights")

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from geql.approximators.base import as_matrix, check_sizes
+from geql.approximators.base import as_matrix, check_sizes, saved_array
 from geql.errors import ConfigError
 from geql.schedules import HarmonicSchedule
 from geql.transitions import Transitions
@@ -81,9 +81,4 @@ class TabularQ:
         return {f"{prefix}table": self.table_}
 
     def load_arrays(self, arrays: dict[str, np.ndarray], prefix: str = "") -> None:
-        table = np.asarray(arrays[f"{prefix}table"], dtype=np.float64)
-        if table.shape != self.table_.shape:
-            raise ConfigError(
-                f"saved Q table has shape {table.shape}, expected {self.table_.shape}"
-            )
-        self.table_ = table.copy()
+        self.table_ = saved_array(arrays, f"{prefix}table", self.table_.shape, "Q table")
