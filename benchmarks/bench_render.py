@@ -6,7 +6,7 @@ its start, and a procedural hilly 128x128x64 world of our own at ground level an
 pitch 0 (what both tasks use) and two pitched cases (resampled from a level view). Variants: the
 column renderer (``method="columns"``, the default), the per-pixel ray caster it replaced
 (``method="raycast"``) and the column renderer on all cores. Each rate is the mean over the four
-facings, best of three rounds. Usage: ``python benchmarks/bench_render.py [--quick]``.
+facings, best of five rounds. Usage: ``python benchmarks/bench_render.py [--quick]``.
 """
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ def peak_eye(blocks: np.ndarray) -> np.ndarray:
 def fps(
     renderer: Renderer, blocks: np.ndarray, eye: np.ndarray, pitch: float, frames: int
 ) -> float:
-    """Frames/s over the agent's four facings, the best of three rounds of ``frames`` frames.
+    """Frames/s over the agent's four facings, the best of five rounds of ``frames`` frames.
 
     The machine is shared, so a round can lose the CPU for a while; the best round is the
     renderer's own speed (as ``timeit`` reports its minimum).
@@ -67,7 +67,7 @@ def fps(
     for yaw in (0.0, np.pi / 2):  # warm-up: compile and fill the caches
         renderer.render(blocks, eye, yaw, pitch, out=out)
     best = 0.0
-    for _ in range(3):
+    for _ in range(5):
         start = time.perf_counter()
         for k in range(frames):
             renderer.render(blocks, eye, (k % 4) * np.pi / 2, pitch, sky=SkyState(), out=out)
