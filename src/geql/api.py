@@ -44,6 +44,10 @@ DEFAULTS: dict[str, Any] = {
     "learning_rate": 0.1,
     "rmax_m": 5,
     "rmax_rmax": None,
+    "vision_frames": 600,
+    "vision_every": 20,
+    "vision_clusters": 10,
+    "vision_detector": "sift",
 }
 
 
@@ -87,17 +91,39 @@ def _random_states(
     return np.asarray(states)
 
 
+def _visual_featurizer(
+    env: gym.Env, config: dict[str, Any], arrays: dict[str, np.ndarray] | None
+) -> Featurizer:
+    """The paper's keypoint featurizer: restored from a saved agent, or fit on ``env`` now."""
+    from geql.vision import VisualFeaturizer, fit_visual_featurizer
+
+    if arrays is not None:
+        return VisualFeaturizer.from_arrays(arrays, prefix="featurizer_")
+    return fit_visual_featurizer(
+        env,
+        n_frames=config["vision_frames"],
+        every=config["vision_every"],
+        n_keypoint_clusters=config["vision_clusters"],
+        detector=config["vision_detector"],
+        seed=np.random.SeedSequence(config["seed_entropy"], spawn_key=(13,)),
+    )
+
+
 def _build(
     env: gym.Env,
     config: dict[str, Any],
     seed: int | np.random.SeedSequence | None,
     featurizer: Featurizer | str | None,
     fit: bool,
+    arrays: dict[str, np.ndarray] | None = None,
 ) -> Agent:
     approximator, exploration = config["approximator"], config["exploration"]
     n_actions = _check_action_space(env)
     tabular = approximator in ("tabular", "rmax")
+    if featurizer == "visual":
+        featurizer = _visual_featurizer(env, config, arrays)
     featurizer = resolve_featurizer(featurizer, env.observation_space, tabular)
+    config["featurizer"] = featurizer.name
     if tabular and featurizer.n_states is None:
         raise EnvironmentMismatchError(f"{approximator} needs a featurizer with discrete states")
     gamma = config["gamma"]
@@ -214,8 +240,16 @@ def load(
     env = _resolve_env(env)
     config = dict(meta["config"])
     try:
+        saved = featurizer if featurizer is not None else config.get("featurizer")
+        if saved not in ("visual",) and not isinstance(saved, Featurizer):
+            saved = None  # fixed featurizers are rebuilt from the env's observation space
         agent = _build(
-            env, config, np.random.SeedSequence(config["seed_entropy"]), featurizer, fit=False
+            env,
+            config,
+            np.random.SeedSequence(config["seed_entropy"]),
+            saved,
+            fit=False,
+            arrays=arrays,
         )
     except KeyError as error:
         raise CorruptFileError(f"model file {path} lacks the setting {error}") from error

@@ -44,6 +44,10 @@ class Featurizer:
     def __call__(self, obs: Any) -> np.ndarray:
         return self.transform(obs)
 
+    def to_arrays(self, prefix: str = "") -> dict[str, np.ndarray]:
+        """What a learned featurizer must save beside the agent (nothing for fixed ones)."""
+        return {}
+
     def __repr__(self) -> str:
         return f"Featurizer({self.name}, n_features={self.n_features}, n_states={self.n_states})"
 
@@ -109,8 +113,9 @@ def default_featurizer(observation_space: spaces.Space, tabular: bool = False) -
     return Featurizer(lambda obs: _flat_values(space, obs), size, None, "flatten")
 
 
-# Featurizers that specs and the CLI can name; each is built from the env's observation space.
-FEATURIZER_NAMES = ("default",)
+# Featurizers that specs and the CLI can name. "default" follows the observation space; "visual"
+# is the paper's keypoint pipeline (geql.vision), fit on the env by make_agent.
+FEATURIZER_NAMES = ("default", "visual")
 
 
 def resolve_featurizer(
@@ -121,6 +126,10 @@ def resolve_featurizer(
         return featurizer
     if featurizer is None or featurizer == "default":
         return default_featurizer(observation_space, tabular=tabular)
+    if featurizer == "visual":
+        raise EnvironmentMismatchError(
+            "the 'visual' featurizer is fit on an env: pass it to geql.make_agent"
+        )
     raise EnvironmentMismatchError(
         f"unknown featurizer {featurizer!r}; pass a Featurizer or one of {FEATURIZER_NAMES}"
     )

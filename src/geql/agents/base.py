@@ -138,7 +138,11 @@ class Agent:
             "episodes_done": self.episodes_done_,
             "env_id": getattr(getattr(self.env, "spec", None), "id", None),
         }
-        arrays = {"meta": np.array(json.dumps(meta))} | self._state_arrays()
+        arrays = (
+            {"meta": np.array(json.dumps(meta))}
+            | self.featurizer.to_arrays("featurizer_")
+            | self._state_arrays()
+        )
         tmp = path.with_name(path.name + ".tmp")
         with open(tmp, "wb") as handle:
             np.savez(handle, **arrays)
