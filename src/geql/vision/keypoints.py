@@ -1,0 +1,93 @@
+"""Key-point detection on RGB frames: SIFT (default) or ORB, through OpenCV.
+
+The paper (section 5.1, "Visual System") detects SURF key points. SURF is patented and lives in
+OpenCV's non-free contrib module, which ``opencv-python-headless`` does not ship, so the default
+here is SIFT: like SURF it finds blobs over a scale space and describes each with a float vector
+of gradient histograms (128 values, where SURF has 64), which k-means and Euclidean distances
+treat the same way.
+
+ORB is offered as the fast alternative (about ten times cheaper per frame, see
+``benchmarks/bench_vision.py``). Its 256-bit binary descriptors are unpacked into 0/1 float
+vectors, so the squared Euclidean distance between two of them is exactly their Hamming distance,
+and k-means centres (bit frequencies) and the grid distances need no special case.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from geql.errors import ConfigError, EnvironmentMismatchError
+
+DETECTORS = ("sift", "orb")
+DESCRIPTOR_SIZES = {"sift": 128, "orb": 256}
+# OpenCV's ORB needs a positive cap; this is its own default.
+ORB_DEFAULT_CAP = 500
+
+
+class KeypointDetector:
+    """Finds key points on an RGB frame and returns their positions and descriptors.
+
+    Parameters
+    ----------
+    detector:
+        ``"sift"`` (float descriptors of 128 values) or ``"orb"`` (256 bits unpacked to 0/1
+        floats, see the module docstring).
+    max_keypoints:
+        Keep at most this many key points per frame, the strongest by detector response.
+        ``None`` means no cap for SIFT and OpenCV's default of 500 for ORB.
+    """
+
+    def __init__(self, detector: str = "sift", max_keypoints: int | None = None) -> None:
+        if detector not in DETECTORS:
+            raise ConfigError(f"detector must be one of {DETECTORS}, got {detector!r}")
+        if max_keypoints is not None and (
+            isinstance(max_keypoints, bool)
+            or not isinstance(max_keypoints, int | np.integer)
+            or max_keypoints < 1
+        ):
+            raise ConfigError(f"max_keypoints must be None or an int >= 1, got {max_keypoints!r}")
+        self.detector = detector
+        self.max_keypoints = None if max_keypoints is None else int(max_keypoints)
+        self.descriptor_size = DESCRIPTOR_SIZES[detector]
+        if detector == "sift":
+            self._cv = cv2.SIFT_create(nfeatures=self.max_keypoints or 0)
+        else:
+            self._cv = cv2.ORB_create(nfeatures=self.max_keypoints or ORB_DEFAULT_CAP)
+
+    def detect(self, rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Key points of one ``(H, W, 3)`` uint8 RGB frame.
+
+        Returns ``points`` of shape ``(n, 2)`` (x, y in pixels, float64) and ``descriptors`` of
+        shape ``(n, descriptor_size)`` (float64); ``n`` may be 0, for a frame of plain sky.
+        """
+        gray = to_gray(rgb)
+        keypoints, raw = self._cv.detectAndCompute(gray, None)
+        if raw is None or len(keypoints) == 0:
+            return np.empty((0, 2)), np.empty((0, self.descriptor_size))
+        points = np.array([kp.pt for kp in keypoints], dtype=np.float64)
+        if self.detector == "orb":
+            descriptors = np.unpackbits(raw, axis=1).astype(np.float64)
+        else:
+            descriptors = raw.astype(np.float64)
+        if self.max_keypoints is not None and len(points) > self.max_keypoints:
+            # SIFT keeps every key point tied with the last one it admits, so the cap can be
+            # exceeded by a few; trim to the cap, strongest first, for a fixed bound on the cost.
+            response = np.array([kp.response for kp in keypoints])
+            keep = np.sort(np.argsort(-response, kind="stable")[: self.max_keypoints])
+            points, descriptors = points[keep], descriptors[keep]
+        return points, descriptors
+
+    def __repr__(self) -> str:
+        return f"KeypointDetector({self.detector!r}, max_keypoints={self.max_keypoints})"
+
+
+def to_gray(rgb: np.ndarray) -> np.ndarray:
+    """The uint8 grayscale of an ``(H, W, 3)`` uint8 RGB frame; EnvironmentMismatchError if not."""
+    frame = np.asarray(rgb)
+    if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
+        raise EnvironmentMismatchError(
+            f"the visual featurizer needs an (H, W, 3) uint8 RGB frame, got shape {frame.shape} "
+            f"and dtype {frame.dtype}"
+        )
+    return cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_RGB2GRAY)
