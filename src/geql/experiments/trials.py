@@ -72,11 +72,9 @@ def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
         agent = geql.make_agent(
             env, job.approximator, job.exploration, seed=job.seed_sequence(), **kwargs
         )
-        result = agent.learn(episodes=job.episodes, progress_bar=False)
-        # The contract returns an EpisodeHistory; agents that return only the returns array keep
-        # the full per-episode record in ``history_`` (one learn call, so they are the same).
-        history = result if hasattr(result, "to_dict") else agent.history_
-        return {name: np.asarray(values) for name, values in history.to_dict().items()}
+        agent.learn(episodes=job.episodes, progress_bar=False)
+        # learn returns the returns; the agent's history_ holds every per-episode column.
+        return agent.history_.to_dict()
     finally:
         env.close()
 
