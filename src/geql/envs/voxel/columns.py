@@ -311,6 +311,8 @@ def render_columns(
             if ix < 0 or ix >= sx or iy < 0 or iy >= sy:
                 break
         # The sky behind every unfilled row: gradient, sun glow and disc, moon, stars, clouds.
+        # This is sky.sky_color written out in the kernel, kept in step with it by hand: a numba
+        # call per pixel with this many arguments cost more than the shading itself (measured).
         sun_h = hx * p[P_SUN_DIR] + hy * p[P_SUN_DIR + 1]
         for i in range(n):
             if filled[i]:
