@@ -48,7 +48,7 @@ from geql.envs.voxel.creatures import Herd
 from geql.envs.voxel.physics import ACTION_NAMES, column_top, is_solid
 from geql.envs.voxel.terrain import DEFAULT_SEA_LEVEL, DEFAULT_SIZE, generate_blocks
 from geql.envs.voxel.weather import Sky
-from geql.envs.voxel.world import Agent, Camera, World, observation_space
+from geql.envs.voxel.world import Agent, Camera, FirstPersonRender, World, observation_space
 from geql.errors import ConfigError
 
 DEFAULT_WORLD_SEED = 0
@@ -84,7 +84,7 @@ def find_start(blocks: np.ndarray, sea_level: int, radius: int = 3) -> tuple[int
     raise ConfigError("this world has no open dry land at sea level to start on")
 
 
-class VisualHillClimbingEnv(gym.Env):
+class VisualHillClimbingEnv(FirstPersonRender, gym.Env):
     """The paper's Visual Hill Climbing; see the module docstring for spaces, rewards and ends.
 
     Parameters
@@ -171,10 +171,3 @@ class VisualHillClimbingEnv(gym.Env):
         reward = float(after - before) + (after - self.world.sea_level) / 1000.0
         self._obs = self.camera.observe(self.world)
         return self._obs, reward, False, False, self.world.info()
-
-    def render(self):
-        if self.render_mode != "rgb_array":
-            return None
-        if self._obs is None:
-            return self.camera.frame(self.world)
-        return self._obs["rgb"].copy()

@@ -51,7 +51,7 @@ from gymnasium import spaces
 from geql.envs.voxel.blocks import Block
 from geql.envs.voxel.terrain import fractal_noise, plant_trees
 from geql.envs.voxel.weather import Sky
-from geql.envs.voxel.world import Agent, Camera, World, observation_space
+from geql.envs.voxel.world import Agent, Camera, FirstPersonRender, World, observation_space
 from geql.errors import ConfigError
 
 GRID_SIZE = 6
@@ -122,7 +122,7 @@ def grid_move(cell: tuple[int, int], action: int) -> tuple[int, int]:
     return cell
 
 
-class VisualGridWorldEnv(gym.Env):
+class VisualGridWorldEnv(FirstPersonRender, gym.Env):
     """The paper's Visual Grid World; see the module docstring for spaces, rewards and ends.
 
     Parameters
@@ -191,13 +191,6 @@ class VisualGridWorldEnv(gym.Env):
         terminated = self.cell == GOAL_CELL
         self._obs = self.camera.observe(self.world)
         return self._obs, reward, terminated, False, self._info()
-
-    def render(self):
-        if self.render_mode != "rgb_array":
-            return None
-        if self._obs is None:
-            return self.camera.frame(self.world)
-        return self._obs["rgb"].copy()
 
     @staticmethod
     def optimal_return(horizon: int = 80) -> float:

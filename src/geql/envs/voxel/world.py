@@ -203,3 +203,18 @@ class Camera:
     def observe(self, world: World) -> dict[str, np.ndarray]:
         """The observation dict of :func:`observation_space`."""
         return {"rgb": self.frame(world), "occupancy": world.occupancy()}
+
+
+class FirstPersonRender:
+    """``render()`` for the voxel task envs: the agent's current frame in ``rgb_array`` mode.
+
+    Mixed into envs that keep ``render_mode``, ``camera``, ``world`` and the last observation
+    ``_obs`` (``None`` before the first reset).
+    """
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        if self._obs is None:
+            return self.camera.frame(self.world)
+        return self._obs["rgb"].copy()
