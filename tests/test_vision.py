@@ -101,6 +101,12 @@ def test_round_trip_through_npz(featurizer: VisualFeaturizer, grid_env: gym.Env)
     assert same.n_features == featurizer.n_features
     assert same.frame_shape == featurizer.frame_shape == (120, 160)
     assert same.detector == "sift" and same.max_keypoints == featurizer.max_keypoints
+    orb = VisualFeaturizer(np.zeros((3, 256)), 2.0, "orb", None, 0.05, (2, 4), 0, None, 7)
+    again = VisualFeaturizer.from_arrays(orb.to_arrays())
+    assert again.to_arrays().keys() == orb.to_arrays().keys()
+    for key, value in orb.to_arrays().items():
+        np.testing.assert_array_equal(again.to_arrays()[key], value)
+    assert (again.max_keypoints, again.frame_shape, again.grid_shape) == (None, None, (2, 4))
     obs, _ = grid_env.reset(seed=0)
     for action in (0, 1, 1):
         np.testing.assert_array_equal(same(obs), featurizer(obs))
@@ -121,6 +127,8 @@ def test_bad_saved_arrays_raise_config_error(featurizer: VisualFeaturizer) -> No
         VisualFeaturizer.from_arrays(good | {"f_detector": np.array("surf")}, "f_")
     with pytest.raises(ConfigError, match="malformed"):
         VisualFeaturizer.from_arrays(good | {"f_n_occupancy": np.arange(3)}, "f_")
+    with pytest.raises(ConfigError, match="malformed"):
+        VisualFeaturizer.from_arrays(good | {"f_max_keypoints": np.array("many")}, "f_")
 
 
 def test_empty_distance_is_the_largest_fitted_distance() -> None:
@@ -218,6 +226,7 @@ def test_bad_hyperparameters_raise_config_error(grid_env: gym.Env) -> None:
         ({"every": 0}, "every"),
         ({"n_frames": 0}, "n_frames"),
         ({"max_keypoints": 0}, "max_keypoints"),
+        ({"contrast_threshold": 0.0}, "contrast_threshold"),
     ]:
         with pytest.raises(ConfigError, match=pattern):
             fit_visual_featurizer(grid_env, **kwargs)

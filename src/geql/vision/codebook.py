@@ -38,8 +38,8 @@ class Codebook:
 def squared_distances(descriptors: np.ndarray, centres: np.ndarray) -> np.ndarray:
     """``(n, k)`` squared Euclidean distances, clipped at 0 against rounding."""
     cross = descriptors @ centres.T
-    sq = (descriptors * descriptors).sum(axis=1)[:, None] - 2.0 * cross
-    sq += (centres * centres).sum(axis=1)[None, :]
+    sq = np.einsum("ij,ij->i", descriptors, descriptors)[:, None] - 2.0 * cross
+    sq += np.einsum("ij,ij->i", centres, centres)[None, :]
     return np.maximum(sq, 0.0)
 
 

@@ -25,12 +25,25 @@ from gymnasium import spaces
 from geql.errors import ConfigError, EnvironmentMismatchError
 from geql.featurizers import Featurizer
 from geql.vision.codebook import exploration_frames, fit_codebook, squared_distances
-from geql.vision.keypoints import DESCRIPTOR_SIZES, KeypointDetector
+from geql.vision.keypoints import DEFAULT_CONTRAST_THRESHOLD, DESCRIPTOR_SIZES, KeypointDetector
 
 # SIFT's cost is mostly its scale-space pyramid, but descriptors and distances still grow with the
 # number of key points; 200 keeps the strongest ones on the paper's 320 x 240 frames (benchmark).
 DEFAULT_MAX_KEYPOINTS = 200
 DEFAULT_CACHE_SIZE = 4096
+# The arrays of ``VisualFeaturizer.to_arrays`` (``max_keypoints`` 0 and ``frame_shape`` empty for
+# None).
+SAVED_ARRAYS = (
+    "codebook",
+    "empty_distance",
+    "detector",
+    "max_keypoints",
+    "contrast_threshold",
+    "grid_shape",
+    "n_occupancy",
+    "frame_shape",
+    "cache_size",
+)
 
 
 def grid_distances(
@@ -86,6 +99,8 @@ class VisualFeaturizer(Featurizer):
     max_keypoints:
         At most this many key points per frame, the strongest; ``None`` for the detector's own
         default (no cap for SIFT, 500 for ORB).
+    contrast_threshold:
+        SIFT's key-point contrast threshold (see :class:`geql.vision.KeypointDetector`).
     grid_shape:
         ``(rows, cols)`` of the frame partition; the paper's is 3 x 3.
     n_occupancy:
@@ -95,7 +110,7 @@ class VisualFeaturizer(Featurizer):
         ``(height, width)`` the codebook was fitted at; other frame sizes are refused, because
         key-point scales, and so descriptors, change with resolution. ``None`` accepts any size.
     cache_size:
-        Remember the visual features of this many distinct frames (keyed by a 128-bit hash of the
+        Remember the visual features of this many distinct frames (keyed by a SHA-256 hash of the
         pixels), so a scene seen again costs a hash instead of a detection: the Visual Grid World
         has only 36 views. 0 turns the cache off. It changes no output.
     """
@@ -106,12 +121,14 @@ class VisualFeaturizer(Featurizer):
         empty_distance: float,
         detector: str = "sift",
         max_keypoints: int | None = DEFAULT_MAX_KEYPOINTS,
+        contrast_threshold: float = DEFAULT_CONTRAST_THRESHOLD,
         grid_shape: tuple[int, int] = (3, 3),
         n_occupancy: int = 36,
         frame_shape: tuple[int, int] | None = None,
         cache_size: int = DEFAULT_CACHE_SIZE,
     ) -> None:
-        self.keypoints = KeypointDetector(detector, max_keypoints)
+        self.keypoints = KeypointDetector(detector, max_keypoints, contrast_threshold)
+        self.contrast_threshold = self.keypoints.contrast_threshold
         self.detector = self.keypoints.detector
         self.max_keypoints = self.keypoints.max_keypoints
         centres = np.asarray(codebook)
@@ -184,7 +201,7 @@ class VisualFeaturizer(Featurizer):
         key = None
         if self.cache_size:
             frame = np.ascontiguousarray(rgb)
-            digest = hashlib.blake2b(frame.data, digest_size=16)
+            digest = hashlib.sha256(frame.data)
             digest.update(repr(frame.shape).encode())
             key = digest.digest()
             hit = self._cache.get(key)
@@ -223,6 +240,7 @@ class VisualFeaturizer(Featurizer):
             f"{prefix}empty_distance": np.array(self.empty_distance),
             f"{prefix}detector": np.array(self.detector),
             f"{prefix}max_keypoints": np.array(0 if max_kp is None else max_kp),
+            f"{prefix}contrast_threshold": np.array(self.contrast_threshold),
             f"{prefix}grid_shape": np.array(self.grid_shape),
             f"{prefix}n_occupancy": np.array(self.n_occupancy),
             f"{prefix}frame_shape": np.array(self.frame_shape or (), dtype=np.int64),
@@ -232,45 +250,25 @@ class VisualFeaturizer(Featurizer):
     @classmethod
     def from_arrays(cls, arrays: Mapping[str, np.ndarray], prefix: str = "") -> VisualFeaturizer:
         """The featurizer saved by :meth:`to_arrays`; a ConfigError if the arrays do not fit."""
-        names = (
-            "codebook",
-            "empty_distance",
-            "detector",
-            "max_keypoints",
-            "grid_shape",
-            "n_occupancy",
-            "frame_shape",
-            "cache_size",
-        )
-        missing = [f"{prefix}{n}" for n in names if f"{prefix}{n}" not in arrays]
+        missing = [f"{prefix}{n}" for n in SAVED_ARRAYS if f"{prefix}{n}" not in arrays]
         if missing:
             raise ConfigError(f"saved visual featurizer lacks arrays {missing}")
-        get = {n: np.asarray(arrays[f"{prefix}{n}"]) for n in names}
+        get = {n: np.asarray(arrays[f"{prefix}{n}"]) for n in SAVED_ARRAYS}
         try:
-            scalars = {
-                n: get[n].item()
-                for n in (
-                    "empty_distance",
-                    "detector",
-                    "max_keypoints",
-                    "n_occupancy",
-                    "cache_size",
-                )
+            max_keypoints = int(get["max_keypoints"].item())
+            settings = {
+                "detector": str(get["detector"].item()),
+                "max_keypoints": max_keypoints if max_keypoints else None,
+                "contrast_threshold": float(get["contrast_threshold"].item()),
+                "grid_shape": tuple(int(v) for v in get["grid_shape"].ravel()),
+                "n_occupancy": int(get["n_occupancy"].item()),
+                "frame_shape": tuple(int(v) for v in get["frame_shape"].ravel()) or None,
+                "cache_size": int(get["cache_size"].item()),
             }
-            grid_shape = tuple(int(v) for v in get["grid_shape"].ravel())
-            frame_shape = tuple(int(v) for v in get["frame_shape"].ravel()) or None
+            empty_distance = float(get["empty_distance"].item())
         except (ValueError, TypeError) as error:
             raise ConfigError(f"saved visual featurizer settings are malformed: {error}") from None
-        return cls(
-            get["codebook"],
-            scalars["empty_distance"],
-            detector=str(scalars["detector"]),
-            max_keypoints=int(scalars["max_keypoints"]) or None,
-            grid_shape=grid_shape,
-            n_occupancy=int(scalars["n_occupancy"]),
-            frame_shape=frame_shape,
-            cache_size=int(scalars["cache_size"]),
-        )
+        return cls(get["codebook"], empty_distance, **settings)
 
     def __repr__(self) -> str:
         return (
@@ -287,6 +285,7 @@ def fit_visual_featurizer(
     detector: str = "sift",
     seed: int | np.random.SeedSequence | None = None,
     max_keypoints: int | None = DEFAULT_MAX_KEYPOINTS,
+    contrast_threshold: float = DEFAULT_CONTRAST_THRESHOLD,
     n_init: int = 3,
     cache_size: int = DEFAULT_CACHE_SIZE,
 ) -> VisualFeaturizer:
@@ -302,7 +301,7 @@ def fit_visual_featurizer(
     every = _positive_int("every", every)
     k = _positive_int("n_keypoint_clusters", n_keypoint_clusters)
     n_init = _positive_int("n_init", n_init)
-    keypoints = KeypointDetector(detector, max_keypoints)
+    keypoints = KeypointDetector(detector, max_keypoints, contrast_threshold)
     space = env.observation_space
     if not isinstance(space, spaces.Dict) or "rgb" not in space.spaces:
         raise EnvironmentMismatchError(
@@ -321,6 +320,7 @@ def fit_visual_featurizer(
         codebook.empty_distance,
         detector=detector,
         max_keypoints=max_keypoints,
+        contrast_threshold=contrast_threshold,
         n_occupancy=n_occupancy,
         frame_shape=frame_shape,
         cache_size=cache_size,

@@ -23,6 +23,7 @@ DETECTORS = ("sift", "orb")
 DESCRIPTOR_SIZES = {"sift": 128, "orb": 256}
 # OpenCV's ORB needs a positive cap; this is its own default.
 ORB_DEFAULT_CAP = 500
+DEFAULT_CONTRAST_THRESHOLD = 0.02
 
 
 class KeypointDetector:
@@ -36,9 +37,18 @@ class KeypointDetector:
     max_keypoints:
         Keep at most this many key points per frame, the strongest by detector response.
         ``None`` means no cap for SIFT and OpenCV's default of 500 for ORB.
+    contrast_threshold:
+        SIFT only: the smallest contrast of a key point, relative to the frame's intensity range.
+        OpenCV's default, 0.04, finds only about 25 key points on a dusk frame of the hill
+        climbing task (most grid cells empty); 0.02 finds about 115 at the same cost.
     """
 
-    def __init__(self, detector: str = "sift", max_keypoints: int | None = None) -> None:
+    def __init__(
+        self,
+        detector: str = "sift",
+        max_keypoints: int | None = None,
+        contrast_threshold: float = DEFAULT_CONTRAST_THRESHOLD,
+    ) -> None:
         if detector not in DETECTORS:
             raise ConfigError(f"detector must be one of {DETECTORS}, got {detector!r}")
         if max_keypoints is not None and (
@@ -47,11 +57,17 @@ class KeypointDetector:
             or max_keypoints < 1
         ):
             raise ConfigError(f"max_keypoints must be None or an int >= 1, got {max_keypoints!r}")
+        contrast = float(contrast_threshold)
+        if not 0.0 < contrast < 1.0:
+            raise ConfigError(f"contrast_threshold must be in (0, 1), got {contrast_threshold!r}")
         self.detector = detector
+        self.contrast_threshold = contrast
         self.max_keypoints = None if max_keypoints is None else int(max_keypoints)
         self.descriptor_size = DESCRIPTOR_SIZES[detector]
         if detector == "sift":
-            self._cv = cv2.SIFT_create(nfeatures=self.max_keypoints or 0)
+            self._cv = cv2.SIFT_create(
+                nfeatures=self.max_keypoints or 0, contrastThreshold=contrast
+            )
         else:
             self._cv = cv2.ORB_create(nfeatures=self.max_keypoints or ORB_DEFAULT_CAP)
 
@@ -79,7 +95,10 @@ class KeypointDetector:
         return points, descriptors
 
     def __repr__(self) -> str:
-        return f"KeypointDetector({self.detector!r}, max_keypoints={self.max_keypoints})"
+        return (
+            f"KeypointDetector({self.detector!r}, max_keypoints={self.max_keypoints}, "
+            f"contrast_threshold={self.contrast_threshold})"
+        )
 
 
 def to_gray(rgb: np.ndarray) -> np.ndarray:
