@@ -78,6 +78,9 @@ def test_same_frame_and_same_seed_give_the_same_output(
     assert again.empty_distance == featurizer.empty_distance
     other = fit_visual_featurizer(grid_env, n_frames=40, every=4, seed=4)
     assert not np.array_equal(other.codebook, featurizer.codebook)
+    sequence = np.random.SeedSequence(11)
+    fits = [fit_visual_featurizer(grid_env, n_frames=20, every=4, seed=sequence) for _ in "ab"]
+    np.testing.assert_array_equal(fits[0].codebook, fits[1].codebook)
 
 
 def test_cache_is_bounded_and_changes_nothing(featurizer: VisualFeaturizer) -> None:

@@ -39,8 +39,9 @@ class KeypointDetector:
         ``None`` means no cap for SIFT and OpenCV's default of 500 for ORB.
     contrast_threshold:
         SIFT only: the smallest contrast of a key point, relative to the frame's intensity range.
-        OpenCV's default, 0.04, finds only about 25 key points on a dusk frame of the hill
-        climbing task (most grid cells empty); 0.02 finds about 115 at the same cost.
+        OpenCV's default, 0.04, finds about 27 key points per frame in the hill climbing task,
+        whose dusk and fog frames are dim, leaving 61% of the grid cells empty; 0.02 finds about
+        115 (18% empty) for 1.5 times the time (``benchmarks/bench_vision.py``).
     """
 
     def __init__(
