@@ -222,3 +222,28 @@ def test_rmax_learns_to_walk_the_chain() -> None:
     # Without rmax_rmax, R_max is the largest expected one-step reward: 0.8 * 100 + 0.2 * 2.
     assert agent.config["rmax_rmax"] == pytest.approx(80.4)
     assert [agent.predict(s) for s in range(chain.n)] == [0] * chain.n  # forward everywhere
+
+
+def test_visual_featurizer_agent_saves_and_loads(tmp_path) -> None:
+    def env_factory() -> gym.Env:
+        return gym.make("geql/VisualGridWorld-v0", width=160, height=120)
+
+    env = env_factory()
+    agent = geql.make_agent(
+        env,
+        "booster",
+        "iauu",
+        featurizer="visual",
+        seed=0,
+        vision_frames=40,
+        vision_every=4,
+        collapser_samples=200,
+    )
+    assert agent.featurizer.name == "visual" and agent.featurizer.n_features == 127
+    agent.learn(2)
+    path = tmp_path / "visual.npz"
+    agent.save(path)
+    restored = geql.load(path, env=env_factory())
+    obs, _ = env_factory().reset(seed=0)
+    np.testing.assert_array_equal(agent.featurizer(obs), restored.featurizer(obs))
+    np.testing.assert_array_equal(agent.action_values(obs), restored.action_values(obs))

@@ -48,6 +48,7 @@ DEFAULTS: dict[str, Any] = {
     "vision_every": 20,
     "vision_clusters": 10,
     "vision_detector": "sift",
+    "vision_max_keypoints": 200,
 }
 
 
@@ -105,6 +106,7 @@ def _visual_featurizer(
         every=config["vision_every"],
         n_keypoint_clusters=config["vision_clusters"],
         detector=config["vision_detector"],
+        max_keypoints=config["vision_max_keypoints"],
         seed=np.random.SeedSequence(config["seed_entropy"], spawn_key=(13,)),
     )
 
