@@ -81,3 +81,24 @@ def test_help_lists_every_command() -> None:
     result = _geql("--help")
     for command in ("train", "evaluate", "run", "report", "reproduce", "list", "render", "play"):
         assert command in result.stdout
+
+
+def test_train_with_the_visual_featurizer(capsys) -> None:
+    args = [
+        "train",
+        "visual-grid",
+        "--featurizer",
+        "visual",
+        "-a",
+        "booster",
+        "-n",
+        "2",
+        "--set",
+        "vision_frames=24",
+        "--set",
+        "vision_every=4",
+        "--set",
+        "collapser_samples=50",
+    ]
+    assert main(args) == 0
+    assert "agent booster-iauu" in capsys.readouterr().out

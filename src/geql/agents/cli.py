@@ -61,7 +61,12 @@ def _train(args: argparse.Namespace) -> int:
     env_id = resolve_env_id(args.env)
     env = gym.make(env_id)
     agent = geql.make_agent(
-        env, args.approximator, args.exploration, seed=args.seed, **parse_settings(args.set)
+        env,
+        args.approximator,
+        args.exploration,
+        seed=args.seed,
+        featurizer=args.featurizer,
+        **parse_settings(args.set),
     )
     began = time.perf_counter()
     returns = agent.learn(episodes=args.episodes, progress_bar=args.progress)
@@ -102,6 +107,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``geql train`` and ``geql evaluate`` to the ``geql`` parser."""
     from geql.api import APPROXIMATORS, EXPLORATIONS
+    from geql.featurizers import FEATURIZER_NAMES
 
     train = subparsers.add_parser(
         "train",
@@ -121,6 +127,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=[],
         metavar="KEY=VALUE",
         help="override a hyperparameter, e.g. --set rho=0.5 (repeatable)",
+    )
+    train.add_argument(
+        "--featurizer",
+        default=None,
+        choices=FEATURIZER_NAMES,
+        help="observation features: default (by observation space) or visual (the paper's "
+        "keypoint pipeline, for the visual tasks)",
     )
     train.add_argument(
         "--eval",
