@@ -40,7 +40,7 @@ class Agent:
             seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
         )
         # Separate streams for the agent's choices and the env's resets keep them independent.
-        agent_seq, env_seq, self._init_seq = seed_seq.spawn(3)
+        agent_seq, env_seq = seed_seq.spawn(2)
         self.rng = np.random.default_rng(agent_seq)
         self._env_seed = int(env_seq.generate_state(1)[0])
         self._env_seeded = False
