@@ -59,6 +59,7 @@ def test_train_prints_the_same_summary_for_the_same_seed(capsys) -> None:
         (["train", "blackjack", "--set", "rho"], "KEY=VALUE"),
         (["train", "blackjack", "--set", "alpha=0.1"], "unknown hyperparameter"),
         (["evaluate", "missing.npz", "blackjack"], "does not exist"),
+        (["train", "nchain", "--save", "no/such/folder/a.npz"], "folder does not exist"),
     ],
 )
 def test_user_errors_are_one_line_with_exit_code_2(args, message, tmp_path, monkeypatch) -> None:

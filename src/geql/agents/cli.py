@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import ast
 import time
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -59,6 +60,9 @@ def _train(args: argparse.Namespace) -> int:
     import geql
 
     env_id = resolve_env_id(args.env)
+    if args.save and not Path(args.save).resolve().parent.is_dir():
+        # Fail before training, not after it.
+        raise ConfigError(f"cannot save to {args.save}: its folder does not exist")
     env = gym.make(env_id)
     agent = geql.make_agent(
         env,
