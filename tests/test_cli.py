@@ -103,3 +103,34 @@ def test_train_with_the_visual_featurizer(capsys) -> None:
     ]
     assert main(args) == 0
     assert "agent booster-iauu" in capsys.readouterr().out
+
+
+def test_play_records_a_saved_visual_agent(tmp_path) -> None:
+    import gymnasium as gym
+
+    import geql
+
+    env = gym.make("geql/VisualGridWorld-v0", width=96, height=72)
+    agent = geql.make_agent(
+        env, "booster", "uniform", featurizer="visual", seed=0, vision_frames=24, vision_every=4
+    )
+    agent.learn(2)
+    model = tmp_path / "grid.npz"
+    agent.save(model)
+    gif = tmp_path / "grid.gif"
+    args = [
+        "play",
+        "visual-grid",
+        "--agent",
+        str(model),
+        "--episodes",
+        "1",
+        "--record",
+        str(gif),
+        "--width",
+        "96",
+        "--height",
+        "72",
+    ]
+    assert main(args) == 0
+    assert gif.stat().st_size > 0
