@@ -17,10 +17,10 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping
-from pathlib import Path
 
 import numpy as np
 
+from geql.atomic import atomic_savez
 from geql.errors import ConfigError, CorruptFileError
 from geql.tree_fit import (
     NONFINITE_X,
@@ -296,11 +296,7 @@ class TreeEnsemble:
 
     def save(self, path: str | os.PathLike) -> None:
         """Write the ensemble to ``path`` as an uncompressed .npz (no pickle), atomically."""
-        path = Path(path)
-        partial = path.with_name(path.name + ".partial")
-        with open(partial, "wb") as file:
-            np.savez(file, **self.to_arrays())
-        os.replace(partial, path)
+        atomic_savez(path, self.to_arrays())
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> TreeEnsemble:

@@ -17,6 +17,7 @@ import gymnasium as gym
 import numpy as np
 
 from geql.agents.history import Callback, EpisodeHistory, EpisodeRecord, episode_extras
+from geql.atomic import atomic_savez
 from geql.errors import CorruptFileError
 from geql.featurizers import Featurizer
 
@@ -143,12 +144,7 @@ class Agent:
             | self.featurizer.to_arrays("featurizer_")
             | self._state_arrays()
         )
-        tmp = path.with_name(path.name + ".tmp")
-        with open(tmp, "wb") as handle:
-            np.savez(handle, **arrays)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
+        atomic_savez(path, arrays)
 
 
 def read_agent_file(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from geql.atomic import atomic_write_bytes
 from geql.errors import CorruptFileError, GeqlError
 from geql.experiments.claims import ClaimResult, evaluate_claims
 from geql.experiments.plots import plot_running_average, style_for
@@ -27,7 +28,7 @@ from geql.experiments.stats import (
     trial_metrics,
     welch_test,
 )
-from geql.experiments.store import ResultStore, atomic_write_bytes
+from geql.experiments.store import ResultStore
 
 FIGURE = "running-average.png"
 REPORT = "report.md"

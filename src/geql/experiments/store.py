@@ -31,6 +31,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from geql.atomic import atomic_write_bytes
 from geql.errors import ConfigError, CorruptFileError
 from geql.experiments.trials import CORE_COLUMNS
 
@@ -38,16 +39,6 @@ MANIFEST = "manifest.json"
 FAILURES = "failures.json"
 _META_KEY = b"geql.trial"
 _TMP_SUFFIX = ".tmp"
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that no reader ever sees a partial file."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}{_TMP_SUFFIX}")
-    with open(tmp, "wb") as handle:
-        handle.write(data)
-        handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(tmp, path)
 
 
 def _write_json(path: Path, data: Any) -> None:
