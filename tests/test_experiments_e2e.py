@@ -25,8 +25,11 @@ def returns_in(run_dir: Path, spec_name: str, trials: int, episodes: int) -> dic
     spec = load_spec(spec_name)
     store = ResultStore(run_dir)
     spec_hash = spec.spec_hash(episodes)
-    return {(c.name, t): store.read_trial(c.name, t, episodes, spec_hash)["return"]
-            for c in spec.configs for t in range(trials)}
+    return {
+        (c.name, t): store.read_trial(c.name, t, episodes, spec_hash)["return"]
+        for c in spec.configs
+        for t in range(trials)
+    }
 
 
 def assert_same_returns(a: dict, b: dict) -> None:
@@ -41,7 +44,8 @@ def test_run_report_rerun_refusal_and_force(tmp_path, capsys):
     assert main(args) == 0
     run_dir = out / "nchain-quick"
     assert sorted(p.name for p in (run_dir / "rmax").iterdir()) == [
-        f"trial-{i}.parquet" for i in range(4)]
+        f"trial-{i}.parquet" for i in range(4)
+    ]
     manifest = json.loads((run_dir / "manifest.json").read_text())
     assert manifest["spec"]["name"] == "nchain" and manifest["trials"] == 4
     assert manifest["configs"][1]["spawn_keys"] == [[1, t] for t in range(4)]
@@ -93,8 +97,25 @@ def test_failing_trials_are_retried_reported_and_exit_nonzero(tmp_path, capsys):
     # An unknown agent option makes every trial fail inside the worker, like a real bug would.
     broken.write_text(spec.read_text().replace("[agent_kwargs]", "[agent_kwargs]\nbogus = 1"))
     out = tmp_path / "results"
-    code = main(["run", str(broken), "--scale", "quick", "--trials", "1", "--episodes", "2",
-                 "--retries", "1", "--workers", "2", "--no-progress", "--out", str(out)])
+    code = main(
+        [
+            "run",
+            str(broken),
+            "--scale",
+            "quick",
+            "--trials",
+            "1",
+            "--episodes",
+            "2",
+            "--retries",
+            "1",
+            "--workers",
+            "2",
+            "--no-progress",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 1
     err = capsys.readouterr().err
     assert err.count("FAILED") == 3 and "after 2 attempt(s)" in err and "bogus" in err
@@ -106,16 +127,31 @@ def test_failing_trials_are_retried_reported_and_exit_nonzero(tmp_path, capsys):
 
 def test_blackjack_reproduce_writes_reports_and_index(tmp_path):
     out = tmp_path / "results"
-    code = main(["reproduce", "--scale", "quick", "--trials", "2", "--episodes", "12",
-                 "--workers", "2", "--no-progress", "--out", str(out)])
+    code = main(
+        [
+            "reproduce",
+            "--scale",
+            "quick",
+            "--trials",
+            "2",
+            "--episodes",
+            "12",
+            "--workers",
+            "2",
+            "--no-progress",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0
     index = (out / "README.md").read_text()
     assert "Blackjack" in index and "n-Chain" in index
     for name in ("blackjack-quick", "nchain-quick"):
         assert (out / name / "report.md").exists() and (out / name / "running-average.png").exists()
     returns = returns_in(out / "blackjack-quick", "blackjack", 2, 12)
-    assert len(returns) == 16 and all(np.all(np.isin(r, [-1.0, 0.0, 1.0, 1.5])) for r in
-                                      returns.values())
+    assert len(returns) == 16 and all(
+        np.all(np.isin(r, [-1.0, 0.0, 1.0, 1.5])) for r in returns.values()
+    )
 
 
 def test_kill_minus_nine_then_resume_equals_an_uninterrupted_run(tmp_path):
@@ -124,9 +160,12 @@ def test_kill_minus_nine_then_resume_equals_an_uninterrupted_run(tmp_path):
     killed_out = tmp_path / "killed"
     run_dir = killed_out / "nchain-quick"
     # Own session, so kill -9 reaches the run's workers and fork server too (its process group).
-    proc = subprocess.Popen([sys.executable, "-m", "geql", *args, "--out", str(killed_out)],
-                            start_new_session=True, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "geql", *args, "--out", str(killed_out)],
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     try:
         deadline = time.monotonic() + 60
         # Kill while the parent writes the first big chunk's files: some done, many not.
@@ -143,16 +182,31 @@ def test_kill_minus_nine_then_resume_equals_an_uninterrupted_run(tmp_path):
     assert main([*args, "--out", str(killed_out)]) == 0
     clean_out = tmp_path / "clean"
     assert main([*args, "--out", str(clean_out)]) == 0
-    assert_same_returns(returns_in(run_dir, "nchain", trials, episodes),
-                        returns_in(clean_out / "nchain-quick", "nchain", trials, episodes))
+    assert_same_returns(
+        returns_in(run_dir, "nchain", trials, episodes),
+        returns_in(clean_out / "nchain-quick", "nchain", trials, episodes),
+    )
 
 
 def test_ray_backend_gives_the_local_results(tmp_path):
     pytest.importorskip("ray")
-    args = ["run", "nchain", "--scale", "quick", "--trials", "3", "--episodes", "8",
-            "--workers", "2", "--no-progress"]
+    args = [
+        "run",
+        "nchain",
+        "--scale",
+        "quick",
+        "--trials",
+        "3",
+        "--episodes",
+        "8",
+        "--workers",
+        "2",
+        "--no-progress",
+    ]
     assert main([*args, "--backend", "ray", "--out", str(tmp_path / "ray")]) == 0
     assert main([*args, "--out", str(tmp_path / "local")]) == 0
     plan = make_plan(load_spec("nchain"), "quick", 3, 8)
-    assert_same_returns(returns_in(tmp_path / "ray" / plan.folder_name, "nchain", 3, 8),
-                        returns_in(tmp_path / "local" / plan.folder_name, "nchain", 3, 8))
+    assert_same_returns(
+        returns_in(tmp_path / "ray" / plan.folder_name, "nchain", 3, 8),
+        returns_in(tmp_path / "local" / plan.folder_name, "nchain", 3, 8),
+    )

@@ -16,13 +16,16 @@ from geql.experiments.trials import TrialJob
 MEANS = {"tabular-iauu": 1.0, "tabular-uniform": 0.0, "rmax": 3.0}
 
 
-
 def fake_trial(job: TrialJob) -> dict[str, np.ndarray]:
     """A stand-in agent: returns drawn from the trial's own seed, an extra column per episode."""
     rng = np.random.default_rng(job.seed_sequence())
     returns = rng.normal(MEANS[job.config], 1.0, job.episodes)
-    return {"return": returns, "length": np.full(job.episodes, 3), "wall_time":
-            np.zeros(job.episodes), "final_elevation": returns.cumsum()}
+    return {
+        "return": returns,
+        "length": np.full(job.episodes, 3),
+        "wall_time": np.zeros(job.episodes),
+        "final_elevation": returns.cumsum(),
+    }
 
 
 def flaky_trial(marker_dir: str, mode: str, job: TrialJob) -> dict[str, np.ndarray]:

@@ -18,29 +18,42 @@ from geql.experiments.store import ResultStore
 
 
 def toy_spec(seed=11):
-    return spec_from_dict({
-        "name": "toy",
-        "title": "Toy",
-        "env_id": "geql/NChain-v0",
-        "seed": seed,
-        "last_k": 3,
-        "scales": {"quick": {"trials": 6, "episodes": 10}},
-        "grid": {"approximators": ["tabular"], "explorations": ["iauu", "uniform"]},
-        "configs": [{"name": "rmax", "approximator": "rmax"}],
-        "claims": [
-            {"id": "r", "text": "RMax wins", "kind": "greater",
-             "pairs": [["rmax", "tabular-iauu"], ["rmax", "tabular-uniform"]]},
-            {"id": "u", "text": "uniform wins", "kind": "greater",
-             "pairs": [["tabular-uniform", "tabular-iauu"]]},
-        ],
-    })
+    return spec_from_dict(
+        {
+            "name": "toy",
+            "title": "Toy",
+            "env_id": "geql/NChain-v0",
+            "seed": seed,
+            "last_k": 3,
+            "scales": {"quick": {"trials": 6, "episodes": 10}},
+            "grid": {"approximators": ["tabular"], "explorations": ["iauu", "uniform"]},
+            "configs": [{"name": "rmax", "approximator": "rmax"}],
+            "claims": [
+                {
+                    "id": "r",
+                    "text": "RMax wins",
+                    "kind": "greater",
+                    "pairs": [["rmax", "tabular-iauu"], ["rmax", "tabular-uniform"]],
+                },
+                {
+                    "id": "u",
+                    "text": "uniform wins",
+                    "kind": "greater",
+                    "pairs": [["tabular-uniform", "tabular-iauu"]],
+                },
+            ],
+        }
+    )
 
 
 def returns_of(run_dir, spec, trials, episodes):
     store = ResultStore(run_dir)
     h = spec.spec_hash(episodes)
-    return {(c.name, t): store.read_trial(c.name, t, episodes, h)["return"]
-            for c in spec.configs for t in range(trials)}
+    return {
+        (c.name, t): store.read_trial(c.name, t, episodes, h)["return"]
+        for c in spec.configs
+        for t in range(trials)
+    }
 
 
 @pytest.fixture(scope="module")
@@ -79,12 +92,14 @@ def test_results_do_not_depend_on_workers_chunking_or_order(tmp_path, backend):
     plan = make_plan(toy_spec(), "quick")
     one = LocalBackend(workers=1)
     try:
-        first = run_experiment(plan, tmp_path / "a", one, progress=False, trial_fn=fake_trial,
-                               target_task_seconds=0.0)
+        first = run_experiment(
+            plan, tmp_path / "a", one, progress=False, trial_fn=fake_trial, target_task_seconds=0.0
+        )
     finally:
         one.close()
-    second = run_experiment(plan, tmp_path / "b", backend, progress=False, trial_fn=fake_trial,
-                            target_task_seconds=10.0)
+    second = run_experiment(
+        plan, tmp_path / "b", backend, progress=False, trial_fn=fake_trial, target_task_seconds=10.0
+    )
     assert first.completed == second.completed == 18 and not first.failed
     assert second.tasks < first.tasks, "a long target must batch trials into fewer tasks"
     a = returns_of(tmp_path / "a", plan.spec, 6, 10)
@@ -96,8 +111,9 @@ def test_results_do_not_depend_on_workers_chunking_or_order(tmp_path, backend):
 def test_rerun_skips_done_trials_and_more_trials_only_adds(tmp_path, backend):
     plan = make_plan(toy_spec(), "quick", trials=3)
     run_dir = tmp_path / "run"
-    assert run_experiment(plan, run_dir, backend, progress=False,
-                          trial_fn=fake_trial).completed == 9
+    assert (
+        run_experiment(plan, run_dir, backend, progress=False, trial_fn=fake_trial).completed == 9
+    )
     before = returns_of(run_dir, plan.spec, 3, 10)
     again = run_experiment(plan, run_dir, backend, progress=False, trial_fn=fake_trial)
     assert (again.completed, again.skipped) == (0, 9)
@@ -112,13 +128,19 @@ def test_rerun_skips_done_trials_and_more_trials_only_adds(tmp_path, backend):
 
 def test_changed_spec_is_refused_unless_forced(tmp_path, backend):
     run_dir = tmp_path / "run"
-    run_experiment(make_plan(toy_spec(), "quick", trials=1), run_dir, backend, progress=False,
-                   trial_fn=fake_trial)
+    run_experiment(
+        make_plan(toy_spec(), "quick", trials=1),
+        run_dir,
+        backend,
+        progress=False,
+        trial_fn=fake_trial,
+    )
     changed = make_plan(toy_spec(seed=12), "quick", trials=1)
     with pytest.raises(ConfigError, match="spec hash"):
         run_experiment(changed, run_dir, backend, progress=False, trial_fn=fake_trial)
-    forced = run_experiment(changed, run_dir, backend, progress=False, trial_fn=fake_trial,
-                            force=True)
+    forced = run_experiment(
+        changed, run_dir, backend, progress=False, trial_fn=fake_trial, force=True
+    )
     assert forced.backup is not None and forced.backup.exists() and forced.completed == 3
 
 
@@ -137,11 +159,13 @@ def test_transient_failures_and_worker_crashes_are_retried(tmp_path, backend, mo
 def test_permanent_failures_are_recorded_not_dropped(tmp_path, backend):
     plan = make_plan(toy_spec(), "quick", trials=3)
     trial_fn = functools.partial(flaky_trial, str(tmp_path), "always")
-    summary = run_experiment(plan, tmp_path / "run", backend, progress=False, retries=1,
-                             trial_fn=trial_fn)
+    summary = run_experiment(
+        plan, tmp_path / "run", backend, progress=False, retries=1, trial_fn=trial_fn
+    )
     assert summary.completed == 8
     assert [(f["config"], f["trial"], f["attempts"]) for f in summary.failed] == [
-        ("tabular-iauu", 1, 2)]
+        ("tabular-iauu", 1, 2)
+    ]
     recorded = json.loads((tmp_path / "run" / "failures.json").read_text())
     assert "always fails" in recorded[0]["error"]
     report = write_report(tmp_path / "run")
@@ -170,5 +194,9 @@ def test_a_second_writer_on_the_same_folder_is_refused(tmp_path, backend):
     with store.lock():
         with pytest.raises(ConfigError, match="another geql run"):
             run_experiment(plan, tmp_path / "run", backend, progress=False, trial_fn=fake_trial)
-    assert run_experiment(plan, tmp_path / "run", backend, progress=False,
-                          trial_fn=fake_trial).completed == 3
+    assert (
+        run_experiment(
+            plan, tmp_path / "run", backend, progress=False, trial_fn=fake_trial
+        ).completed
+        == 3
+    )

@@ -6,7 +6,7 @@ import pandas as pd
 
 from geql.cli import main
 
-SPEC = '''
+SPEC = """
 name = "visual-grid-tiny"
 title = "Visual Grid World (tiny)"
 env_id = "geql/VisualGridWorld-v0"
@@ -46,7 +46,7 @@ id = "booster-beats-linear"
 text = "booster beats linear"
 kind = "greater"
 pairs = [["booster-iauu", "linear-uniform"]]
-'''
+"""
 
 
 def test_a_visual_spec_runs_and_reports_without_runner_changes(tmp_path) -> None:

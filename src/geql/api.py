@@ -19,20 +19,17 @@ from geql.approximators.tabular import TabularQ
 from geql.errors import ConfigError, CorruptFileError, EnvironmentMismatchError
 from geql.exploration import IAUU, EpsilonUniform, StateCollapser
 from geql.featurizers import Featurizer, resolve_featurizer
+from geql.presets import DEFAULT_PRESET, PAPER
+from geql.presets import preset as preset_values
 from geql.schedules import HarmonicSchedule
 
 APPROXIMATORS = ("booster", "linear", "batchboost", "forest", "tabular", "rmax")
 EXPLORATIONS = ("uniform", "iauu")
 
-# Every hyperparameter with its default; the README's reproduction notes explain the choices.
-DEFAULTS: dict[str, Any] = {
-    "gamma": 0.95,
-    "epsilon0": 0.4,
-    "alpha0": 0.15,
-    "decay": 0.04,
-    "max_depth": 2,
+# Every hyperparameter with its base value; a preset (geql.presets) then sets the learning ones:
+# make_agent's defaults are ``DEFAULTS | preset(DEFAULT_PRESET)``. The README explains the choices.
+DEFAULTS: dict[str, Any] = PAPER | {
     "action_encoding": "per_action",
-    "window": 1,
     "rho": 1.0,
     "n_clusters": 16,
     "collapser_samples": 2000,
@@ -140,8 +137,8 @@ def _build(
             env, featurizer, config, seed, m=config["rmax_m"], r_max=r_max, gamma=gamma
         )
 
-    alpha = HarmonicSchedule(config["alpha0"], config["decay"])
-    epsilon = HarmonicSchedule(config["epsilon0"], config["decay"])
+    alpha = HarmonicSchedule(config["alpha0"], config["alpha_decay"], config["alpha_min"])
+    epsilon = HarmonicSchedule(config["epsilon0"], config["epsilon_decay"], config["epsilon_min"])
     d = featurizer.n_features
     if approximator == "booster":
         q = BoostedQ(
@@ -152,6 +149,14 @@ def _build(
             config["max_depth"],
             config["action_encoding"],
             config["window"],
+            config["min_transitions"],
+            config["steps_per_tree"],
+            config["target_every"],
+            config["double_q"],
+            config["batch_size"],
+            config["max_trees"],
+            config["n_step"],
+            seed=np.random.SeedSequence(config["seed_entropy"], spawn_key=(5,)),
         )
     elif approximator == "linear":
         q = LinearQ(n_actions, d, gamma, alpha, config["window"])
@@ -201,6 +206,7 @@ def make_agent(
     *,
     seed: int | np.random.SeedSequence | None = None,
     featurizer: Featurizer | str | None = None,
+    preset: str = DEFAULT_PRESET,
     **hyperparameters: Any,
 ) -> Agent:
     """Build an agent for ``env``.
@@ -208,7 +214,9 @@ def make_agent(
     ``approximator`` is one of booster (GEQL), linear, batchboost, forest, tabular (each Q-learning
     with that approximator) or rmax; ``exploration`` is uniform or iauu (ignored by rmax).
     ``featurizer`` is a :class:`~geql.featurizers.Featurizer`, a registered name, or ``None`` for
-    the default one of the observation space. ``hyperparameters`` override :data:`DEFAULTS`.
+    the default one of the observation space. ``preset`` names a bundle of hyperparameters in
+    :mod:`geql.presets`: ``"geql"`` (geql's measured defaults) or ``"paper"`` (Algorithm 1 with the
+    paper's constants); ``hyperparameters`` override :data:`DEFAULTS` and the preset.
     The same seed gives the same agent and the same learning run, bit for bit.
     """
     if approximator not in APPROXIMATORS:
@@ -217,6 +225,7 @@ def make_agent(
         exploration = None
     elif exploration not in EXPLORATIONS:
         raise ConfigError(f"unknown exploration {exploration!r}; choose one of {EXPLORATIONS}")
+    bundle = preset_values(preset)
     unknown = sorted(set(hyperparameters) - set(DEFAULTS))
     if unknown:
         raise ConfigError(f"unknown hyperparameter(s) {unknown}; known: {sorted(DEFAULTS)}")
@@ -224,8 +233,10 @@ def make_agent(
     seed_seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     config = (
         DEFAULTS
+        | bundle
         | hyperparameters
         | {
+            "preset": preset,
             "approximator": approximator,
             "exploration": exploration,
             "seed_entropy": int(seed_seq.generate_state(1, np.uint64)[0]),

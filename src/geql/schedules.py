@@ -1,25 +1,32 @@
-"""Decay schedules of the paper (section 4.1): ``v_t = v0 / (1 + c t)``."""
+"""Decay schedules: the paper's ``v_t = v0 / (1 + c t)`` (section 4.1), with an optional floor."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 
 @dataclass(frozen=True)
 class HarmonicSchedule:
-    """``value(t) = initial / (1 + decay * t)`` for episode index ``t >= 0``.
+    """``value(t) = max(minimum, initial / (1 + decay * t))`` for episode index ``t >= 0``.
 
-    The paper uses ``epsilon_t = 0.4 / (1 + 0.04 t)`` and ``alpha_t = 0.15 / (1 + 0.04 t)``.
+    The paper uses ``epsilon_t = 0.4 / (1 + 0.04 t)`` and ``alpha_t = 0.15 / (1 + 0.04 t)`` with
+    no floor; ``decay = 0`` is a constant.
     """
 
     initial: float
     decay: float = 0.04
+    minimum: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.initial < 0:
-            raise ValueError(f"schedule initial value must be >= 0, got {self.initial}")
-        if self.decay < 0:
-            raise ValueError(f"schedule decay must be >= 0, got {self.decay}")
+        for name in ("initial", "decay", "minimum"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"schedule {name} must be finite and >= 0, got {value}")
+        if self.minimum > self.initial:
+            raise ValueError(
+                f"schedule minimum {self.minimum} must not exceed its initial value {self.initial}"
+            )
 
     def __call__(self, t: int) -> float:
-        return self.initial / (1.0 + self.decay * t)
+        return max(self.minimum, self.initial / (1.0 + self.decay * t))

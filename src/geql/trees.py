@@ -209,18 +209,46 @@ class TreeEnsemble:
             int(self._output[index]),
         )
 
-    def predict(self, X: object) -> np.ndarray:
+    def predict(self, X: object, n_trees: int | None = None) -> np.ndarray:
         """``(n, n_features)`` rows -> ``(n, n_outputs)`` float64 predictions.
 
-        Rows are not checked for NaN (this is the hot path); a NaN feature goes left.
+        With ``n_trees``, only the first ``n_trees`` trees are summed: the ensemble as it was when
+        it held that many (a frozen target network costs no copy). Rows are not checked for NaN
+        (this is the hot path); a NaN feature goes left.
         """
         X = _as_float_matrix(X, self.n_features)
+        count = self._n_trees if n_trees is None else int(n_trees)
+        if not 0 <= count <= self._n_trees:
+            raise ValueError(f"n_trees must be in [0, {self._n_trees}], got {n_trees}")
         out = np.empty((X.shape[0], self.n_outputs))
         predict_rows(
             X, self._feature, self._threshold, self._leaf, self._output,
-            self._n_trees, self.max_depth, self._bias, out,
+            count, self.max_depth, self._bias, out,
         )  # fmt: skip
         return out
+
+    def predict_range(self, X: object, start: int, stop: int, bias: bool = True) -> np.ndarray:
+        """Like :meth:`predict`, summing only trees ``start .. stop-1`` (and the bias if ``bias``):
+        what a few new trees add, or the ensemble as it was when it held ``stop`` trees."""
+        X = _as_float_matrix(X, self.n_features)
+        if not 0 <= start <= stop <= self._n_trees:
+            raise ValueError(f"tree range [{start}, {stop}) is outside [0, {self._n_trees}]")
+        out = np.empty((X.shape[0], self.n_outputs))
+        base = self._bias if bias else np.zeros(self.n_outputs)
+        predict_rows(
+            X, self._feature[start:], self._threshold[start:], self._leaf[start:],
+            self._output[start:], stop - start, self.max_depth, base, out,
+        )  # fmt: skip
+        return out
+
+    def discard_first(self, count: int) -> None:
+        """Drop the oldest ``count`` trees (the caller keeps what they added some other way)."""
+        if not 0 <= count <= self._n_trees:
+            raise ValueError(f"cannot discard {count} of {self._n_trees} trees")
+        keep = self._n_trees - count
+        for array in (self._feature, self._threshold, self._leaf, self._output):
+            array[:keep] = array[count : self._n_trees].copy()
+        self._n_trees = keep
 
     def predict_row(self, x: object) -> np.ndarray:
         """One ``(n_features,)`` row -> ``(n_outputs,)``; the cheapest call for a single state."""

@@ -70,13 +70,14 @@ def _train(args: argparse.Namespace) -> int:
         args.exploration,
         seed=args.seed,
         featurizer=args.featurizer,
+        preset=args.preset,
         **parse_settings(args.set),
     )
     began = time.perf_counter()
     returns = agent.learn(episodes=args.episodes, progress_bar=args.progress)
     seconds = time.perf_counter() - began
     tail = max(1, len(returns) // 10)
-    print(f"env {env_id}  agent {agent.name}  seed {args.seed}")
+    print(f"env {env_id}  agent {agent.name}  preset {args.preset}  seed {args.seed}")
     print(f"episodes {len(returns)}  steps {int(np.sum(agent.history_.lengths))}  {seconds:.2f} s")
     if len(returns):
         print(f"mean return            {returns.mean():.4f}")
@@ -112,6 +113,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``geql train`` and ``geql evaluate`` to the ``geql`` parser."""
     from geql.api import APPROXIMATORS, EXPLORATIONS
     from geql.featurizers import FEATURIZER_NAMES
+    from geql.presets import DEFAULT_PRESET, PRESETS
 
     train = subparsers.add_parser(
         "train",
@@ -123,6 +125,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     train.add_argument("--approximator", "-a", default="booster", choices=APPROXIMATORS)
     train.add_argument("--exploration", "-e", default="iauu", choices=EXPLORATIONS)
+    train.add_argument(
+        "--preset",
+        default=DEFAULT_PRESET,
+        choices=sorted(PRESETS),
+        help="hyperparameter bundle: geql (measured defaults) or paper (Algorithm 1 with the "
+        "paper's constants); --set overrides single values",
+    )
     train.add_argument("--episodes", "-n", type=int, default=500)
     train.add_argument("--seed", "-s", type=int, default=0)
     train.add_argument(

@@ -17,6 +17,9 @@ from geql.exploration import Explorer
 from geql.featurizers import Featurizer
 from geql.transitions import Transitions
 
+# An info key an env sets on a step whose action had no effect; that transition is not learned.
+ACTION_IGNORED = "action_ignored"
+
 
 class QLearningAgent(Agent):
     """Algorithm 1: act with ``Q`` and the explorer for an episode, then update ``Q`` once."""
@@ -40,33 +43,40 @@ class QLearningAgent(Agent):
 
     def _run_episode(self, t: int) -> tuple[float, int, dict[str, Any]]:
         Q, featurize, rng = self.q_function, self.featurizer, self.rng
-        X, A, R, terminals = [], [], [], []
+        X, A, R, X2, terminals = [], [], [], [], []
         obs, info = self._reset_env()  # line 3: s_1 is the start state
         x = featurize(obs)
         total, terminated, truncated = 0.0, False, False
+        steps = 0
         while not (terminated or truncated):  # line 4: for i = 1..E
+            steps += 1
             action = self.explorer.choose(x, Q.values_row(x), t, rng)  # line 5: Q and IAUU
             obs, reward, terminated, truncated, info = self.env.step(action)  # line 6
             x2 = featurize(obs)
+            total += float(reward)
+            if info.get(ACTION_IGNORED):
+                # The env says the action changed nothing (a Blackjack natural): nothing to learn.
+                x = x2
+                continue
             if Q.online:
                 Q.update_step(x, action, float(reward), x2, terminated, t)
             X.append(x)
             A.append(action)
             R.append(reward)
+            X2.append(x2)
             terminals.append(terminated)
-            total += float(reward)
             x = x2
-        X.append(x)
-        states = np.asarray(X, dtype=np.float64)
+        if len(A) == 0:
+            return total, steps, info
         batch = Transitions(
-            X=states[:-1],
+            X=np.asarray(X, dtype=np.float64),
             A=np.asarray(A, dtype=np.int64),
             R=np.asarray(R, dtype=np.float64),
-            X2=states[1:],
+            X2=np.asarray(X2, dtype=np.float64),
             terminated=np.asarray(terminals, dtype=np.bool_),
         )
         Q.update(batch, t)  # lines 7-8: fit h to Eq. 2's residuals, Q <- Q + alpha_t h
-        return total, len(A), info
+        return total, steps, info
 
     def action_values(self, obs: Any) -> np.ndarray:
         return np.asarray(self.q_function.values_row(self.featurizer(obs)), dtype=np.float64)

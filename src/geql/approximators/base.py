@@ -65,17 +65,30 @@ def saved_array(
 
 
 class EpisodeWindow:
-    """The last ``size`` episodes' transitions, which a per-episode learner fits on together."""
+    """The most recent episodes a per-episode learner fits on together.
 
-    def __init__(self, size: int) -> None:
+    It keeps the shortest run of latest episodes that holds at least ``size`` episodes and at
+    least ``min_transitions`` transitions (``min_transitions=0``: exactly the last ``size``).
+    """
+
+    def __init__(self, size: int, min_transitions: int = 0) -> None:
         if size < 1:
             raise ConfigError(f"window must be >= 1 episode, got {size}")
+        if min_transitions < 0:
+            raise ConfigError(f"min_transitions must be >= 0, got {min_transitions}")
         self.size = int(size)
-        self._episodes: deque[Transitions] = deque(maxlen=self.size)
+        self.min_transitions = int(min_transitions)
+        self._episodes: deque[Transitions] = deque()
+        self._count = 0
 
     def add(self, batch: Transitions) -> Transitions:
         """Remember ``batch``; return the transitions of the window's episodes, oldest first."""
         self._episodes.append(batch)
-        if self.size == 1:
+        self._count += len(batch)
+        while len(self._episodes) > self.size and (
+            self._count - len(self._episodes[0]) >= self.min_transitions
+        ):
+            self._count -= len(self._episodes.popleft())
+        if len(self._episodes) == 1:
             return batch
         return Transitions.concatenate(list(self._episodes))

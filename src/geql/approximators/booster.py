@@ -1,26 +1,39 @@
 """``booster``: GEQL's incremental gradient-boosted Q-function (paper section 3.2, Eq. 2).
 
-After every episode one small regression tree ``h`` is fit to that episode's TD residuals
-``y_i - Q(s_i, a_i)`` with ``y_i = r_i + gamma * max_a' Q(s_{i+1}, a')`` and added as
-``Q <- Q + alpha_t h``. The episode's data is then discarded.
+Algorithm 1 as written: after every episode one small regression tree ``h`` is fit to that
+episode's TD residuals ``y_i - Q(s_i, a_i)`` with ``y_i = r_i + gamma * max_a' Q(s_{i+1}, a')``
+and added as ``Q <- Q + alpha_t h``; the episode's data is then discarded. That is this class
+with its defaults (``window=1``, ``min_transitions=0``, ``steps_per_tree=0``, ``target_every=0``,
+``double_q=False``), which is what the ``paper`` preset builds.
+
+geql's own preset changes what each tree sees and how many trees an episode adds, each choice
+measured in ``benchmarks/ablation_defaults.py``:
+
+- ``min_transitions``: each tree is fit on the shortest run of latest episodes holding at least
+  this many transitions (and at least ``window`` episodes), their residuals recomputed under the
+  current ``Q``. A one-step Blackjack hand alone makes every tree a constant.
+- ``batch_size``: each tree sees a random subsample of that many of those transitions
+  (stochastic gradient boosting), which bounds the cost of a fit whatever the buffer holds.
+- ``steps_per_tree``: an episode of ``n`` steps adds ``ceil(n / steps_per_tree)`` boosting rounds
+  instead of one, so a 500-step CartPole episode teaches more than a one-step Blackjack hand.
+- ``target_every``: targets read a frozen copy of ``Q`` (the ensemble's first ``k`` trees, so
+  freezing costs nothing), refreshed every ``target_every`` rounds; ``double_q`` picks the next
+  action with the current ``Q`` and values it with the frozen one.
+- ``max_trees``: once the ensemble holds this many small trees, its oldest half (with anything
+  distilled before) is distilled into ``base_``, a fixed-size boosted model of deeper trees fit
+  to those trees' values on a reservoir sample of the states seen so far, so a run of 100,000
+  episodes does not mean 100,000 trees read per step.
 
 How the action enters the weak regressor ``h(s, a)`` (the paper leaves it open):
 
-- ``"per_action"`` (default): ``h`` is one depth-``d`` tree per action taken in the episode,
-  each fit to the residuals of that action's transitions; ``h(s, a)`` reads the tree of ``a``.
-- ``"feature"``: one tree per episode over ``[x, onehot(a)]``, so the tree itself decides whether
-  to spend a split on the action.
+- ``"per_action"`` (default): one tree per action present in the data, each fit to the residuals
+  of that action's transitions; ``h(s, a)`` reads the tree of ``a``.
+- ``"feature"``: one tree over ``[x, onehot(a)]``, so the tree itself decides whether to spend a
+  split on the action. Measured worse on Blackjack (``benchmarks/ablation_booster.py``): a
+  one-row tree is a constant that moves every action's value at once.
 
-Measured on Blackjack (20 seeds x 500 episodes, epsilon-uniform): ``per_action`` -0.199 mean
-return, ``feature`` -0.412. A one-row tree is a constant, and under ``feature`` that constant
-moves every action's value at once, so the greedy choice stops depending on what was learned.
-
-``window`` (default 1, Algorithm 1 as written) fits each tree to the residuals of the last
-``window`` episodes instead of the last one, recomputed under the current ``Q``. Blackjack's
-episodes are one or two steps long, so with ``window=1`` almost every tree is fit to a single
-row: a constant shift of one action's value everywhere. The README's reproduction notes give the
-measurements behind the window the Blackjack experiment uses;
-``benchmarks/ablation_booster.py`` measures both encodings and the window side by side.
+The values of ``Q`` (and of the frozen target) on the buffered transitions are cached and updated
+by each new tree alone, so a round costs one fit plus one pass of the new tree over the buffer.
 """
 
 from __future__ import annotations
@@ -30,10 +43,38 @@ import numpy as np
 from geql.approximators.base import EpisodeWindow, as_matrix, check_sizes
 from geql.errors import ConfigError
 from geql.schedules import HarmonicSchedule
-from geql.transitions import Transitions, td_targets
-from geql.trees import TreeEnsemble
+from geql.transitions import Transitions
+from geql.trees import TreeEnsemble, gradient_boosting
 
 ACTION_ENCODINGS = ("per_action", "feature")
+
+# How the distilled part of a capped ensemble is fit: deeper trees, a short boosting run.
+DISTILL_DEPTH = 6
+DISTILL_TREES = 40
+DISTILL_LEARNING_RATE = 0.3
+
+
+def n_step_parts(
+    episode: Transitions, gamma: float, n: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The parts of each transition's ``n``-step TD target within one episode.
+
+    Row ``i``'s target is ``G_i + discount_i * max_a' Q(x2_j, a')`` with ``j = i + ahead_i`` the
+    last row of the ``n`` (fewer at the episode's end), ``G_i`` the discounted rewards of rows
+    ``i..j`` and ``discount_i = gamma^(j - i + 1)``, or 0 if row ``j`` terminated. ``n = 1`` is
+    the one-step target of Eq. 2.
+    """
+    length = len(episode)
+    rows = np.arange(length)
+    last = np.minimum(rows + n - 1, length - 1)
+    # Rows past the first termination do not exist: an episode ends at its terminal step.
+    powers = gamma ** np.arange(n)
+    padded = np.concatenate([episode.R, np.zeros(n - 1)])
+    windows = np.lib.stride_tricks.sliding_window_view(padded, n)[:length]
+    mask = np.arange(n)[None, :] <= (last - rows)[:, None]
+    returns = (windows * powers * mask).sum(axis=1)
+    discount = np.where(episode.terminated[last], 0.0, gamma ** (last - rows + 1.0))
+    return returns, (last - rows).astype(np.float64), discount
 
 
 class BoostedQ:
@@ -50,13 +91,38 @@ class BoostedQ:
         max_depth: int = 2,
         action_encoding: str = "per_action",
         window: int = 1,
+        min_transitions: int = 0,
+        steps_per_tree: int = 0,
+        target_every: int = 0,
+        double_q: bool = False,
+        batch_size: int = 0,
+        max_trees: int = 0,
+        n_step: int = 1,
+        reservoir_size: int = 5000,
+        seed: int | np.random.SeedSequence | None = None,
     ) -> None:
         check_sizes(n_actions, n_features, gamma)
-        if max_depth < 1:
-            raise ConfigError(f"max_depth must be >= 1, got {max_depth}")
         if action_encoding not in ACTION_ENCODINGS:
             raise ConfigError(
                 f"action_encoding must be one of {ACTION_ENCODINGS}, got {action_encoding!r}"
+            )
+        for name, value, low in (
+            ("max_depth", max_depth, 1),
+            ("steps_per_tree", steps_per_tree, 0),
+            ("target_every", target_every, 0),
+            ("batch_size", batch_size, 0),
+            ("max_trees", max_trees, 0),
+            ("n_step", n_step, 1),
+            ("reservoir_size", reservoir_size, 1),
+        ):
+            if value < low:
+                raise ConfigError(f"{name} must be >= {low}, got {value}")
+        if double_q and not target_every:
+            raise ConfigError("double_q needs a frozen target: set target_every >= 1")
+        if max_trees and max_trees < 4 * n_actions:
+            raise ConfigError(
+                f"max_trees must be 0 (no cap) or >= {4 * n_actions} for {n_actions} actions, "
+                f"got {max_trees}"
             )
         self.n_actions = int(n_actions)
         self.n_features = int(n_features)
@@ -65,7 +131,22 @@ class BoostedQ:
         self.max_depth = int(max_depth)
         self.action_encoding = action_encoding
         self.window = int(window)
-        self._recent = EpisodeWindow(window)
+        self.min_transitions = int(min_transitions)
+        self.steps_per_tree = int(steps_per_tree)
+        self.target_every = int(target_every)
+        self.double_q = bool(double_q)
+        self.batch_size = int(batch_size)
+        self.max_trees = int(max_trees)
+        self.n_step = int(n_step)
+        self.reservoir_size = int(reservoir_size)
+        self._rng = np.random.default_rng(seed)
+        self._recent = EpisodeWindow(window, min_transitions)
+        self._rounds = 0
+        self._target_trees = 0
+        self._cache: dict[str, np.ndarray] | None = None
+        self._reservoir = np.empty((0, n_features))
+        self._seen = 0
+        self.base_: TreeEnsemble | None = None  # the distilled oldest trees (with max_trees)
         if action_encoding == "per_action":
             self.ensemble_ = TreeEnsemble(n_features, n_outputs=n_actions, max_depth=max_depth)
         else:
@@ -76,6 +157,7 @@ class BoostedQ:
     def n_trees(self) -> int:
         return self.ensemble_.n_trees
 
+    # -- reading Q ----------------------------------------------------------------------------
     def _with_actions(self, X: np.ndarray) -> np.ndarray:
         """Rows ``[x, onehot(a)]`` for every row of ``X`` and every action, action-major."""
         n = len(X)
@@ -83,39 +165,163 @@ class BoostedQ:
         onehots = np.repeat(self._eye, n, axis=0)
         return np.hstack([tiled, onehots])
 
-    def values(self, X: np.ndarray) -> np.ndarray:
+    def _values_of(self, X: np.ndarray, start: int, stop: int, bias: bool) -> np.ndarray:
+        """Trees ``start..stop-1`` summed (plus the bias if ``bias``) at every row and action."""
         X = as_matrix(X, self.n_features)
+        ensemble = self.ensemble_
         if self.action_encoding == "per_action":
-            return self.ensemble_.predict(X)
-        flat = self.ensemble_.predict(self._with_actions(X))[:, 0]
+            return ensemble.predict_range(X, start, stop, bias)
+        flat = ensemble.predict_range(self._with_actions(X), start, stop, bias)[:, 0]
         return flat.reshape(self.n_actions, len(X)).T.copy()
 
-    def values_row(self, x: np.ndarray) -> np.ndarray:
-        if self.action_encoding == "per_action":
-            return self.ensemble_.predict_row(x)
-        return self.values(x.reshape(1, -1))[0]
+    def values(self, X: np.ndarray) -> np.ndarray:
+        values = self._values_of(X, 0, self.ensemble_.n_trees, True)
+        if self.base_ is not None:
+            values += self._base_values(X)
+        return values
 
+    def values_row(self, x: np.ndarray) -> np.ndarray:
+        if self.action_encoding != "per_action":
+            return self.values(x.reshape(1, -1))[0]
+        if self.base_ is None:
+            return self.ensemble_.predict_row(x)
+        return self.ensemble_.predict_row(x) + self.base_.predict_row(x)
+
+    # -- learning -----------------------------------------------------------------------------
     def update(self, batch: Transitions, t: int) -> None:
-        """Fit ``h`` to the episode's TD residuals (Eq. 2) and add it with weight ``alpha_t``."""
-        batch = self._recent.add(batch)
+        """Fit ``h`` to the TD residuals of the recent data (Eq. 2) and add it with ``alpha_t``."""
         if len(batch) == 0:
             return
-        targets = td_targets(batch, self.values(batch.X2), self.gamma)
-        current = self.values(batch.X)[np.arange(len(batch)), batch.A]
-        residuals = targets - current
+        self._remember_states(batch.X)
+        self._extend_cache(batch)
+        rounds = 1
+        if self.steps_per_tree:
+            rounds = -(-len(batch) // self.steps_per_tree)
         alpha_t = self.alpha(t)
+        for _ in range(rounds):
+            self._boost_round(alpha_t)
+            if self.max_trees and self.ensemble_.n_trees >= self.max_trees:
+                self._distill_oldest_half()
+
+    def _extend_cache(self, batch: Transitions) -> None:
+        """Add ``batch`` to the window and the values of Q (and its frozen target) at its rows."""
+        previous = self._cache
+        data = self._recent.add(batch)
+        n_trees = self.ensemble_.n_trees
+        returns, ahead, discount = n_step_parts(batch, self.gamma, self.n_step)
+        new = {
+            "G": returns,
+            "ahead": ahead,
+            "discount": discount,
+            "Q": self.values(batch.X),
+            "Q2": self.values(batch.X2),
+            "T2": self._values_of(batch.X2, 0, self._target_trees, True),
+        }
+        kept = len(data) - len(batch)
+        if previous is None or kept == 0:
+            cached = new
+        else:
+            cached = {
+                key: np.concatenate([previous[key][len(previous[key]) - kept :], value])
+                for key, value in new.items()
+            }
+        self._cache = cached | {"n_trees": np.array(n_trees)}
+        self._data = data
+
+    def _next_values(self) -> np.ndarray:
+        """``max_a' Q(x2, a')`` as the targets read it: current, frozen target, or Double-Q."""
+        cache = self._cache
+        if not self.target_every:
+            return cache["Q2"].max(axis=1)
+        if not self.double_q:
+            return cache["T2"].max(axis=1)
+        chosen = cache["Q2"].argmax(axis=1)
+        return cache["T2"][np.arange(len(chosen)), chosen]
+
+    def _boost_round(self, alpha_t: float) -> None:
+        data, cache = self._data, self._cache
+        rows = np.arange(len(data))
+        ahead = rows + cache["ahead"].astype(np.int64)
+        targets = cache["G"] + cache["discount"] * self._next_values()[ahead]
+        residuals = targets - cache["Q"][rows, data.A]
+        if self.batch_size and len(data) > self.batch_size:
+            rows = np.sort(self._rng.choice(len(data), self.batch_size, replace=False))
+        first = self.ensemble_.n_trees
+        X, A = data.X[rows], data.A[rows]
         if self.action_encoding == "per_action":
-            for action in np.unique(batch.A):
-                rows = batch.A == action
+            for action in np.unique(A):
+                mine = A == action
                 self.ensemble_.fit_tree(
-                    batch.X[rows], residuals[rows], weight=alpha_t, output=int(action)
+                    X[mine],
+                    residuals[rows[mine]],
+                    weight=alpha_t,
+                    output=int(action),
                 )
         else:
-            X_sa = np.hstack([batch.X, self._eye[batch.A]])
-            self.ensemble_.fit_tree(X_sa, residuals, weight=alpha_t, output=0)
+            X_sa = np.hstack([X, self._eye[A]])
+            self.ensemble_.fit_tree(X_sa, residuals[rows], weight=alpha_t)
+        last = self.ensemble_.n_trees
+        cache["Q"] += self._values_of(data.X, first, last, False)
+        cache["Q2"] += self._values_of(data.X2, first, last, False)
+        self._rounds += 1
+        if self.target_every and self._rounds % self.target_every == 0:
+            self._target_trees = last
+            cache["T2"] = cache["Q2"].copy()
 
+    # -- a bounded model in long runs ---------------------------------------------------------
+    def _remember_states(self, X: np.ndarray) -> None:
+        """Keep a uniform reservoir sample of every state seen (what distillation fits on)."""
+        if not self.max_trees:
+            return
+        for x in X:
+            self._seen += 1
+            if len(self._reservoir) < self.reservoir_size:
+                self._reservoir = np.vstack([self._reservoir, x[None, :]])
+            else:
+                slot = int(self._rng.integers(self._seen))
+                if slot < self.reservoir_size:
+                    self._reservoir[slot] = x
+
+    def _distill_oldest_half(self) -> None:
+        """Fold the oldest half of the trees, with what was distilled before, into ``base_``.
+
+        ``base_`` is refit from scratch (least-squares boosting of deeper trees) to the values of
+        the part it replaces on the reservoir of visited states; the cached values on the buffer
+        follow the change exactly, and the frozen target is refreshed to the new ``Q``.
+        """
+        ensemble, states, data = self.ensemble_, self._reservoir, self._data
+        half = ensemble.n_trees // 2
+
+        def replaced(X: np.ndarray) -> np.ndarray:
+            return self._base_values(X) + self._values_of(X, 0, half, False)
+
+        old = replaced(states)
+        before_q, before_q2 = replaced(data.X), replaced(data.X2)
+        base = TreeEnsemble(self.n_features, self.n_actions, DISTILL_DEPTH)
+        for action in range(self.n_actions):
+            gradient_boosting(
+                states, old[:, action], DISTILL_TREES, DISTILL_LEARNING_RATE, DISTILL_DEPTH,
+                n_outputs=self.n_actions, output=action, ensemble=base,
+            )  # fmt: skip
+        self.base_ = base
+        ensemble.discard_first(half)
+        cache = self._cache
+        cache["Q"] += self._base_values(data.X) - before_q
+        cache["Q2"] += self._base_values(data.X2) - before_q2
+        self._target_trees = ensemble.n_trees
+        cache["T2"] = cache["Q2"].copy()
+
+    def _base_values(self, X: np.ndarray) -> np.ndarray:
+        if self.base_ is None:
+            return np.zeros((len(X), self.n_actions))
+        return self.base_.predict(as_matrix(X, self.n_features))
+
+    # -- persistence --------------------------------------------------------------------------
     def to_arrays(self, prefix: str = "") -> dict[str, np.ndarray]:
-        return self.ensemble_.to_arrays(f"{prefix}ensemble_")
+        arrays = self.ensemble_.to_arrays(f"{prefix}ensemble_")
+        if self.base_ is not None:
+            arrays |= self.base_.to_arrays(f"{prefix}base_")
+        return arrays
 
     def load_arrays(self, arrays: dict[str, np.ndarray], prefix: str = "") -> None:
         ensemble = TreeEnsemble.from_arrays(arrays, f"{prefix}ensemble_")
@@ -125,3 +331,8 @@ class BoostedQ:
         ):
             raise ConfigError("saved booster ensemble does not match the agent's feature sizes")
         self.ensemble_ = ensemble
+        self.base_ = None
+        if f"{prefix}base_meta" in arrays:
+            self.base_ = TreeEnsemble.from_arrays(arrays, f"{prefix}base_")
+        self._target_trees = ensemble.n_trees
+        self._cache = None

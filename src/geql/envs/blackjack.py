@@ -28,7 +28,14 @@ Episode end
     Termination only: the player sticks or busts. A natural is settled by the player's first action
     whatever it is, because in Sutton and Barto the game is decided the moment a natural is dealt
     (gymnasium, unable to end an episode at reset, lets the player hit on it instead; under any
-    policy that sticks on 21 the two environments agree). There is no truncation.
+    policy that sticks on 21 the two environments agree). That first step's info has
+    ``action_ignored=True``: geql's learners leave the forced transition out of their training
+    data, since it says nothing about the action. There is no truncation.
+
+Decisions below 12
+    A player sum below 12 is observed and decided here, as in gymnasium's ``Blackjack-v1``; Sutton
+    and Barto's example starts its states at 12, since hitting below 12 can never bust and is
+    always right. A learner here has to learn that too (``policy_value`` scores it exactly).
 
 Rendering
     ``render_mode=None`` or ``"ansi"`` (a one-line text description).
@@ -112,7 +119,10 @@ class BlackjackEnv(gym.Env[Observation, int]):
         """Hit (1) or stick (0); returns ``(obs, reward, terminated, truncated, info)``."""
         if action != 0 and action != 1:
             raise ValueError(f"action must be 0 (stick) or 1 (hit), got {action!r}")
-        if action == 0 or self._player_natural:
+        if self._player_natural:
+            # The hand was decided when it was dealt: the action changes nothing, and says so.
+            return self._obs(), self._settle(), True, False, {"action_ignored": True}
+        if action == 0:
             return self._obs(), self._settle(), True, False, {}
         card = self._draw_card()
         self._player_hard += card
@@ -147,3 +157,85 @@ class BlackjackEnv(gym.Env[Observation, int]):
         ace = " (usable ace)" if usable else ""
         dealer = "A" if dealer_card == 1 else str(dealer_card)
         return f"player {total}{ace} | dealer shows {dealer}"
+
+
+# -- exact values ---------------------------------------------------------------------------------
+# One card's value and probability in the infinite deck: an ace, 2..9, and the four ten-cards.
+_CARD_PROBABILITIES = tuple((value, (4 if value == 10 else 1) / 13) for value in range(1, 11))
+
+
+def _dealer_final(hard: int, has_ace: bool, memo: dict) -> dict[int, float]:
+    """The distribution of the dealer's final total (22 stands for any bust) from a hand."""
+    key = (hard, has_ace)
+    if key in memo:
+        return memo[key]
+    total = _total(hard, has_ace)
+    if total >= 17:
+        result = {min(total, 22): 1.0}
+    else:
+        result: dict[int, float] = {}
+        for card, p in _CARD_PROBABILITIES:
+            for final, q in _dealer_final(hard + card, has_ace or card == 1, memo).items():
+                result[final] = result.get(final, 0.0) + p * q
+    memo[key] = result
+    return result
+
+
+def _stick_values() -> dict[tuple[int, int], float]:
+    """Expected reward of sticking on each (player total 4..21, dealer up card), no naturals."""
+    memo: dict = {}
+    values = {}
+    for up in range(1, 11):
+        outcome: dict[int, float] = {}
+        for hole, p in _CARD_PROBABILITIES:
+            for final, q in _dealer_final(up + hole, up == 1 or hole == 1, memo).items():
+                outcome[final] = outcome.get(final, 0.0) + p * q
+        for total in range(4, 22):
+            values[total, up] = sum(
+                q * (1.0 if final == 22 else float(total > final) - float(total < final))
+                for final, q in outcome.items()
+            )
+    return values
+
+
+def policy_value(policy: Any) -> float:
+    """The exact expected reward per hand of a policy, under this env's rules.
+
+    ``policy`` maps an observation ``(player sum, dealer card, usable ace)`` to 0 (stick) or 1
+    (hit), or is the string ``"optimal"``. The infinite deck makes the dealer's hole card
+    independent of all the player sees, so the value is a finite sum over card draws. The optimal
+    policy is worth -0.0431 per hand, always sticking -0.1829.
+    """
+    stick = _stick_values()
+    memo: dict[tuple[int, bool, int], float] = {}
+
+    def value(hard: int, has_ace: bool, up: int) -> float:
+        key = (hard, has_ace, up)
+        if key in memo:
+            return memo[key]
+        usable = has_ace and hard <= 11
+        total = hard + 10 if usable else hard
+        hit = 0.0
+        for card, p in _CARD_PROBABILITIES:
+            if hard + card > 21:
+                hit -= p
+            else:
+                hit += p * value(hard + card, has_ace or card == 1, up)
+        if policy == "optimal":
+            result = max(stick[total, up], hit)
+        else:
+            result = hit if int(policy((total, up, int(usable)))) == 1 else stick[total, up]
+        memo[key] = result
+        return result
+
+    expected = 0.0
+    for first, p1 in _CARD_PROBABILITIES:
+        for second, p2 in _CARD_PROBABILITIES:
+            for up, p3 in _CARD_PROBABILITIES:
+                has_ace = first == 1 or second == 1
+                if has_ace and first + second == 11:  # a natural: only a dealer natural draws
+                    outcome = 1.0 - (dict(_CARD_PROBABILITIES)[11 - up] if up in (1, 10) else 0)
+                else:
+                    outcome = value(first + second, has_ace, up)
+                expected += p1 * p2 * p3 * outcome
+    return expected

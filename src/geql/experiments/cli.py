@@ -29,16 +29,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _add_run_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scale", choices=SCALES, default="paper",
-                        help="quick (minutes) or paper (the paper's trials and episodes)")
+    parser.add_argument(
+        "--scale",
+        choices=SCALES,
+        default="paper",
+        help="quick (minutes) or paper (the paper's trials and episodes)",
+    )
     parser.add_argument("--trials", type=int, help="trials per config (overrides the scale)")
     parser.add_argument("--episodes", type=int, help="episodes per trial (overrides the scale)")
     parser.add_argument("--backend", choices=("local", "ray"), default="local")
     parser.add_argument("--workers", type=int, help="worker processes / Ray CPUs (default: all)")
     parser.add_argument("--ray-address", help="attach to this Ray cluster (with --backend ray)")
     parser.add_argument("--out", default="results", help="results root (default: results/)")
-    parser.add_argument("--force", action="store_true",
-                        help="move results of a different spec hash aside and start over")
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="move results of a different spec hash aside and start over",
+    )
     parser.add_argument("--retries", type=int, default=2, help="retries of a failed trial")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -49,8 +56,14 @@ def _run_one(spec_name: str, args: argparse.Namespace, backend) -> int:
 
     plan = make_plan(load_spec(spec_name), args.scale, args.trials, args.episodes)
     run_dir = Path(args.out) / plan.folder_name
-    summary = run_experiment(plan, run_dir, backend, retries=args.retries,
-                             progress=not args.no_progress, force=args.force)
+    summary = run_experiment(
+        plan,
+        run_dir,
+        backend,
+        retries=args.retries,
+        progress=not args.no_progress,
+        force=args.force,
+    )
     if summary.backup is not None:
         print(f"moved the old results aside to {summary.backup}")
     print(
@@ -60,8 +73,11 @@ def _run_one(spec_name: str, args: argparse.Namespace, backend) -> int:
     )
     for failure in summary.failed:
         last = str(failure["error"]).strip().splitlines()[-1:] or [""]
-        print(f"  FAILED {failure['config']} trial {failure['trial']} after "
-              f"{failure['attempts']} attempt(s): {last[0]}", file=sys.stderr)
+        print(
+            f"  FAILED {failure['config']} trial {failure['trial']} after "
+            f"{failure['attempts']} attempt(s): {last[0]}",
+            file=sys.stderr,
+        )
     return 1 if summary.failed else 0
 
 
@@ -87,8 +103,10 @@ def _report(args: argparse.Namespace) -> int:
 
     summary = write_report(args.run_dir)
     held = sum(c.holds is True for c in summary.claims)
-    print(f"{summary.report_path}: {summary.trials_loaded}/{summary.trials_expected} trials, "
-          f"{held}/{len(summary.claims)} claims hold")
+    print(
+        f"{summary.report_path}: {summary.trials_loaded}/{summary.trials_expected} trials, "
+        f"{held}/{len(summary.claims)} claims hold"
+    )
     return 0
 
 
@@ -120,8 +138,9 @@ def _list(args: argparse.Namespace) -> int:
 
     for name in available_specs():
         spec = load_spec(name)
-        scales = ", ".join(f"{k}: {v.trials} trials x {v.episodes} episodes"
-                           for k, v in spec.scales.items())
+        scales = ", ".join(
+            f"{k}: {v.trials} trials x {v.episodes} episodes" for k, v in spec.scales.items()
+        )
         print(f"{name:<12} {spec.title} [{spec.env_id}] ({scales})")
         print(f"{'':<12} configs: {', '.join(c.name for c in spec.configs)}")
     return 0

@@ -77,12 +77,23 @@ def plot_running_average(
         for name, (mean, stderr) in curves.items():
             style = styles[name]
             episodes = np.arange(1, len(mean) + 1)
-            ax.plot(episodes, mean, color=style.color, linestyle=style.linestyle,
-                    linewidth=1.6, label=style.label)
+            ax.plot(
+                episodes,
+                mean,
+                color=style.color,
+                linestyle=style.linestyle,
+                linewidth=1.6,
+                label=style.label,
+            )
             if style.band:
-                ax.fill_between(episodes, mean - band_sigmas * stderr,
-                                mean + band_sigmas * stderr, color=style.color, alpha=0.15,
-                                linewidth=0)
+                ax.fill_between(
+                    episodes,
+                    mean - band_sigmas * stderr,
+                    mean + band_sigmas * stderr,
+                    color=style.color,
+                    alpha=0.15,
+                    linewidth=0,
+                )
         ax.set_xlabel("Episode")
         ax.set_ylabel(ylabel)
         ax.set_title(f"{title} (bands: +-{band_sigmas:g} standard errors)")

@@ -122,8 +122,17 @@ def write_report(run_dir: str | Path) -> ReportSummary:
     atomic_write_bytes(run_dir / REPORT, text.encode())
     expected = manifest["trials"] * len(spec.configs)
     loaded = sum(len(r.trials) for r in run.results.values())
-    return ReportSummary(run_dir, run_dir / REPORT, figure, spec.title, manifest["scale"],
-                         loaded, expected, claims, len(run.failures))
+    return ReportSummary(
+        run_dir,
+        run_dir / REPORT,
+        figure,
+        spec.title,
+        manifest["scale"],
+        loaded,
+        expected,
+        claims,
+        len(run.failures),
+    )
 
 
 def _f(value: float, digits: int = 3) -> str:
@@ -137,7 +146,9 @@ def _p(value: float) -> str:
 
 
 def _render(
-    run: LoadedRun, metrics: dict[str, TrialMetrics], claims: list[ClaimResult],
+    run: LoadedRun,
+    metrics: dict[str, TrialMetrics],
+    claims: list[ClaimResult],
     figure: Path | None,
 ) -> str:
     spec, manifest = run.spec, run.manifest
@@ -211,9 +222,11 @@ def _render(
     ]
     for result in claims:
         c = result.claim
-        test = {"greater": f"A > B, Welch p < {c.alpha} ({c.metric})",
-                "no_difference": f"Welch p >= {c.alpha} ({c.metric})",
-                "learns": f"last-k > first-k, paired p < {c.alpha}"}[c.kind]
+        test = {
+            "greater": f"A > B, Welch p < {c.alpha} ({c.metric})",
+            "no_difference": f"Welch p >= {c.alpha} ({c.metric})",
+            "learns": f"last-k > first-k, paired p < {c.alpha}",
+        }[c.kind]
         lines.append(f"| {c.text} | {test} | {result.measured} | **{result.verdict}** |")
     lines += ["", "## Completeness", ""]
     missing_total = sum(len(v) for v in run.missing.values())
@@ -221,29 +234,41 @@ def _render(
         lines.append("Every trial is present and verified; no trial failed.")
     for name, trials in run.missing.items():
         shown = ", ".join(map(str, trials[:20])) + (" ..." if len(trials) > 20 else "")
-        lines.append(f"- {name}: {len(trials)} trial(s) missing ({shown}); "
-                     "run `geql run` again to compute them")
+        lines.append(
+            f"- {name}: {len(trials)} trial(s) missing ({shown}); "
+            "run `geql run` again to compute them"
+        )
     for path in run.corrupt:
         lines.append(f"- corrupt file moved aside: `{path}`")
     for failure in run.failures:
         last_line = str(failure.get("error", "")).strip().splitlines()[-1:] or [""]
-        lines.append(f"- FAILED {failure['config']} trial {failure['trial']} after "
-                     f"{failure.get('attempts', '?')} attempt(s): `{last_line[0]}`")
+        lines.append(
+            f"- FAILED {failure['config']} trial {failure['trial']} after "
+            f"{failure.get('attempts', '?')} attempt(s): `{last_line[0]}`"
+        )
     return "\n".join(lines) + "\n"
 
 
 def write_index(out_dir: str | Path, summaries: list[ReportSummary]) -> Path:
     """``README.md`` in ``out_dir`` linking every report with its claims' verdicts."""
     out_dir = Path(out_dir)
-    lines = ["# geql reproduction", "",
-             "| figure | scale | trials | claims holding | failures | report |",
-             "|---|---|---:|---:|---:|---|"]
+    lines = [
+        "# geql reproduction",
+        "",
+        "| figure | scale | trials | claims holding | failures | report |",
+        "|---|---|---:|---:|---:|---|",
+    ]
     for s in summaries:
         held = sum(c.holds is True for c in s.claims)
-        rel = s.report_path.relative_to(out_dir) if s.report_path.is_relative_to(out_dir) \
+        rel = (
+            s.report_path.relative_to(out_dir)
+            if s.report_path.is_relative_to(out_dir)
             else s.report_path
-        lines.append(f"| {s.title} | {s.scale} | {s.trials_loaded}/{s.trials_expected} "
-                     f"| {held}/{len(s.claims)} | {s.failures} | [{rel}]({rel}) |")
+        )
+        lines.append(
+            f"| {s.title} | {s.scale} | {s.trials_loaded}/{s.trials_expected} "
+            f"| {held}/{len(s.claims)} | {s.failures} | [{rel}]({rel}) |"
+        )
     lines += [""]
     for s in summaries:
         lines += [f"## {s.title} ({s.scale})", ""]

@@ -95,7 +95,9 @@ class RunPlan:
 
 
 def make_plan(
-    spec: ExperimentSpec, scale: str = "paper", trials: int | None = None,
+    spec: ExperimentSpec,
+    scale: str = "paper",
+    trials: int | None = None,
     episodes: int | None = None,
 ) -> RunPlan:
     """The plan for ``spec`` at ``scale``, with optional trial/episode overrides."""
@@ -183,15 +185,32 @@ def run_experiment(
             Path(run_dir), len(jobs), len(jobs) - len(pending), 0, corrupt, backup=backup
         )
         meta = {"spec_hash": plan.spec_hash, "spec_name": plan.spec.name}
-        _execute(store, pending, backend, summary, meta, retries, progress, trial_fn,
-                 target_task_seconds, f"{plan.spec.name} ({plan.scale})")
+        _execute(
+            store,
+            pending,
+            backend,
+            summary,
+            meta,
+            retries,
+            progress,
+            trial_fn,
+            target_task_seconds,
+            f"{plan.spec.name} ({plan.scale})",
+        )
     summary.seconds = time.perf_counter() - start
     return summary
 
 
 def _execute(
-    store: ResultStore, pending: deque[TrialJob], backend: Backend, summary: RunSummary,
-    meta: dict[str, Any], retries: int, progress: bool, trial_fn: TrialFn, target: float,
+    store: ResultStore,
+    pending: deque[TrialJob],
+    backend: Backend,
+    summary: RunSummary,
+    meta: dict[str, Any],
+    retries: int,
+    progress: bool,
+    trial_fn: TrialFn,
+    target: float,
     label: str,
 ) -> None:
     from tqdm import tqdm
@@ -200,8 +219,14 @@ def _execute(
     attempts: dict[tuple[str, int], int] = {}
     running: dict[int, list[TrialJob]] = {}
     sizer = _ChunkSizer(target, backend.capacity)
-    bar = tqdm(total=len(pending), desc=label, unit="trial", disable=not progress,
-               dynamic_ncols=True, smoothing=0.05)
+    bar = tqdm(
+        total=len(pending),
+        desc=label,
+        unit="trial",
+        disable=not progress,
+        dynamic_ncols=True,
+        smoothing=0.05,
+    )
     next_key = 0
 
     def fail(job: TrialJob, error: str) -> None:
@@ -227,8 +252,9 @@ def _execute(
                 running[next_key] = chunk
                 next_key += 1
                 summary.tasks += 1
-            bar.set_postfix(running=sum(map(len, running.values())), failed=len(summary.failed),
-                            refresh=False)
+            bar.set_postfix(
+                running=sum(map(len, running.values())), failed=len(summary.failed), refresh=False
+            )
             for key, result in backend.wait_some():
                 chunk = running.pop(key)
                 if isinstance(result, TaskCrashed):
@@ -240,8 +266,12 @@ def _execute(
                     if outcome.error is not None:
                         fail(job, outcome.error)
                         continue
-                    store.write_trial(job.config, job.trial, outcome.columns,
-                                      {**meta, "spawn_key": list(job.spawn_key)})
+                    store.write_trial(
+                        job.config,
+                        job.trial,
+                        outcome.columns,
+                        {**meta, "spawn_key": list(job.spawn_key)},
+                    )
                     summary.completed += 1
                     bar.update(1)
     finally:

@@ -1,0 +1,104 @@
+"""The ablation behind geql's default preset: each change from Algorithm 1, across tasks.
+
+For every variant (the ``paper`` preset, the ``geql`` preset, and ``geql`` with one setting put
+back or changed) it prints, measured in one run with the same seeds:
+
+- CartPole-v1: mean return of the last 100 of 300 training episodes, and the greedy return
+  (20 episodes) after a budget of 30,000 env steps;
+- Acrobot-v1: mean return of the last 50 of 200 training episodes;
+- Blackjack: mean training return over 500 episodes and the exact value of the greedy policy
+  it ends with (``geql.envs.blackjack.policy_value``; the optimum is -0.0431).
+
+Means over seeds, with the standard error. Epsilon-uniform exploration throughout.
+
+    python benchmarks/ablation_defaults.py [--seeds 5] [--blackjack-seeds 20] [--variants ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import geql
+from geql.agents.cli import evaluate_greedy
+from geql.envs.blackjack import policy_value
+
+VARIANTS: dict[str, dict[str, Any]] = {
+    "paper": {"preset": "paper"},
+    "geql": {"preset": "geql"},
+    "geql with gamma 0.95": {"gamma": 0.95},
+    "geql with alpha 0.15/(1+0.04t)": {"alpha0": 0.15, "alpha_decay": 0.04},
+    "geql with last episode only": {"min_transitions": 0},
+    "geql with one round per episode": {"steps_per_tree": 0},
+    "geql with 3-step targets": {"n_step": 3},
+    "geql with Double-Q target every 20": {"target_every": 20, "double_q": True},
+    "geql with depth-3 trees": {"max_depth": 3},
+}
+
+
+def _learn(env_id: str, settings: dict[str, Any], seed: int, episodes: int, budget: int = 0):
+    agent = geql.make_agent(gym.make(env_id), "booster", "uniform", seed=seed, **settings)
+    steps = [0]
+
+    def stop_at_budget(record: Any) -> bool:
+        steps[0] += record.length
+        return not (budget and steps[0] >= budget)
+
+    returns = agent.learn(episodes if not budget else 10**9, callback=stop_at_budget)
+    return agent, returns
+
+
+def _mean_se(values: list[float]) -> str:
+    array = np.asarray(values)
+    se = array.std(ddof=1) / np.sqrt(len(array)) if len(array) > 1 else 0.0
+    return f"{array.mean():8.1f} ± {se:5.1f}"
+
+
+def run_variant(name: str, settings: dict[str, Any], seeds: int, bj_seeds: int) -> str:
+    began = time.perf_counter()
+    cart_last, cart_greedy, acro_last, bj_mean, bj_greedy = [], [], [], [], []
+    for seed in range(seeds):
+        _, returns = _learn("CartPole-v1", settings, seed, 300)
+        cart_last.append(returns[-100:].mean())
+        agent, _ = _learn("CartPole-v1", settings, seed, 0, budget=30_000)
+        cart_greedy.append(evaluate_greedy(agent, gym.make("CartPole-v1"), 20, 1000 + seed).mean())
+        _, returns = _learn("Acrobot-v1", settings, seed, 200)
+        acro_last.append(returns[-50:].mean())
+    for seed in range(bj_seeds):
+        agent, returns = _learn("geql/Blackjack-v0", settings, seed, 500)
+        bj_mean.append(returns.mean())
+        bj_greedy.append(policy_value(agent.predict))
+    bj = np.asarray(bj_greedy)
+    return (
+        f"| {name} | {_mean_se(cart_last)} | {_mean_se(cart_greedy)} | {_mean_se(acro_last)} | "
+        f"{np.mean(bj_mean):.4f} | {bj.mean():.4f} ± {bj.std(ddof=1) / np.sqrt(len(bj)):.4f} | "
+        f"{time.perf_counter() - began:.0f} s |"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--blackjack-seeds", type=int, default=20)
+    parser.add_argument("--variants", default=",".join(VARIANTS), help="comma-separated names")
+    args = parser.parse_args()
+    names = [n.strip() for n in args.variants.split(",") if n.strip()]
+    unknown = [n for n in names if n not in VARIANTS]
+    if unknown:
+        parser.error(f"unknown variants {unknown}; known: {list(VARIANTS)}")
+    print(f"{args.seeds} seeds (Blackjack {args.blackjack_seeds}); booster, epsilon-uniform")
+    print(
+        "| variant | CartPole last 100 of 300 ep. | CartPole greedy at 30k steps | "
+        "Acrobot last 50 of 200 ep. | Blackjack mean (500 ep.) | Blackjack greedy, exact | time |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    for name in names:
+        print(run_variant(name, VARIANTS[name], args.seeds, args.blackjack_seeds), flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,187 @@
+"""Presets, the booster's robust update (windows, rounds, n-step, targets, a bounded ensemble)
+and Blackjack's exact policy value."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import geql
+from geql.approximators.booster import BoostedQ, n_step_parts
+from geql.envs.blackjack import BlackjackEnv, policy_value
+from geql.errors import ConfigError
+from geql.presets import GEQL, PAPER, PRESETS, preset
+from geql.schedules import HarmonicSchedule
+from geql.transitions import Transitions
+
+
+def _batch(x, a, r, x2, done) -> Transitions:
+    column = lambda v: np.array(v, dtype=np.float64).reshape(-1, 1)  # noqa: E731
+    return Transitions(column(x), np.array(a), np.array(r, float), column(x2), np.array(done))
+
+
+def test_paper_preset_is_algorithm_1_step_by_step() -> None:
+    agent = geql.make_agent("geql/NChain-v0", "booster", "uniform", seed=0, preset="paper")
+    config = agent.config
+    assert config["preset"] == "paper"
+    assert (config["gamma"], config["epsilon0"], config["alpha0"]) == (0.95, 0.4, 0.15)
+    epsilon = agent.explorer.epsilon
+    assert [epsilon(t) for t in (0, 1, 25)] == [0.4, 0.4 / 1.04, 0.2]
+    # A 1-feature Q-function built from the same preset, fed two hand-made episodes.
+    q = BoostedQ(
+        2,
+        1,
+        gamma=config["gamma"],
+        alpha=HarmonicSchedule(config["alpha0"], config["alpha_decay"], config["alpha_min"]),
+        max_depth=config["max_depth"],
+        window=config["window"],
+        min_transitions=config["min_transitions"],
+        steps_per_tree=config["steps_per_tree"],
+    )
+    # Episode 1 (t = 0, alpha 0.15), Q = 0: the residuals are the rewards. Action 0's tree splits
+    # x=0 (residual 1) from x=1 (residual 0); action 1's tree is the constant 0.
+    q.update(_batch([0, 1, 2], [0, 0, 1], [1, 0, 0], [1, 2, 2], [False, False, True]), t=0)
+    grid = np.array([[0.0], [1.0], [2.0]])
+    np.testing.assert_allclose(q.values(grid), [[0.15, 0], [0, 0], [0, 0]])
+    # Episode 2 (t = 1, alpha 0.15 / 1.04) fits only its own two transitions (episode 1 is gone):
+    # x=1, a=0: 0 + 0.95 * max_a Q(0, a) - Q(1, 0) = 0.1425; x=0, a=1 (terminal): 1 - 0 = 1.
+    q.update(_batch([1, 0], [0, 1], [0, 1], [0, 2], [False, True]), t=1)
+    a1 = 0.15 / 1.04
+    expected = [[0.15 + 0.1425 * a1, a1], [0.1425 * a1, a1], [0.1425 * a1, a1]]
+    np.testing.assert_allclose(q.values(grid), expected)
+    assert q.n_trees == 4
+
+
+def test_presets_are_complete_and_overridable() -> None:
+    assert set(PAPER) == set(GEQL) and set(PRESETS) == {"paper", "geql"}
+    assert set(PAPER) <= set(geql.DEFAULTS)
+    agent = geql.make_agent("geql/Blackjack-v0", seed=0)
+    assert agent.config["preset"] == "geql" and agent.config["gamma"] == GEQL["gamma"]
+    agent = geql.make_agent("geql/Blackjack-v0", seed=0, preset="paper", alpha0=0.5)
+    assert agent.config["alpha0"] == 0.5 and agent.config["alpha_decay"] == 0.04
+    with pytest.raises(ConfigError, match="unknown preset 'fast'"):
+        geql.make_agent("geql/Blackjack-v0", preset="fast")
+    with pytest.raises(ConfigError, match="unknown preset"):
+        preset("Paper")
+
+
+def test_schedule_floor_and_constant() -> None:
+    schedule = HarmonicSchedule(0.4, 0.04, 0.01)
+    assert schedule(0) == 0.4 and schedule(10_000) == 0.01
+    assert HarmonicSchedule(0.1, 0.0)(10**6) == 0.1
+    with pytest.raises(ValueError, match="minimum"):
+        HarmonicSchedule(0.1, 0.0, 0.2)
+    with pytest.raises(ValueError, match="finite"):
+        HarmonicSchedule(float("nan"))
+
+
+def test_n_step_parts_by_hand() -> None:
+    episode = _batch([0, 1, 2, 3], [0, 0, 0, 0], [1, 2, 3, 4], [1, 2, 3, 4], [0, 0, 0, 1])
+    returns, ahead, discount = n_step_parts(episode, 0.5, 3)
+    np.testing.assert_allclose(returns, [1 + 1 + 0.75, 2 + 1.5 + 1, 3 + 2, 4])
+    np.testing.assert_array_equal(ahead, [2, 2, 1, 0])
+    np.testing.assert_allclose(discount, [0.125, 0, 0, 0])  # rows 1-3 reach the terminal step
+    returns, ahead, discount = n_step_parts(episode, 0.5, 1)
+    np.testing.assert_allclose(returns, episode.R)
+    np.testing.assert_allclose(discount, [0.5, 0.5, 0.5, 0])
+
+
+def test_min_transitions_and_rounds_per_steps() -> None:
+    q = BoostedQ(1, 1, gamma=0.0, alpha=HarmonicSchedule(1.0, 0.0), min_transitions=3)
+    for x, r in ((0.0, 1.0), (1.0, 2.0), (2.0, 3.0)):
+        q.update(_batch([x], [0], [r], [x], [True]), t=0)
+    # The third tree saw all three hands (>= 3 transitions) and fit them exactly.
+    np.testing.assert_allclose(q.values(np.array([[0.0], [1.0], [2.0]]))[:, 0], [1, 2, 3])
+    q = BoostedQ(1, 1, alpha=HarmonicSchedule(0.1, 0.0), steps_per_tree=4)
+    q.update(_batch(range(10), [0] * 10, [1] * 10, range(1, 11), [False] * 10), t=0)
+    assert q.n_trees == 3  # ceil(10 / 4) rounds of one tree
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [
+        {},
+        {"target_every": 2},
+        {"target_every": 3, "double_q": True, "n_step": 3},
+        {"batch_size": 20, "min_transitions": 60},
+        {"max_trees": 40, "min_transitions": 50, "steps_per_tree": 5},
+        {"action_encoding": "feature", "min_transitions": 30},
+    ],
+)
+def test_cached_values_match_the_model(settings: dict) -> None:
+    rng = np.random.default_rng(3)
+    q = BoostedQ(2, 2, alpha=HarmonicSchedule(0.3, 0.0), seed=1, **settings)
+    for t in range(30):
+        n = int(rng.integers(1, 12))
+        X = rng.normal(size=(n + 1, 2))
+        done = np.zeros(n, bool)
+        done[-1] = rng.random() < 0.5
+        batch = Transitions(X[:-1], rng.integers(0, 2, n), rng.normal(size=n), X[1:], done)
+        q.update(batch, t)
+        np.testing.assert_allclose(q._cache["Q"], q.values(q._data.X), atol=1e-9)
+        np.testing.assert_allclose(q._cache["Q2"], q.values(q._data.X2), atol=1e-9)
+    if settings.get("max_trees"):
+        assert q.base_ is not None and q.n_trees < settings["max_trees"]
+
+
+def test_capped_ensemble_stays_bounded_and_saves() -> None:
+    env = gym.make("geql/Blackjack-v0")
+    agent = geql.make_agent(env, "booster", "uniform", seed=0, max_trees=60, min_transitions=50)
+    agent.learn(200)
+    assert agent.q_function.n_trees < 60 and agent.q_function.base_ is not None
+    x = np.array([15.0, 10.0, 0.0])
+    before = agent.q_function.values_row(x)
+    np.testing.assert_allclose(before, agent.q_function.values(x[None, :])[0])
+
+
+def test_bad_booster_settings_are_config_errors() -> None:
+    with pytest.raises(ConfigError, match="double_q"):
+        BoostedQ(2, 1, double_q=True)
+    with pytest.raises(ConfigError, match="max_trees"):
+        BoostedQ(2, 1, max_trees=3)
+    with pytest.raises(ConfigError, match="n_step"):
+        BoostedQ(2, 1, n_step=0)
+
+
+def test_blackjack_exact_values() -> None:
+    assert policy_value("optimal") == pytest.approx(-0.04311, abs=1e-5)
+    assert policy_value(lambda obs: 0) == pytest.approx(-0.18292, abs=1e-5)
+    # Monte Carlo of "hit below 17" agrees within four standard errors.
+    env = BlackjackEnv()
+    env.reset(seed=5)
+    returns = []
+    for _ in range(40_000):
+        obs, _ = env.reset()
+        done, total = False, 0.0
+        while not done:
+            obs, reward, done, _, _ = env.step(int(obs[0] < 17))
+            total += reward
+        returns.append(total)
+    se = np.std(returns) / np.sqrt(len(returns))
+    assert abs(np.mean(returns) - policy_value(lambda obs: int(obs[0] < 17))) < 4 * se
+
+
+def test_blackjack_natural_is_not_learned(monkeypatch: pytest.MonkeyPatch) -> None:
+    env = BlackjackEnv()
+    cards = iter([1, 10, 5, 6])  # the player's natural, then the dealer's 5 and 6
+    monkeypatch.setattr(env, "_draw_card", lambda: next(cards))
+    env.reset(seed=0)
+    _, reward, terminated, _, info = env.step(1)
+    assert (reward, terminated, info) == (1.0, True, {"action_ignored": True})
+    agent = geql.make_agent(env, "booster", "uniform", seed=0, preset="paper")
+    cards = iter([1, 10, 5, 6])
+    returns = agent.learn(1)
+    assert returns.tolist() == [1.0] and agent.history_.lengths == [1]
+    assert agent.q_function.n_trees == 0  # the forced transition was not trained on
+
+
+def test_cli_train_with_preset() -> None:
+    run = [sys.executable, "-m", "geql", "train", "blackjack", "-n", "20", "--preset"]
+    done = subprocess.run(run + ["paper"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and "preset paper" in done.stdout
+    bad = subprocess.run(run + ["fastest"], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "invalid choice" in bad.stderr
