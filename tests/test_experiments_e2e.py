@@ -53,7 +53,7 @@ def test_run_report_rerun_refusal_and_force(tmp_path, capsys):
 
     capsys.readouterr()
     assert main(args) == 0
-    assert "0 trial(s) run, 12 already done" in capsys.readouterr().out
+    assert "0 trial(s) run, 20 already done" in capsys.readouterr().out
 
     assert main(["report", str(run_dir)]) == 0
     report = (run_dir / "report.md").read_text()
@@ -84,7 +84,7 @@ def test_corrupt_truncated_and_temp_files_are_recomputed(tmp_path, capsys):
     (run_dir / "tabular-iauu" / ".trial-0.parquet.999.tmp").write_bytes(b"half a file")
     capsys.readouterr()
     assert main(args) == 0
-    assert "2 trial(s) run, 7 already done, 2 corrupt" in capsys.readouterr().out
+    assert "2 trial(s) run, 13 already done, 2 corrupt" in capsys.readouterr().out
     assert (run_dir / "rmax" / "trial-1.parquet.corrupt").exists()
     assert (run_dir / "tabular-iauu" / "trial-2.parquet.corrupt").exists()
     assert not list(run_dir.glob("*/.*.tmp"))
@@ -118,9 +118,9 @@ def test_failing_trials_are_retried_reported_and_exit_nonzero(tmp_path, capsys):
     )
     assert code == 1
     err = capsys.readouterr().err
-    assert err.count("FAILED") == 3 and "after 2 attempt(s)" in err and "bogus" in err
+    assert err.count("FAILED") == 5 and "after 2 attempt(s)" in err and "bogus" in err
     failures = json.loads((out / "nchain-quick" / "failures.json").read_text())
-    assert {f["config"] for f in failures} == {"tabular-iauu", "rmax", "tabular-uniform"}
+    assert {f["config"] for f in failures} == {c.name for c in load_spec(broken).configs}
     assert main(["report", str(out / "nchain-quick")]) == 0
     assert "FAILED rmax trial 0" in (out / "nchain-quick" / "report.md").read_text()
 
@@ -149,7 +149,7 @@ def test_blackjack_reproduce_writes_reports_and_index(tmp_path):
     for name in ("blackjack-quick", "nchain-quick"):
         assert (out / name / "report.md").exists() and (out / name / "running-average.png").exists()
     returns = returns_in(out / "blackjack-quick", "blackjack", 2, 12)
-    assert len(returns) == 16 and all(
+    assert len(returns) == 20 and all(
         np.all(np.isin(r, [-1.0, 0.0, 1.0, 1.5])) for r in returns.values()
     )
 

@@ -51,11 +51,15 @@ def small_spec_dict(**changes):
 def test_shipped_specs_load_and_name_configs_like_the_paper():
     assert {"blackjack", "nchain"} <= set(available_specs())
     blackjack = load_spec("blackjack")
-    assert len(blackjack.configs) == 8 and blackjack.config("booster-iauu").exploration == "iauu"
+    # The paper's 8 configs under the paper preset, and GEQL under geql's defaults beside them.
+    assert len(blackjack.configs) == 10 and blackjack.config("booster-iauu").exploration == "iauu"
     assert blackjack.scale("paper").trials == 100 and blackjack.scale("paper").episodes == 500
     assert blackjack.agent_kwargs["retrain_every"] == 50
+    assert blackjack.merged_agent_kwargs(blackjack.config("booster-iauu"))["preset"] == "paper"
+    geql_row = blackjack.config("booster-geql-iauu")
+    assert blackjack.merged_agent_kwargs(geql_row)["preset"] == "geql"
     nchain = load_spec("nchain")
-    assert [c.name for c in nchain.configs] == ["tabular-iauu", "rmax", "tabular-uniform"]
+    assert [c.name for c in nchain.configs][:3] == ["tabular-iauu", "rmax", "tabular-uniform"]
     assert nchain.scale("paper").trials == 5000
     assert nchain.config("rmax").exploration is None
 
@@ -76,12 +80,6 @@ def test_grid_gives_per_approximator_agent_kwargs():
     spec = spec_from_dict(small_spec_dict(grid=grid))
     assert spec.merged_agent_kwargs(spec.config("tabular-iauu"))["rho"] == 0.5
     assert "rho" not in spec.merged_agent_kwargs(spec.config("linear-iauu"))
-    assert (
-        load_spec("blackjack").merged_agent_kwargs(
-            load_spec("blackjack").config("booster-uniform")
-        )["window"]
-        == 5
-    )
     with pytest.raises(ConfigError, match="not in the grid"):
         spec_from_dict(small_spec_dict(grid=dict(grid, agent_kwargs={"forest": {}})))
 

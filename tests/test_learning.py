@@ -12,6 +12,7 @@ from scipy import stats
 
 import geql
 from geql.agents.cli import evaluate_greedy
+from geql.envs.blackjack import policy_value
 
 ALWAYS_STICK = -0.18292  # exact expected return of always sticking (S&B rules, infinite deck)
 
@@ -34,19 +35,38 @@ def _mean_returns(
     return np.array(means), agents
 
 
-def test_blackjack_booster_beats_linear_and_always_stick() -> None:
+def test_blackjack_default_booster_beats_linear_and_always_stick() -> None:
+    """geql's default preset, no hyperparameters passed."""
     seeds = range(20)
-    booster, agents = _mean_returns("geql/Blackjack-v0", "booster", "uniform", seeds, 500, window=5)
+    booster, agents = _mean_returns("geql/Blackjack-v0", "booster", "uniform", seeds, 500)
     linear, _ = _mean_returns("geql/Blackjack-v0", "linear", "uniform", seeds, 500)
     test = stats.ttest_ind(booster, linear, equal_var=False)
     assert booster.mean() > linear.mean()
     assert test.pvalue < 0.05, (booster.mean(), linear.mean(), test.pvalue)
-    greedy = [
-        evaluate_greedy(agent, gym.make("geql/Blackjack-v0"), 2000, seed=1000 + i).mean()
-        for i, agent in enumerate(agents)
-    ]
-    # 40,000 hands: a standard error near 0.005, far below the measured margin (about 0.08).
-    assert np.mean(greedy) >= ALWAYS_STICK
+    greedy = np.array([policy_value(agent.predict) for agent in agents])  # exact values
+    # Measured -0.0955 +- 0.0044 (optimum -0.0431); always sticking is -0.1829.
+    assert greedy.mean() >= ALWAYS_STICK + 0.05, greedy.mean()
+
+
+def test_blackjack_paper_preset_booster_stays_at_always_stick() -> None:
+    """A finding, kept honest: Algorithm 1 as written cannot learn from one-row trees."""
+    seeds = range(5)
+    _, agents = _mean_returns("geql/Blackjack-v0", "booster", "uniform", seeds, 500, preset="paper")
+    greedy = np.array([policy_value(agent.predict) for agent in agents])
+    assert greedy.mean() < ALWAYS_STICK + 0.02, greedy
+
+
+def test_cartpole_default_booster_learns() -> None:
+    """geql's default preset on the first env a user tries: far above random (about 22)."""
+    seeds = range(3)
+    last_100 = []
+    for seed in seeds:
+        agent = geql.make_agent(gym.make("CartPole-v1"), seed=seed)
+        last_100.append(agent.learn(300)[-100:].mean())
+    # Measured 147 +- 12 over 5 seeds; the paper preset gets 10.
+    assert min(last_100) > 60, last_100
+    greedy = evaluate_greedy(agent, gym.make("CartPole-v1"), 5, seed=99)
+    assert greedy.mean() > 60, greedy
 
 
 def test_nchain_rmax_beats_iauu_beats_uniform() -> None:
