@@ -1,0 +1,206 @@
+"""geql against Stable-Baselines3 DQN and PPO, side by side on the same env-step budgets and seeds.
+
+Methods: GEQL under geql's default preset, GEQL under the ``paper`` preset (Algorithm 1 with the
+paper's constants), linear Q-learning (default preset), SB3 DQN with RL Zoo's hyperparameters for
+the task (CartPole's for the tasks the Zoo does not cover) and SB3 PPO with its defaults. Every
+method trains on one thread for the task's budget of env steps, then its greedy (deterministic)
+policy is evaluated. Printed per method: greedy return (mean and standard error over seeds),
+training wall time and env steps per second.
+
+Tasks and budgets: CartPole-v1 and Acrobot-v1 (30,000 steps, greedy over 20 episodes),
+Blackjack (700 steps, about 500 hands; the greedy policy's exact value), n-Chain (1,500 steps,
+greedy over 20 episodes of 50 steps) and Visual Grid World with oracle cell features (8,000
+steps, about 100 episodes; greedy over 3 episodes).
+
+    pip install -e '.[compare]'
+    python benchmarks/compare_sb3.py [--seeds 3] [--tasks cartpole,acrobot] [--methods ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+import geql
+import geql.envs  # noqa: F401  (registers the geql/ ids)
+from geql.envs.blackjack import policy_value
+from geql.featurizers import Featurizer, default_featurizer
+
+# RL Zoo's DQN settings (hyperparams/dqn.yml) for CartPole-v1 and Acrobot-v1.
+ZOO_DQN = {
+    "CartPole-v1": dict(
+        learning_rate=2.3e-3, batch_size=64, buffer_size=100_000, learning_starts=1000,
+        gamma=0.99, target_update_interval=10, train_freq=256, gradient_steps=128,
+        exploration_fraction=0.16, exploration_final_eps=0.04,
+        policy_kwargs={"net_arch": [256, 256]},
+    ),
+    "Acrobot-v1": dict(
+        learning_rate=6.3e-4, batch_size=128, buffer_size=50_000, learning_starts=0, gamma=0.99,
+        target_update_interval=250, train_freq=4, gradient_steps=-1, exploration_fraction=0.12,
+        exploration_final_eps=0.1, policy_kwargs={"net_arch": [256, 256]},
+    ),
+}  # fmt: skip
+
+
+@dataclass
+class Task:
+    name: str
+    make: Callable[[], gym.Env]
+    budget: int
+    eval_episodes: int
+    zoo: str
+    exact: Callable[[Callable[[Any], int]], float] | None = None
+    featurizer: Callable[[gym.Env], Featurizer | None] = field(default=lambda env: None)
+
+
+def _cell_featurizer(env: gym.Env) -> Featurizer:
+    return Featurizer(lambda obs: np.array(env.unwrapped.cell, dtype=np.float64), 2, name="cell")
+
+
+TASKS = {
+    "cartpole": Task("CartPole-v1", lambda: gym.make("CartPole-v1"), 30_000, 20, "CartPole-v1"),
+    "acrobot": Task("Acrobot-v1", lambda: gym.make("Acrobot-v1"), 30_000, 20, "Acrobot-v1"),
+    "blackjack": Task(
+        "Blackjack", lambda: gym.make("geql/Blackjack-v0"), 700, 0, "CartPole-v1", policy_value
+    ),
+    "nchain": Task(
+        "n-Chain", lambda: gym.make("geql/NChain-v0", max_episode_steps=50), 1500, 20, "CartPole-v1"
+    ),
+    "visual-grid": Task(
+        "Visual Grid World (oracle cell)",
+        lambda: gym.make("geql/VisualGridWorld-v0"),
+        8000,
+        3,
+        "CartPole-v1",
+        featurizer=_cell_featurizer,
+    ),
+}
+
+
+class FeatureObservation(gym.ObservationWrapper):
+    """An env's observations as the feature vector geql reads, so SB3 sees the same inputs."""
+
+    def __init__(self, env: gym.Env, featurizer: Featurizer | None) -> None:
+        super().__init__(env)
+        self.featurizer = featurizer or default_featurizer(env.observation_space)
+        n = self.featurizer.n_features
+        self.observation_space = spaces.Box(-np.inf, np.inf, (n,), np.float32)
+
+    def observation(self, observation: Any) -> np.ndarray:
+        return np.asarray(self.featurizer(observation), dtype=np.float32)
+
+
+def greedy_returns(policy: Callable[[Any], int], env: gym.Env, episodes: int, seed: int):
+    returns = []
+    obs, _ = env.reset(seed=seed)
+    for _ in range(episodes):
+        total, done = 0.0, False
+        while not done:
+            obs, reward, terminated, truncated, _ = env.step(policy(obs))
+            total += float(reward)
+            done = terminated or truncated
+        returns.append(total)
+        obs, _ = env.reset()
+    return float(np.mean(returns))
+
+
+def train_geql(task: Task, method: str, seed: int):
+    env = task.make()
+    approximator = "linear" if method == "geql linear" else "booster"
+    preset = "paper" if method == "geql paper preset" else "geql"
+    agent = geql.make_agent(
+        env, approximator, "uniform", seed=seed, preset=preset, featurizer=task.featurizer(env)
+    )
+    steps = [0]
+
+    def stop(record: Any) -> bool:
+        steps[0] += record.length
+        return steps[0] < task.budget
+
+    began = time.perf_counter()
+    agent.learn(10**9, callback=stop)
+    wall = time.perf_counter() - began
+    return agent.predict, env, wall, steps[0]
+
+
+def train_sb3(task: Task, method: str, seed: int):
+    import torch
+    from stable_baselines3 import DQN, PPO
+
+    torch.set_num_threads(1)
+    base = task.make()
+    env = FeatureObservation(base, task.featurizer(base))
+    if method == "sb3 dqn":
+        model = DQN("MlpPolicy", env, seed=seed, device="cpu", **ZOO_DQN[task.zoo])
+    else:
+        model = PPO("MlpPolicy", env, seed=seed, device="cpu")
+    began = time.perf_counter()
+    model.learn(total_timesteps=task.budget)
+    wall = time.perf_counter() - began
+
+    def policy(obs: Any) -> int:
+        return int(model.predict(env.observation(obs), deterministic=True)[0])
+
+    return policy, base, wall, task.budget
+
+
+METHODS = {
+    "geql default preset": train_geql,
+    "geql paper preset": train_geql,
+    "geql linear": train_geql,
+    "sb3 dqn": train_sb3,
+    "sb3 ppo": train_sb3,
+}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--tasks", default=",".join(TASKS))
+    parser.add_argument("--methods", default=",".join(METHODS))
+    args = parser.parse_args()
+    tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    for kind, names, known in (("tasks", tasks, TASKS), ("methods", methods, METHODS)):
+        if any(n not in known for n in names):
+            parser.error(
+                f"unknown {kind} {[n for n in names if n not in known]}; known: {list(known)}"
+            )
+    if any(m.startswith("sb3") for m in methods):
+        try:
+            import stable_baselines3  # noqa: F401
+        except ImportError:
+            parser.error("the sb3 methods need the optional extra: pip install -e '.[compare]'")
+    print(f"{args.seeds} seeds per method; one thread; greedy return mean ± standard error")
+    print("| task | method | greedy return | training wall time | env steps/s |")
+    print("|---|---|---:|---:|---:|")
+    for key in tasks:
+        task = TASKS[key]
+        for method in methods:
+            scores, walls, rates = [], [], []
+            for seed in range(args.seeds):
+                policy, env, wall, steps = METHODS[method](task, method, seed)
+                if task.exact is not None:
+                    scores.append(task.exact(policy))
+                else:
+                    scores.append(greedy_returns(policy, env, task.eval_episodes, 1000 + seed))
+                walls.append(wall)
+                rates.append(steps / wall)
+            se = np.std(scores, ddof=1) / np.sqrt(len(scores)) if len(scores) > 1 else 0.0
+            digits = 4 if task.exact is not None else 1
+            print(
+                f"| {task.name} | {method} | {np.mean(scores):.{digits}f} ± {se:.{digits}f} | "
+                f"{np.mean(walls):.1f} s | {np.mean(rates):,.0f} |",
+                flush=True,
+            )
+
+
+if __name__ == "__main__":
+    main()
