@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import geql
-from geql.approximators.booster import BoostedQ, n_step_parts
+from geql.approximators.booster import BoostedQ, n_step_targets
 from geql.envs.blackjack import BlackjackEnv, policy_value
 from geql.errors import ConfigError
 from geql.presets import GEQL, PAPER, PRESETS, preset
@@ -79,15 +79,25 @@ def test_schedule_floor_and_constant() -> None:
         HarmonicSchedule(float("nan"))
 
 
-def test_n_step_parts_by_hand() -> None:
-    episode = _batch([0, 1, 2, 3], [0, 0, 0, 0], [1, 2, 3, 4], [1, 2, 3, 4], [0, 0, 0, 1])
-    returns, ahead, discount = n_step_parts(episode, 0.5, 3)
-    np.testing.assert_allclose(returns, [1 + 1 + 0.75, 2 + 1.5 + 1, 3 + 2, 4])
-    np.testing.assert_array_equal(ahead, [2, 2, 1, 0])
-    np.testing.assert_allclose(discount, [0.125, 0, 0, 0])  # rows 1-3 reach the terminal step
-    returns, ahead, discount = n_step_parts(episode, 0.5, 1)
-    np.testing.assert_allclose(returns, episode.R)
-    np.testing.assert_allclose(discount, [0.5, 0.5, 0.5, 0])
+def test_n_step_targets_by_hand() -> None:
+    # Two episodes in one buffer: rows 0-3 (the last terminal), then rows 4-5 (cut by a limit).
+    data = _batch([0, 1, 2, 3, 4, 5], [0, 1, 0, 0, 1, 1], [1, 2, 3, 4, 5, 6], [1, 2, 3, 4, 5, 6],
+                  [0, 0, 0, 1, 0, 0])  # fmt: skip
+    left = np.array([3, 2, 1, 0, 1, 0], float)
+    next_value = np.array([10, 20, 30, 40, 50, 60], float)
+    greedy = np.array([1, 1, 0, 0, 1, 0])  # a_1, a_3 and a_5 were greedy; a_2 was not
+    targets = n_step_targets(data, left, greedy, next_value, 0.5, 3)
+    expected = [
+        1 + 0.5 * 2 + 0.25 * 20,  # row 0 follows a_1 (greedy), stops before a_2 (not greedy)
+        2 + 0.5 * 20,  # row 1: a_2 = 0 is not the greedy action at x2_1 (1): one step
+        3 + 0.5 * 4,  # row 2 reaches the terminal row 3: no bootstrap
+        4,
+        5 + 0.5 * 6 + 0.25 * 60,  # row 4 follows a_5 to the episode's end, then bootstraps
+        6 + 0.5 * 60,
+    ]
+    np.testing.assert_allclose(targets, expected)
+    one_step = n_step_targets(data, left, greedy, next_value, 0.5, 1)
+    np.testing.assert_allclose(one_step, data.R + 0.5 * np.where(data.terminated, 0, next_value))
 
 
 def test_min_transitions_and_rounds_per_steps() -> None:

@@ -54,27 +54,36 @@ DISTILL_TREES = 40
 DISTILL_LEARNING_RATE = 0.3
 
 
-def n_step_parts(
-    episode: Transitions, gamma: float, n: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The parts of each transition's ``n``-step TD target within one episode.
+def n_step_targets(
+    data: Transitions,
+    left: np.ndarray,
+    greedy_next: np.ndarray,
+    next_value: np.ndarray,
+    gamma: float,
+    n: int,
+) -> np.ndarray:
+    """n-step Q-learning targets, cut at the first action that is not greedy (Watkins).
 
-    Row ``i``'s target is ``G_i + discount_i * max_a' Q(x2_j, a')`` with ``j = i + ahead_i`` the
-    last row of the ``n`` (fewer at the episode's end), ``G_i`` the discounted rewards of rows
-    ``i..j`` and ``discount_i = gamma^(j - i + 1)``, or 0 if row ``j`` terminated. ``n = 1`` is
-    the one-step target of Eq. 2.
+    Row ``i``'s target is ``r_i + gamma r_{i+1} + ... + gamma^k max_a' Q(x2_{i+k}, a')``: it
+    follows the episode for up to ``n`` steps while each later action ``a_{i+j}`` is the greedy
+    one (``greedy_next[i+j-1]``, the argmax of Q at ``x2_{i+j-1}``), so exploratory steps never
+    leak into another action's value; a terminal step ends it with no bootstrap. ``left[i]`` is
+    how many later rows the episode of row ``i`` has in ``data``. ``n = 1`` is Eq. 2's target.
     """
-    length = len(episode)
-    rows = np.arange(length)
-    last = np.minimum(rows + n - 1, length - 1)
-    # Rows past the first termination do not exist: an episode ends at its terminal step.
-    powers = gamma ** np.arange(n)
-    padded = np.concatenate([episode.R, np.zeros(n - 1)])
-    windows = np.lib.stride_tricks.sliding_window_view(padded, n)[:length]
-    mask = np.arange(n)[None, :] <= (last - rows)[:, None]
-    returns = (windows * powers * mask).sum(axis=1)
-    discount = np.where(episode.terminated[last], 0.0, gamma ** (last - rows + 1.0))
-    return returns, (last - rows).astype(np.float64), discount
+    targets = data.R.copy()
+    size = len(data)
+    rows = np.arange(size)
+    last = rows.copy()
+    following = np.zeros(size, dtype=np.bool_)
+    following[:-1] = (left[:-1] > 0) & (data.A[1:] == greedy_next[:-1])
+    alive = np.ones(size, dtype=np.bool_)
+    for k in range(1, n):
+        ahead = np.minimum(rows + k, size - 1)
+        alive &= (left >= k) & following[np.minimum(rows + k - 1, size - 1)]
+        targets += np.where(alive, gamma**k * data.R[ahead], 0.0)
+        last = np.where(alive, ahead, last)
+    bootstrap = np.where(data.terminated[last], 0.0, next_value[last])
+    return targets + gamma ** (last - rows + 1.0) * bootstrap
 
 
 class BoostedQ:
@@ -208,11 +217,8 @@ class BoostedQ:
         previous = self._cache
         data = self._recent.add(batch)
         n_trees = self.ensemble_.n_trees
-        returns, ahead, discount = n_step_parts(batch, self.gamma, self.n_step)
         new = {
-            "G": returns,
-            "ahead": ahead,
-            "discount": discount,
+            "left": np.arange(len(batch) - 1, -1, -1, dtype=np.float64),
             "Q": self.values(batch.X),
             "Q2": self.values(batch.X2),
             "T2": self._values_of(batch.X2, 0, self._target_trees, True),
@@ -241,8 +247,14 @@ class BoostedQ:
     def _boost_round(self, alpha_t: float) -> None:
         data, cache = self._data, self._cache
         rows = np.arange(len(data))
-        ahead = rows + cache["ahead"].astype(np.int64)
-        targets = cache["G"] + cache["discount"] * self._next_values()[ahead]
+        if self.n_step == 1:
+            bootstrap = np.where(data.terminated, 0.0, self._next_values())
+            targets = data.R + self.gamma * bootstrap
+        else:
+            greedy_next = cache["Q2"].argmax(axis=1)
+            targets = n_step_targets(
+                data, cache["left"], greedy_next, self._next_values(), self.gamma, self.n_step
+            )
         residuals = targets - cache["Q"][rows, data.A]
         if self.batch_size and len(data) > self.batch_size:
             rows = np.sort(self._rng.choice(len(data), self.batch_size, replace=False))
