@@ -78,3 +78,23 @@ def test_nchain_rmax_beats_iauu_beats_uniform() -> None:
     assert rmax.mean() > iauu.mean() > uniform.mean()
     assert stats.ttest_ind(rmax, iauu, equal_var=False).pvalue < 0.01
     assert stats.ttest_ind(iauu, uniform, equal_var=False).pvalue < 0.01
+
+
+def test_tabular_keeps_learning_in_long_runs_under_geql_defaults() -> None:
+    """The paper's alpha_t = 0.15 / (1 + 0.04 t) is 0.002 by episode 2000 and learning stalls;
+    geql's constant step keeps improving (measured: 718 -> 985 against 599 -> 609)."""
+    seeds = range(10)
+    late = {}
+    for preset in ("paper", "geql"):
+        middle, last = [], []
+        for seed in seeds:
+            env = gym.make("geql/NChain-v0", max_episode_steps=50)
+            agent = geql.make_agent(env, "tabular", "uniform", seed=seed, preset=preset)
+            returns = agent.learn(3000)
+            middle.append(returns[1000:1500].mean())
+            last.append(returns[2500:].mean())
+        late[preset] = np.array(last)
+        if preset == "geql":
+            assert np.mean(last) > np.mean(middle) + 100, (np.mean(middle), np.mean(last))
+    test = stats.ttest_ind(late["geql"], late["paper"], equal_var=False)
+    assert late["geql"].mean() > late["paper"].mean() and test.pvalue < 0.01, test

@@ -120,6 +120,7 @@ def test_min_transitions_and_rounds_per_steps() -> None:
         {"batch_size": 20, "min_transitions": 60},
         {"max_trees": 40, "min_transitions": 50, "steps_per_tree": 5},
         {"action_encoding": "feature", "min_transitions": 30},
+        {"action_encoding": "shared", "min_transitions": 30, "max_trees": 60},
     ],
 )
 def test_cached_values_match_the_model(settings: dict) -> None:

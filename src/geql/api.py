@@ -156,6 +156,7 @@ def _build(
             config["batch_size"],
             config["max_trees"],
             config["n_step"],
+            config["huber_quantile"],
             seed=np.random.SeedSequence(config["seed_entropy"], spawn_key=(5,)),
         )
     elif approximator == "linear":

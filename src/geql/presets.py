@@ -29,6 +29,7 @@ PAPER: dict[str, Any] = {
     "min_transitions": 0,
     "steps_per_tree": 0,
     "n_step": 1,
+    "huber_quantile": 0.0,
     "target_every": 0,
     "double_q": False,
     "batch_size": 0,

@@ -126,12 +126,15 @@ class TreeEnsemble:
         output: int = 0,
         sample_weight: object = None,
         max_depth: int | None = None,
+        presorted: np.ndarray | None = None,
     ) -> float:
         """Fit one exact greedy least-squares tree to ``(X, y)`` and append it times ``weight``.
 
         The tree has depth ``<= max_depth`` (default: the ensemble's), at least one sample per
         leaf, and adds to output column ``output``. Samples of ``sample_weight`` 0 are ignored.
-        Returns the tree's (unscaled, weighted) training sum of squared errors.
+        ``presorted`` may be ``presort(X)`` (from :mod:`geql.tree_fit`), computed once for many
+        fits on the same rows. Returns the tree's (unscaled, weighted) training sum of squared
+        errors.
         """
         X = _as_float_matrix(X, self.n_features)
         n = X.shape[0]
@@ -150,7 +153,12 @@ class TreeEnsemble:
             if not 1 <= depth <= self.max_depth:
                 raise ConfigError(f"max_depth must be in [1, {self.max_depth}], got {max_depth}")
         none_int = self._none_int
-        return self._fit(X, y, w, none_int, none_int, depth, weight, output, self._none_float)
+        order = none_int
+        if presorted is not None:
+            order = presorted
+            if order.shape != (self.n_features, n) or order.dtype != np.int64:
+                raise ValueError(f"presorted must be presort(X), of shape ({self.n_features}, {n})")
+        return self._fit(X, y, w, order, none_int, depth, weight, output, self._none_float)
 
     def _fit(self, X, y, w, presorted, feature_order, depth, weight, output, pred, max_features=0):
         """Fit into the next slot from validated arrays, training predictions into ``pred`` (if

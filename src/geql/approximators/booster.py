@@ -19,6 +19,10 @@ measured in ``benchmarks/ablation_defaults.py``:
 - ``target_every``: targets read a frozen copy of ``Q`` (the ensemble's first ``k`` trees, so
   freezing costs nothing), refreshed every ``target_every`` rounds; ``double_q`` picks the next
   action with the current ``Q`` and values it with the frozen one.
+- ``n_step``: n-step Q-learning targets, cut at the first later action that was not the greedy
+  one under the current ``Q`` (Watkins), so exploration never leaks into the values.
+- ``huber_quantile``: fit each tree to the Huber loss's negative gradient, the residuals clipped
+  at this quantile of their sizes (0: plain least squares, as the paper).
 - ``max_trees``: once the ensemble holds this many small trees, its oldest half (with anything
   distilled before) is distilled into ``base_``, a fixed-size boosted model of deeper trees fit
   to those trees' values on a reservoir sample of the states seen so far, so a run of 100,000
@@ -28,6 +32,9 @@ How the action enters the weak regressor ``h(s, a)`` (the paper leaves it open):
 
 - ``"per_action"`` (default): one tree per action present in the data, each fit to the residuals
   of that action's transitions; ``h(s, a)`` reads the tree of ``a``.
+- ``"shared"``: first one tree fit to every transition's residual and added to every action (it
+  moves the state's value, not the choice), then per-action trees on what it left: each action's
+  trees fit the action-specific part, learned from that action's rows alone.
 - ``"feature"``: one tree over ``[x, onehot(a)]``, so the tree itself decides whether to spend a
   split on the action. Measured worse on Blackjack (``benchmarks/ablation_booster.py``): a
   one-row tree is a constant that moves every action's value at once.
@@ -44,9 +51,10 @@ from geql.approximators.base import EpisodeWindow, as_matrix, check_sizes
 from geql.errors import ConfigError
 from geql.schedules import HarmonicSchedule
 from geql.transitions import Transitions
+from geql.tree_fit import presort
 from geql.trees import TreeEnsemble, gradient_boosting
 
-ACTION_ENCODINGS = ("per_action", "feature")
+ACTION_ENCODINGS = ("per_action", "shared", "feature")
 
 # How the distilled part of a capped ensemble is fit: deeper trees, a short boosting run.
 DISTILL_DEPTH = 6
@@ -107,6 +115,7 @@ class BoostedQ:
         batch_size: int = 0,
         max_trees: int = 0,
         n_step: int = 1,
+        huber_quantile: float = 0.0,
         reservoir_size: int = 5000,
         seed: int | np.random.SeedSequence | None = None,
     ) -> None:
@@ -147,6 +156,9 @@ class BoostedQ:
         self.batch_size = int(batch_size)
         self.max_trees = int(max_trees)
         self.n_step = int(n_step)
+        if not 0.0 <= huber_quantile < 1.0:
+            raise ConfigError(f"huber_quantile must be in [0, 1), got {huber_quantile}")
+        self.huber_quantile = float(huber_quantile)
         self.reservoir_size = int(reservoir_size)
         self._rng = np.random.default_rng(seed)
         self._recent = EpisodeWindow(window, min_transitions)
@@ -156,7 +168,7 @@ class BoostedQ:
         self._reservoir = np.empty((0, n_features))
         self._seen = 0
         self.base_: TreeEnsemble | None = None  # the distilled oldest trees (with max_trees)
-        if action_encoding == "per_action":
+        if action_encoding != "feature":
             self.ensemble_ = TreeEnsemble(n_features, n_outputs=n_actions, max_depth=max_depth)
         else:
             self.ensemble_ = TreeEnsemble(n_features + n_actions, n_outputs=1, max_depth=max_depth)
@@ -178,7 +190,7 @@ class BoostedQ:
         """Trees ``start..stop-1`` summed (plus the bias if ``bias``) at every row and action."""
         X = as_matrix(X, self.n_features)
         ensemble = self.ensemble_
-        if self.action_encoding == "per_action":
+        if self.action_encoding != "feature":
             return ensemble.predict_range(X, start, stop, bias)
         flat = ensemble.predict_range(self._with_actions(X), start, stop, bias)[:, 0]
         return flat.reshape(self.n_actions, len(X)).T.copy()
@@ -190,7 +202,7 @@ class BoostedQ:
         return values
 
     def values_row(self, x: np.ndarray) -> np.ndarray:
-        if self.action_encoding != "per_action":
+        if self.action_encoding == "feature":
             return self.values(x.reshape(1, -1))[0]
         if self.base_ is None:
             return self.ensemble_.predict_row(x)
@@ -207,6 +219,7 @@ class BoostedQ:
         if self.steps_per_tree:
             rounds = -(-len(batch) // self.steps_per_tree)
         alpha_t = self.alpha(t)
+        self._groups = self._row_groups()
         for _ in range(rounds):
             self._boost_round(alpha_t)
             if self.max_trees and self.ensemble_.n_trees >= self.max_trees:
@@ -234,6 +247,24 @@ class BoostedQ:
         self._cache = cached | {"n_trees": np.array(n_trees)}
         self._data = data
 
+    def _row_groups(self) -> list[tuple[int, np.ndarray, np.ndarray, np.ndarray | None]]:
+        """(output, rows, X of those rows, their presort) per tree of a round, made once per update.
+
+        All of an update's rounds fit on the same rows (unless subsampled), so sorting them once
+        instead of in every fit saves most of the fit's time on long episodes.
+        """
+        data = self._data
+        if self.action_encoding == "feature" or (self.batch_size and len(data) > self.batch_size):
+            return []
+        groups = []
+        if self.action_encoding == "shared":
+            groups.append((-1, np.arange(len(data)), data.X, presort(data.X)))
+        for action in np.unique(data.A):
+            rows = np.flatnonzero(data.A == action)
+            X = np.ascontiguousarray(data.X[rows])
+            groups.append((int(action), rows, X, presort(X)))
+        return groups
+
     def _next_values(self) -> np.ndarray:
         """``max_a' Q(x2, a')`` as the targets read it: current, frozen target, or Double-Q."""
         cache = self._cache
@@ -256,22 +287,53 @@ class BoostedQ:
                 data, cache["left"], greedy_next, self._next_values(), self.gamma, self.n_step
             )
         residuals = targets - cache["Q"][rows, data.A]
+        if self._groups:
+            self._fit_groups(residuals, alpha_t)
+            return
         if self.batch_size and len(data) > self.batch_size:
             rows = np.sort(self._rng.choice(len(data), self.batch_size, replace=False))
         first = self.ensemble_.n_trees
-        X, A = data.X[rows], data.A[rows]
-        if self.action_encoding == "per_action":
+        X, A, residuals = data.X[rows], data.A[rows], self._clip(residuals[rows])
+        if self.action_encoding == "shared":
+            residuals = residuals - alpha_t * self._fit_shared_tree(X, residuals, alpha_t)
+        if self.action_encoding != "feature":
             for action in np.unique(A):
                 mine = A == action
                 self.ensemble_.fit_tree(
-                    X[mine],
-                    residuals[rows[mine]],
-                    weight=alpha_t,
-                    output=int(action),
+                    X[mine], residuals[mine], weight=alpha_t, output=int(action)
                 )
         else:
             X_sa = np.hstack([X, self._eye[A]])
-            self.ensemble_.fit_tree(X_sa, residuals[rows], weight=alpha_t)
+            self.ensemble_.fit_tree(X_sa, residuals, weight=alpha_t)
+        self._after_round(first)
+
+    def _clip(self, residuals: np.ndarray) -> np.ndarray:
+        if not self.huber_quantile:
+            return residuals
+        # The negative gradient of the Huber loss, its threshold a quantile of the residuals'
+        # sizes (as scikit-learn's Huber boosting): robust to a few huge TD errors, and still
+        # invariant to the reward scale.
+        delta = np.quantile(np.abs(residuals), self.huber_quantile)
+        return np.clip(residuals, -delta, delta)
+
+    def _fit_groups(self, residuals: np.ndarray, alpha_t: float) -> None:
+        """One round on the update's presorted row groups (no subsampling)."""
+        first = self.ensemble_.n_trees
+        residuals = self._clip(residuals)
+        for output, rows, X, order in self._groups:
+            if output < 0:  # the shared tree: every row, added to every action
+                residuals = residuals - alpha_t * self._fit_shared_tree(
+                    X, residuals, alpha_t, order
+                )
+            else:
+                self.ensemble_.fit_tree(
+                    X, residuals[rows], weight=alpha_t, output=output, presorted=order
+                )
+        self._after_round(first)
+
+    def _after_round(self, first: int) -> None:
+        """Move the cached values by the trees ``first..`` just added; refresh the target."""
+        data, cache = self._data, self._cache
         last = self.ensemble_.n_trees
         cache["Q"] += self._values_of(data.X, first, last, False)
         cache["Q2"] += self._values_of(data.X2, first, last, False)
@@ -279,6 +341,18 @@ class BoostedQ:
         if self.target_every and self._rounds % self.target_every == 0:
             self._target_trees = last
             cache["T2"] = cache["Q2"].copy()
+
+    def _fit_shared_tree(
+        self, X: np.ndarray, residuals: np.ndarray, alpha_t: float, order: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Fit one tree to every row's residual and add it to every action; return its fit."""
+        ensemble = self.ensemble_
+        ensemble.fit_tree(X, residuals, weight=alpha_t, output=0, presorted=order)
+        index = ensemble.n_trees - 1
+        feature, threshold, leaf, _ = ensemble.tree(index)
+        for action in range(1, self.n_actions):
+            ensemble.add_tree(feature, threshold, leaf, output=action)
+        return ensemble.predict_range(X, index, index + 1, False)[:, 0] / alpha_t
 
     # -- a bounded model in long runs ---------------------------------------------------------
     def _remember_states(self, X: np.ndarray) -> None:
