@@ -3,7 +3,8 @@
 Prints, for each variant, the mean per-episode return over the run, +- 2 standard errors across
 seeds, and the mean return of the greedy policy it ends with; all measured in one run with the
 same seeds. The variants are the two ways the action can enter the weak regressor
-(``action_encoding``) and the number of recent episodes each fit sees (``window``).
+(``action_encoding``) and the number of recent episodes each fit sees (``window``), each on top of
+the ``paper`` preset (Algorithm 1's constants).
 
     python benchmarks/ablation_booster.py [--seeds 20] [--episodes 500]
 """
@@ -40,7 +41,9 @@ def main() -> None:
         means, greedy = [], []
         for seed in range(args.seeds):
             env = gym.make("geql/Blackjack-v0")
-            agent = geql.make_agent(env, approximator, "uniform", seed=seed, **settings)
+            agent = geql.make_agent(
+                env, approximator, "uniform", seed=seed, preset="paper", **settings
+            )
             means.append(agent.learn(args.episodes).mean())
             greedy.append(
                 evaluate_greedy(

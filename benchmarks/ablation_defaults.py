@@ -33,10 +33,15 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "geql with gamma 0.95": {"gamma": 0.95},
     "geql with alpha 0.15/(1+0.04t)": {"alpha0": 0.15, "alpha_decay": 0.04},
     "geql with last episode only": {"min_transitions": 0},
+    "geql with 10000 transitions": {"min_transitions": 10_000},
     "geql with one round per episode": {"steps_per_tree": 0},
+    "geql with per-action trees only": {"action_encoding": "per_action"},
+    "geql with 2-step targets": {"n_step": 2},
     "geql with 3-step targets": {"n_step": 3},
-    "geql with Double-Q target every 20": {"target_every": 20, "double_q": True},
     "geql with depth-3 trees": {"max_depth": 3},
+    "geql with Huber (0.9 quantile)": {"huber_quantile": 0.9},
+    "geql with Double-Q target every 20": {"target_every": 20, "double_q": True},
+    "geql with subsamples of 2000": {"batch_size": 2000},
 }
 
 

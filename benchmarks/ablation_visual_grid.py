@@ -2,7 +2,8 @@
 
 Runs booster + IAUU for 100 episodes per seed with (a) the paper's visual features (keypoint
 grid distances + occupancy) and (b) an oracle featurizer that reads the agent's cell (x, y), each
-at the paper's alpha_0 = 0.15 and at a larger alpha_0, side by side in one run. Prints the mean
+at the paper's alpha_0 = 0.15 and at a larger alpha_0 (the ``paper`` preset otherwise), side by
+side in one run. Prints the mean
 return over the run and over the last 10 episodes, and the return of the greedy policy it ends
 with (the optimal return is -32.39).
 
@@ -45,6 +46,7 @@ def main() -> None:
                     "iauu",
                     seed=seed,
                     featurizer=featurizer,
+                    preset="paper",
                     alpha0=alpha0,
                     collapser_samples=500,
                 )

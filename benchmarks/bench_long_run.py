@@ -53,10 +53,10 @@ def main() -> None:
     rounds = q._rounds
     x = np.array([15.0, 10.0, 0.0])
     capped = step_cost(q.values_row, x)
-    # An uncapped ensemble of the same kind: one depth-2 tree per action per round of the run.
+    # An uncapped ensemble of the same kind: every small tree the run fitted, none distilled.
     rng = np.random.default_rng(0)
     uncapped = TreeEnsemble(3, n_outputs=2, max_depth=2)
-    for i in range(rounds * 2):
+    for i in range(q.trees_fitted_):
         uncapped.add_tree(
             rng.integers(0, 3, 3), rng.normal(10, 5, 3), rng.normal(0, 0.01, 4), 1, i % 2
         )

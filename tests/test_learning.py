@@ -44,7 +44,7 @@ def test_blackjack_default_booster_beats_linear_and_always_stick() -> None:
     assert booster.mean() > linear.mean()
     assert test.pvalue < 0.05, (booster.mean(), linear.mean(), test.pvalue)
     greedy = np.array([policy_value(agent.predict) for agent in agents])  # exact values
-    # Measured -0.0955 +- 0.0044 (optimum -0.0431); always sticking is -0.1829.
+    # Measured -0.0904 +- 0.0036 (optimum -0.0431); always sticking is -0.1829.
     assert greedy.mean() >= ALWAYS_STICK + 0.05, greedy.mean()
 
 
@@ -63,7 +63,7 @@ def test_cartpole_default_booster_learns() -> None:
     for seed in seeds:
         agent = geql.make_agent(gym.make("CartPole-v1"), seed=seed)
         last_100.append(agent.learn(300)[-100:].mean())
-    # Measured 147 +- 12 over 5 seeds; the paper preset gets 10.
+    # Measured 222 +- 27 over 5 seeds (benchmarks/ablation_defaults.py); the paper preset gets 10.
     assert min(last_100) > 60, last_100
     greedy = evaluate_greedy(agent, gym.make("CartPole-v1"), 5, seed=99)
     assert greedy.mean() > 60, greedy
@@ -82,19 +82,18 @@ def test_nchain_rmax_beats_iauu_beats_uniform() -> None:
 
 def test_tabular_keeps_learning_in_long_runs_under_geql_defaults() -> None:
     """The paper's alpha_t = 0.15 / (1 + 0.04 t) is 0.002 by episode 2000 and learning stalls;
-    geql's constant step keeps improving (measured: 718 -> 985 against 599 -> 609)."""
-    seeds = range(10)
-    late = {}
+    geql's constant step keeps improving. Measured (10 seeds, mean return per 50-step episode,
+    episodes 1000-1500 -> 2500-3000): paper 599 -> 609, geql 718 -> 985. Per seed the outcome is
+    bimodal (the far reward found or not), so the test compares the improvements, not the ends."""
+    gains = {}
     for preset in ("paper", "geql"):
         middle, last = [], []
-        for seed in seeds:
+        for seed in range(10):
             env = gym.make("geql/NChain-v0", max_episode_steps=50)
             agent = geql.make_agent(env, "tabular", "uniform", seed=seed, preset=preset)
             returns = agent.learn(3000)
             middle.append(returns[1000:1500].mean())
             last.append(returns[2500:].mean())
-        late[preset] = np.array(last)
-        if preset == "geql":
-            assert np.mean(last) > np.mean(middle) + 100, (np.mean(middle), np.mean(last))
-    test = stats.ttest_ind(late["geql"], late["paper"], equal_var=False)
-    assert late["geql"].mean() > late["paper"].mean() and test.pvalue < 0.01, test
+        gains[preset] = np.mean(last) - np.mean(middle)
+    assert agent.q_function.alpha(2000) == 0.1
+    assert gains["geql"] > 100 and gains["geql"] > gains["paper"] + 100, gains

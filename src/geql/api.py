@@ -29,7 +29,6 @@ EXPLORATIONS = ("uniform", "iauu")
 # Every hyperparameter with its base value; a preset (geql.presets) then sets the learning ones:
 # make_agent's defaults are ``DEFAULTS | preset(DEFAULT_PRESET)``. The README explains the choices.
 DEFAULTS: dict[str, Any] = PAPER | {
-    "action_encoding": "per_action",
     "rho": 1.0,
     "n_clusters": 16,
     "collapser_samples": 2000,

@@ -25,6 +25,7 @@ PAPER: dict[str, Any] = {
     "alpha_decay": 0.04,
     "alpha_min": 0.0,
     "max_depth": 2,
+    "action_encoding": "per_action",
     "window": 1,
     "min_transitions": 0,
     "steps_per_tree": 0,
@@ -36,16 +37,18 @@ PAPER: dict[str, Any] = {
     "max_trees": 0,
 }
 
-# geql's defaults: the paper's exploration schedule with a floor, a constant step size, longer
-# horizons, trees fit on the recent 10,000 transitions, a boosting round per 50 steps, and a
-# bounded ensemble. Each entry's effect is one row of the ablation table in the README.
+# geql's defaults: the paper's exploration schedule with a floor, a constant step size, a longer
+# horizon, a shared tree per round before the per-action ones, trees fit on the latest 30,000
+# transitions, a boosting round per 50 steps, and a bounded ensemble. Each entry's effect is one
+# row of the ablation table in the README.
 GEQL: dict[str, Any] = PAPER | {
     "gamma": 0.99,
     "epsilon_min": 0.01,
     "alpha0": 0.1,
     "alpha_decay": 0.0,
     "alpha_min": 0.0,
-    "min_transitions": 10_000,
+    "action_encoding": "shared",
+    "min_transitions": 30_000,
     "steps_per_tree": 50,
     "max_trees": 20_000,
 }

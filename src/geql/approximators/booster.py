@@ -163,6 +163,7 @@ class BoostedQ:
         self._rng = np.random.default_rng(seed)
         self._recent = EpisodeWindow(window, min_transitions)
         self._rounds = 0
+        self.trees_fitted_ = 0  # every small tree ever fit, distilled or not
         self._target_trees = 0
         self._cache: dict[str, np.ndarray] | None = None
         self._reservoir = np.empty((0, n_features))
@@ -335,6 +336,7 @@ class BoostedQ:
         """Move the cached values by the trees ``first..`` just added; refresh the target."""
         data, cache = self._data, self._cache
         last = self.ensemble_.n_trees
+        self.trees_fitted_ += last - first
         cache["Q"] += self._values_of(data.X, first, last, False)
         cache["Q2"] += self._values_of(data.X2, first, last, False)
         self._rounds += 1
