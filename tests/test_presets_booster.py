@@ -196,3 +196,16 @@ def test_cli_train_with_preset() -> None:
     assert done.returncode == 0 and "preset paper" in done.stdout
     bad = subprocess.run(run + ["fastest"], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "invalid choice" in bad.stderr
+
+
+@pytest.mark.parametrize("env_id,episodes", [("CartPole-v1", 60), ("geql/Blackjack-v0", 300)])
+def test_default_booster_is_invariant_to_the_reward_scale(env_id: str, episodes: int) -> None:
+    """A constant step and least-squares trees: scaling rewards by 8 (a power of two, so the
+    arithmetic is exact) scales every tree and changes no decision."""
+    from gymnasium.wrappers import TransformReward
+
+    plain = geql.make_agent(gym.make(env_id), seed=3)
+    scaled = geql.make_agent(TransformReward(gym.make(env_id), lambda r: 8.0 * r), seed=3)
+    returns = plain.learn(episodes)
+    assert np.array_equal(8.0 * returns, scaled.learn(episodes))
+    assert plain.history_.lengths == scaled.history_.lengths
