@@ -156,6 +156,10 @@ def test_bad_booster_settings_are_config_errors() -> None:
         BoostedQ(2, 1, max_trees=3)
     with pytest.raises(ConfigError, match="n_step"):
         BoostedQ(2, 1, n_step=0)
+    with pytest.raises(ConfigError, match="steps_per_tree must be an integer"):
+        geql.make_agent("geql/Blackjack-v0", steps_per_tree=2.5)
+    with pytest.raises(ConfigError, match="schedule minimum"):
+        geql.make_agent("geql/Blackjack-v0", epsilon_min=0.9)
 
 
 def test_blackjack_exact_values() -> None:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from geql.errors import ConfigError
+
 
 @dataclass(frozen=True)
 class HarmonicSchedule:
@@ -22,9 +24,9 @@ class HarmonicSchedule:
         for name in ("initial", "decay", "minimum"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"schedule {name} must be finite and >= 0, got {value}")
+                raise ConfigError(f"schedule {name} must be finite and >= 0, got {value}")
         if self.minimum > self.initial:
-            raise ValueError(
+            raise ConfigError(
                 f"schedule minimum {self.minimum} must not exceed its initial value {self.initial}"
             )
 

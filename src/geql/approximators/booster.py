@@ -126,6 +126,8 @@ class BoostedQ:
             )
         for name, value, low in (
             ("max_depth", max_depth, 1),
+            ("window", window, 1),
+            ("min_transitions", min_transitions, 0),
             ("steps_per_tree", steps_per_tree, 0),
             ("target_every", target_every, 0),
             ("batch_size", batch_size, 0),
@@ -133,8 +135,8 @@ class BoostedQ:
             ("n_step", n_step, 1),
             ("reservoir_size", reservoir_size, 1),
         ):
-            if value < low:
-                raise ConfigError(f"{name} must be >= {low}, got {value}")
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
+                raise ConfigError(f"{name} must be an integer >= {low}, got {value!r}")
         if double_q and not target_every:
             raise ConfigError("double_q needs a frozen target: set target_every >= 1")
         if max_trees and max_trees < 4 * n_actions:
