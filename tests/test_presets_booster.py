@@ -139,14 +139,20 @@ def test_cached_values_match_the_model(settings: dict) -> None:
         assert q.base_ is not None and q.n_trees < settings["max_trees"]
 
 
-def test_capped_ensemble_stays_bounded_and_saves() -> None:
+def test_capped_ensemble_stays_bounded_and_saves(tmp_path) -> None:
     env = gym.make("geql/Blackjack-v0")
     agent = geql.make_agent(env, "booster", "uniform", seed=0, max_trees=60, min_transitions=50)
     agent.learn(200)
     assert agent.q_function.n_trees < 60 and agent.q_function.base_ is not None
+    assert agent.q_function.trees_fitted_ > 200
     x = np.array([15.0, 10.0, 0.0])
     before = agent.q_function.values_row(x)
     np.testing.assert_allclose(before, agent.q_function.values(x[None, :])[0])
+    agent.save(tmp_path / "capped.npz")
+    again = geql.load(tmp_path / "capped.npz", env)
+    np.testing.assert_array_equal(again.q_function.values_row(x), before)
+    assert again.config["preset"] == "geql" and again.q_function.base_ is not None
+    again.learn(5)  # training goes on after loading
 
 
 def test_bad_booster_settings_are_config_errors() -> None:
