@@ -222,7 +222,10 @@ class BoostedQ:
         if self.steps_per_tree:
             rounds = -(-len(batch) // self.steps_per_tree)
         alpha_t = self.alpha(t)
-        self._groups = self._row_groups()
+        data = self._data
+        # Every round of this update fits the same rows unless they are subsampled: sort them once.
+        same_rows = not (self.batch_size and len(data) > self.batch_size)
+        self._groups = self._row_groups(np.arange(len(data))) if same_rows else None
         for _ in range(rounds):
             self._boost_round(alpha_t)
             if self.max_trees and self.ensemble_.n_trees >= self.max_trees:
@@ -250,22 +253,25 @@ class BoostedQ:
         self._cache = cached | {"n_trees": np.array(n_trees)}
         self._data = data
 
-    def _row_groups(self) -> list[tuple[int, np.ndarray, np.ndarray, np.ndarray | None]]:
-        """(output, rows, X of those rows, their presort) per tree of a round, made once per update.
+    def _row_groups(self, rows: np.ndarray) -> list[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
+        """(output, buffer rows, their X, its presort) for each tree a round fits on ``rows``.
 
-        All of an update's rounds fit on the same rows (unless subsampled), so sorting them once
-        instead of in every fit saves most of the fit's time on long episodes.
+        Output -1 is the shared tree (every row, added to every action); ``"feature"`` has one
+        group over ``[x, onehot(a)]``, output 0.
         """
         data = self._data
-        if self.action_encoding == "feature" or (self.batch_size and len(data) > self.batch_size):
-            return []
+        X_rows, A = data.X[rows], data.A[rows]
+        if self.action_encoding == "feature":
+            X_sa = np.ascontiguousarray(np.hstack([X_rows, self._eye[A]]))
+            return [(0, rows, X_sa, presort(X_sa))]
         groups = []
         if self.action_encoding == "shared":
-            groups.append((-1, np.arange(len(data)), data.X, presort(data.X)))
-        for action in np.unique(data.A):
-            rows = np.flatnonzero(data.A == action)
-            X = np.ascontiguousarray(data.X[rows])
-            groups.append((int(action), rows, X, presort(X)))
+            X_rows = np.ascontiguousarray(X_rows)
+            groups.append((-1, rows, X_rows, presort(X_rows)))
+        for action in np.unique(A):
+            mine = rows[A == action]
+            X = np.ascontiguousarray(data.X[mine])
+            groups.append((int(action), mine, X, presort(X)))
         return groups
 
     def _next_values(self) -> np.ndarray:
@@ -290,24 +296,21 @@ class BoostedQ:
                 data, cache["left"], greedy_next, self._next_values(), self.gamma, self.n_step
             )
         residuals = targets - cache["Q"][rows, data.A]
-        if self._groups:
-            self._fit_groups(residuals, alpha_t)
-            return
-        if self.batch_size and len(data) > self.batch_size:
+        groups = self._groups
+        if groups is None:  # a fresh subsample this round
             rows = np.sort(self._rng.choice(len(data), self.batch_size, replace=False))
+            groups = self._row_groups(rows)
+        residuals[rows] = self._clip(residuals[rows])
         first = self.ensemble_.n_trees
-        X, A, residuals = data.X[rows], data.A[rows], self._clip(residuals[rows])
-        if self.action_encoding == "shared":
-            residuals = residuals - alpha_t * self._fit_shared_tree(X, residuals, alpha_t)
-        if self.action_encoding != "feature":
-            for action in np.unique(A):
-                mine = A == action
-                self.ensemble_.fit_tree(
-                    X[mine], residuals[mine], weight=alpha_t, output=int(action)
+        for output, members, X, order in groups:
+            if output < 0:
+                residuals[members] -= alpha_t * self._fit_shared_tree(
+                    X, residuals[members], alpha_t, order
                 )
-        else:
-            X_sa = np.hstack([X, self._eye[A]])
-            self.ensemble_.fit_tree(X_sa, residuals, weight=alpha_t)
+            else:
+                self.ensemble_.fit_tree(
+                    X, residuals[members], weight=alpha_t, output=output, presorted=order
+                )
         self._after_round(first)
 
     def _clip(self, residuals: np.ndarray) -> np.ndarray:
@@ -318,21 +321,6 @@ class BoostedQ:
         # invariant to the reward scale.
         delta = np.quantile(np.abs(residuals), self.huber_quantile)
         return np.clip(residuals, -delta, delta)
-
-    def _fit_groups(self, residuals: np.ndarray, alpha_t: float) -> None:
-        """One round on the update's presorted row groups (no subsampling)."""
-        first = self.ensemble_.n_trees
-        residuals = self._clip(residuals)
-        for output, rows, X, order in self._groups:
-            if output < 0:  # the shared tree: every row, added to every action
-                residuals = residuals - alpha_t * self._fit_shared_tree(
-                    X, residuals, alpha_t, order
-                )
-            else:
-                self.ensemble_.fit_tree(
-                    X, residuals[rows], weight=alpha_t, output=output, presorted=order
-                )
-        self._after_round(first)
 
     def _after_round(self, first: int) -> None:
         """Move the cached values by the trees ``first..`` just added; refresh the target."""
@@ -347,7 +335,7 @@ class BoostedQ:
             cache["T2"] = cache["Q2"].copy()
 
     def _fit_shared_tree(
-        self, X: np.ndarray, residuals: np.ndarray, alpha_t: float, order: np.ndarray | None = None
+        self, X: np.ndarray, residuals: np.ndarray, alpha_t: float, order: np.ndarray
     ) -> np.ndarray:
         """Fit one tree to every row's residual and add it to every action; return its fit."""
         ensemble = self.ensemble_
