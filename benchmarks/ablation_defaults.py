@@ -24,7 +24,7 @@ import gymnasium as gym
 import numpy as np
 
 import geql
-from geql.agents.cli import evaluate_greedy
+from geql.agents.cli import evaluate_greedy, positive_int
 from geql.envs.blackjack import policy_value
 
 VARIANTS: dict[str, dict[str, Any]] = {
@@ -87,8 +87,8 @@ def run_variant(name: str, settings: dict[str, Any], seeds: int, bj_seeds: int) 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=5)
-    parser.add_argument("--blackjack-seeds", type=int, default=20)
+    parser.add_argument("--seeds", type=positive_int, default=5)
+    parser.add_argument("--blackjack-seeds", type=positive_int, default=20)
     parser.add_argument("--variants", default=",".join(VARIANTS), help="comma-separated names")
     args = parser.parse_args()
     names = [n.strip() for n in args.variants.split(",") if n.strip()]

@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 import geql
+from geql.agents.cli import positive_int
 from geql.envs.blackjack import policy_value
 from geql.trees import TreeEnsemble
 
@@ -35,7 +36,7 @@ def step_cost(predict, x: np.ndarray, repeats: int = 20_000) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=100_000)
+    parser.add_argument("--episodes", type=positive_int, default=100_000)
     args = parser.parse_args()
     agent = geql.make_agent(gym.make("geql/Blackjack-v0"), "booster", "uniform", seed=0)
     q = agent.q_function

@@ -30,6 +30,7 @@ from gymnasium import spaces
 
 import geql
 import geql.envs  # noqa: F401  (registers the geql/ ids)
+from geql.agents.cli import positive_int
 from geql.envs.blackjack import policy_value
 from geql.featurizers import Featurizer, default_featurizer
 
@@ -162,7 +163,7 @@ METHODS = {
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--seeds", type=positive_int, default=3)
     parser.add_argument("--tasks", default=",".join(TASKS))
     parser.add_argument("--methods", default=",".join(METHODS))
     args = parser.parse_args()

@@ -31,6 +31,8 @@ def test_compare_geql_methods_print_a_table() -> None:
 def test_compare_refuses_unknown_names_before_running() -> None:
     done = _run("compare_sb3.py", "--tasks", "pong")
     assert done.returncode == 2 and "unknown tasks ['pong']" in done.stderr
+    done = _run("compare_sb3.py", "--seeds", "0")
+    assert done.returncode == 2 and "must be >= 1, got 0" in done.stderr
 
 
 def test_compare_with_stable_baselines3() -> None:

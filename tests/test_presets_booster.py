@@ -206,6 +206,13 @@ def test_cli_train_with_preset() -> None:
     assert done.returncode == 0 and "preset paper" in done.stdout
     bad = subprocess.run(run + ["fastest"], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "invalid choice" in bad.stderr
+    negative = subprocess.run(
+        [sys.executable, "-m", "geql", "train", "blackjack", "-n", "-3"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert negative.returncode == 2 and "must be >= 1, got -3" in negative.stderr
 
 
 @pytest.mark.parametrize("env_id,episodes", [("CartPole-v1", 60), ("geql/Blackjack-v0", 300)])

@@ -27,6 +27,17 @@ def resolve_env_id(name: str) -> str:
     return env_id
 
 
+def positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1, or argparse's one-line error (exit 2)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
 def parse_settings(pairs: list[str]) -> dict[str, Any]:
     """Parse ``["rho=0.5", "count=all"]`` into ``{"rho": 0.5, "count": "all"}``."""
     settings: dict[str, Any] = {}
@@ -132,7 +143,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="hyperparameter bundle: geql (measured defaults) or paper (Algorithm 1 with the "
         "paper's constants); --set overrides single values",
     )
-    train.add_argument("--episodes", "-n", type=int, default=500)
+    train.add_argument("--episodes", "-n", type=positive_int, default=500)
     train.add_argument("--seed", "-s", type=int, default=0)
     train.add_argument(
         "--set",
@@ -166,6 +177,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     evaluate.add_argument("model", help="the agent file (.npz)")
     evaluate.add_argument("env", help="the environment it acts in (short name or Gymnasium id)")
-    evaluate.add_argument("--episodes", "-n", type=int, default=1000)
+    evaluate.add_argument("--episodes", "-n", type=positive_int, default=1000)
     evaluate.add_argument("--seed", "-s", type=int, default=0)
     evaluate.set_defaults(handler=_evaluate)
