@@ -17,7 +17,7 @@ import gymnasium as gym
 import numpy as np
 
 import geql
-from geql.agents.cli import evaluate_greedy
+from geql.evaluation import evaluate_greedy
 
 VARIANTS = [
     ("booster", {"action_encoding": "per_action", "window": 1}),

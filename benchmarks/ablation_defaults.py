@@ -24,8 +24,9 @@ import gymnasium as gym
 import numpy as np
 
 import geql
-from geql.agents.cli import evaluate_greedy, positive_int
+from geql.agents.cli import positive_int
 from geql.envs.blackjack import policy_value
+from geql.evaluation import evaluate_greedy
 
 VARIANTS: dict[str, dict[str, Any]] = {
     "paper": {"preset": "paper"},

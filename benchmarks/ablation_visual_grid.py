@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 import geql
-from geql.agents.cli import evaluate_greedy
+from geql.evaluation import evaluate_greedy
 from geql.featurizers import Featurizer
 
 

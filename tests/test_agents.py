@@ -8,6 +8,7 @@ import pytest
 
 import geql
 from geql.agents.rmax import value_iteration
+from geql.api import options_taken
 from geql.approximators.batch import BatchTreeQ
 from geql.approximators.booster import BoostedQ
 from geql.approximators.linear import LinearQ
@@ -33,9 +34,17 @@ def _nchain(steps: int = 50) -> gym.Env:
     return gym.make("geql/NChain-v0", max_episode_steps=steps)
 
 
+SMALL = {"retrain_every": 10, "batch_window": 10, "collapser_samples": 300}
+
+
+def _small(approximator: str, exploration: str | None) -> dict:
+    """The small-run settings that this agent takes."""
+    return options_taken(approximator, exploration, SMALL)
+
+
 @pytest.mark.parametrize("approximator,exploration", Q_LEARNERS)
 def test_same_seed_same_returns(approximator: str, exploration: str) -> None:
-    settings = {"retrain_every": 10, "batch_window": 10, "collapser_samples": 300}
+    settings = _small(approximator, exploration)
     runs = [
         geql.make_agent(_blackjack(), approximator, exploration, seed=7, **settings).learn(40)
         for _ in range(2)
@@ -67,9 +76,7 @@ def test_save_load_round_trip(tmp_path, env_factory, approximator, exploration) 
         approximator,
         exploration,
         seed=1,
-        retrain_every=10,
-        batch_window=10,
-        collapser_samples=300,
+        **_small(approximator, exploration),
     )
     agent.learn(30)
     path = tmp_path / "agent.npz"
@@ -125,7 +132,7 @@ def test_bad_inputs_give_clear_errors(tmp_path) -> None:
     truncated.write_bytes(good.read_bytes()[:200])
     with pytest.raises(CorruptFileError):
         geql.load(truncated, env=_blackjack())
-    with pytest.raises(EnvironmentMismatchError, match="features"):
+    with pytest.raises(EnvironmentMismatchError, match="trained on geql/Blackjack-v0, not on"):
         geql.load(good, env=_nchain())
     np.savez(tmp_path / "other.npz", weights=np.zeros(3))
     with pytest.raises(CorruptFileError, match="not a geql agent"):
@@ -178,9 +185,9 @@ def test_linear_update_moves_a_fraction_alpha_to_the_target() -> None:
 def test_tabular_q_learning_step() -> None:
     q = TabularQ(2, 3, gamma=0.5, alpha=HarmonicSchedule(0.5, 0.0))
     q.table_[2] = [4.0, 6.0]
-    q.update_step(np.array([0.0]), 1, 1.0, np.array([2.0]), False, t=0)
+    q.observe_step(np.array([0.0]), 1, 1.0, np.array([2.0]), False, t=0)
     assert q.table_[0, 1] == pytest.approx(0.5 * (1.0 + 0.5 * 6.0))
-    q.update_step(np.array([1.0]), 0, 1.0, np.array([2.0]), True, t=0)
+    q.observe_step(np.array([1.0]), 0, 1.0, np.array([2.0]), True, t=0)
     assert q.table_[1, 0] == pytest.approx(0.5)
 
 
@@ -220,7 +227,7 @@ def test_rmax_learns_to_walk_the_chain() -> None:
     agent.learn(10)
     chain = _nchain().unwrapped
     # Without rmax_rmax, R_max is the largest expected one-step reward: 0.8 * 100 + 0.2 * 2.
-    assert agent.config["rmax_rmax"] == pytest.approx(80.4)
+    assert agent.r_max == pytest.approx(80.4) and agent.config["rmax_rmax"] is None
     assert [agent.predict(s) for s in range(chain.n)] == [0] * chain.n  # forward everywhere
 
 

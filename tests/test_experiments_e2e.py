@@ -94,8 +94,10 @@ def test_corrupt_truncated_and_temp_files_are_recomputed(tmp_path, capsys):
 def test_failing_trials_are_retried_reported_and_exit_nonzero(tmp_path, capsys):
     spec = Path(__file__).parent / "../src/geql/experiments/specs/nchain.toml"
     broken = tmp_path / "broken.toml"
-    # An unknown agent option makes every trial fail inside the worker, like a real bug would.
-    broken.write_text(spec.read_text().replace("[agent_kwargs]", "[agent_kwargs]\nbogus = 1"))
+    # An env that raises at run time makes every trial fail inside the worker, like a real bug.
+    broken.write_text(
+        spec.read_text().replace('env_id = "geql/NChain-v0"', 'env_id = "broken_env:Broken-v0"')
+    )
     out = tmp_path / "results"
     code = main(
         [
@@ -118,7 +120,7 @@ def test_failing_trials_are_retried_reported_and_exit_nonzero(tmp_path, capsys):
     )
     assert code == 1
     err = capsys.readouterr().err
-    assert err.count("FAILED") == 5 and "after 2 attempt(s)" in err and "bogus" in err
+    assert err.count("FAILED") == 5 and "after 2 attempt(s)" in err and "env broke" in err
     failures = json.loads((out / "nchain-quick" / "failures.json").read_text())
     assert {f["config"] for f in failures} == {c.name for c in load_spec(broken).configs}
     assert main(["report", str(out / "nchain-quick")]) == 0

@@ -11,8 +11,8 @@ import numpy as np
 from scipy import stats
 
 import geql
-from geql.agents.cli import evaluate_greedy
 from geql.envs.blackjack import policy_value
+from geql.evaluation import evaluate_greedy
 
 ALWAYS_STICK = -0.18292  # exact expected return of always sticking (S&B rules, infinite deck)
 

@@ -164,7 +164,7 @@ def test_bad_booster_settings_are_config_errors() -> None:
         BoostedQ(2, 1, n_step=0)
     with pytest.raises(ConfigError, match="steps_per_tree must be an integer"):
         geql.make_agent("geql/Blackjack-v0", steps_per_tree=2.5)
-    with pytest.raises(ConfigError, match="schedule minimum"):
+    with pytest.raises(ConfigError, match="epsilon_min .* must not exceed epsilon0"):
         geql.make_agent("geql/Blackjack-v0", epsilon_min=0.9)
 
 

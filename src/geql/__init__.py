@@ -11,6 +11,8 @@ from geql.agents.base import Agent
 from geql.agents.history import EpisodeHistory, EpisodeRecord
 from geql.api import APPROXIMATORS, DEFAULTS, EXPLORATIONS, load, make_agent
 from geql.envs import ENV_IDS
+from geql.evaluation import evaluate_greedy
+from geql.registry import register
 
 __version__ = "0.1.0"
 
@@ -23,6 +25,8 @@ __all__ = [
     "EpisodeHistory",
     "EpisodeRecord",
     "__version__",
+    "evaluate_greedy",
     "load",
     "make_agent",
+    "register",
 ]

@@ -1,51 +1,150 @@
-"""``make_agent`` and ``load``: the public way to build, train and restore agents."""
+"""``make_agent`` and ``load``: look the components up in the registry, validate, build.
+
+Nothing here is specific to a component: every approximator, explorer, agent and featurizer is
+a :mod:`geql.registry` entry with a parameter dataclass and a builder.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import os
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from geql.agents.base import Agent, read_agent_file
-from geql.agents.q_learning import QLearningAgent
-from geql.agents.rmax import RMaxAgent
-from geql.approximators.batch import BatchTreeQ
-from geql.approximators.booster import BoostedQ
-from geql.approximators.linear import LinearQ
-from geql.approximators.tabular import TabularQ
+from geql import registry
+from geql.agents.base import Agent, check_same_env, read_agent_file
+from geql.config import defaults, validate
 from geql.errors import ConfigError, CorruptFileError, EnvironmentMismatchError
-from geql.exploration import IAUU, EpsilonUniform, StateCollapser
-from geql.featurizers import Featurizer, resolve_featurizer
-from geql.presets import DEFAULT_PRESET, PAPER
+from geql.featurizers import Featurizer
+from geql.presets import DEFAULT_PRESET
 from geql.presets import preset as preset_values
-from geql.schedules import HarmonicSchedule
+from geql.registry import BuildContext, Component
 
-APPROXIMATORS = ("booster", "linear", "batchboost", "forest", "tabular", "rmax")
-EXPLORATIONS = ("uniform", "iauu")
+# The names make_agent takes, as registered when geql was imported (registry.methods() and
+# registry.names("explorer") see later registrations too).
+APPROXIMATORS = registry.methods()
+EXPLORATIONS = registry.names("explorer")
 
-# Every hyperparameter with its base value; a preset (geql.presets) then sets the learning ones:
-# make_agent's defaults are ``DEFAULTS | preset(DEFAULT_PRESET)``. The README explains the choices.
-DEFAULTS: dict[str, Any] = PAPER | {
-    "rho": 1.0,
-    "n_clusters": 16,
-    "collapser_samples": 2000,
-    "uniform_mix": 0.0,
-    "count": "all",
-    "retrain_every": 50,
-    "batch_window": 50,
-    "n_trees": None,
-    "learning_rate": 0.1,
-    "rmax_m": 5,
-    "rmax_rmax": None,
-    "vision_frames": 600,
-    "vision_every": 20,
-    "vision_clusters": 10,
-    "vision_detector": "sift",
-    "vision_max_keypoints": 200,
-}
+
+@dataclass(frozen=True)
+class Choice:
+    """The components an agent is made of: an agent, and (for Q-learning) an approximator and
+    an explorer, and a featurizer (``None`` when a Featurizer instance is passed in)."""
+
+    method: str
+    agent: Component
+    approximator: Component | None
+    explorer: Component | None
+    featurizer: Component | None
+
+    def components(self) -> tuple[Component, ...]:
+        """The registered components, featurizer first (the order they are built in)."""
+        parts = (self.featurizer, self.agent, self.approximator, self.explorer)
+        return tuple(c for c in parts if c is not None)
+
+    def accepted(self) -> frozenset[str]:
+        """Every parameter one of the components takes."""
+        return frozenset().union(*(c.param_names() for c in self.components()))
+
+    def describe(self) -> str:
+        """``'booster with iauu'``, ``'rmax'``: how error messages name the choice."""
+        return self.method if self.explorer is None else f"{self.method} with {self.explorer.name}"
+
+    @property
+    def discrete_states(self) -> bool:
+        """Whether a component needs a featurizer with finitely many states."""
+        return any("discrete_states" in c.needs for c in self.components())
+
+
+def choose(
+    method: str, exploration: str | None, featurizer: Featurizer | str | None = None
+) -> Choice:
+    """The registered components for ``make_agent(env, method, exploration, featurizer=...)``.
+
+    An agent that stands alone (``rmax``) ignores ``exploration``.
+    """
+    standalone = registry.standalone_agent(method)
+    if standalone is not None:
+        approximator = explorer = None
+        agent = standalone
+    else:
+        if method not in registry.names("approximator"):
+            raise ConfigError(
+                f"unknown approximator {method!r}; choose one of {registry.methods()}"
+            )
+        approximator = registry.get("approximator", method)
+        if exploration is None or exploration not in registry.names("explorer"):
+            raise ConfigError(
+                f"unknown exploration {exploration!r}; choose one of {registry.names('explorer')}"
+            )
+        explorer = registry.get("explorer", exploration)
+        agent = registry.get("agent", "q_learning")
+    feature_component = None
+    if not isinstance(featurizer, Featurizer):
+        feature_component = registry.get("featurizer", featurizer or "default")
+    return Choice(method, agent, approximator, explorer, feature_component)
+
+
+def options_taken(
+    method: str,
+    exploration: str | None,
+    options: dict[str, Any],
+    featurizer: Featurizer | str | None = None,
+) -> dict[str, Any]:
+    """The entries of ``options`` that ``make_agent(env, method, exploration)`` takes (and
+    ``preset``): how one set of shared options (a spec's) reaches several kinds of agent."""
+    accepted = choose(method, exploration, featurizer).accepted() | {"preset"}
+    return {k: v for k, v in options.items() if k in accepted}
+
+
+def resolve_parameters(
+    choice: Choice, preset: str, overrides: dict[str, Any], where: str = "make_agent"
+) -> dict[str, Any]:
+    """Each component's validated parameters, by kind: the preset's values for the parameters
+    the components take, overridden by ``overrides``, in which every key must be taken."""
+    bundle = preset_values(preset)
+    accepted = choice.accepted()
+    unknown = sorted(set(overrides) - accepted)
+    if unknown:
+        raise ConfigError(
+            f"{where}: unknown hyperparameter(s) {unknown} for {choice.describe()}; "
+            f"it takes {sorted(accepted)}"
+        )
+    values = {k: v for k, v in bundle.items() if k in accepted} | overrides
+    return _validated(choice, values)
+
+
+def _validated(choice: Choice, values: dict[str, Any]) -> dict[str, Any]:
+    params: dict[str, Any] = {}
+    for component in choice.components():
+        cls = component.params_class()
+        if cls is None:
+            continue
+        own = {k: v for k, v in values.items() if k in component.param_names()}
+        params[component.kind] = validate(cls, own, f"{component.kind} {component.name!r}")
+    return params
+
+
+def _flat(params: dict[str, Any]) -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for value in params.values():
+        flat |= dataclasses.asdict(value)
+    return flat
+
+
+def all_defaults() -> dict[str, Any]:
+    """Every registered parameter with its default (before any preset)."""
+    merged: dict[str, Any] = {}
+    for kind in ("featurizer", "agent", "approximator", "explorer"):
+        for name in registry.names(kind):
+            cls = registry.get(kind, name).params_class()
+            if cls is not None:
+                merged |= defaults(cls)
+    return merged
 
 
 def _resolve_env(env: gym.Env | str) -> gym.Env:
@@ -72,131 +171,39 @@ def _check_action_space(env: gym.Env) -> int:
     return int(space.n)
 
 
-def _random_states(
-    env: gym.Env, featurizer: Featurizer, n_samples: int, seed_seq: np.random.SeedSequence
-) -> np.ndarray:
-    """Feature vectors of states visited by a uniformly random policy (to fit phi)."""
-    rng = np.random.default_rng(seed_seq)
-    n_actions = int(env.action_space.n)
-    states = []
-    obs, _ = env.reset(seed=int(rng.integers(2**31 - 1)))
-    while len(states) < n_samples:
-        states.append(featurizer(obs))
-        obs, _, terminated, truncated, _ = env.step(int(rng.integers(n_actions)))
-        if terminated or truncated:
-            obs, _ = env.reset()
-    return np.asarray(states)
-
-
-def _visual_featurizer(
-    env: gym.Env, config: dict[str, Any], arrays: dict[str, np.ndarray] | None
-) -> Featurizer:
-    """The paper's keypoint featurizer: restored from a saved agent, or fit on ``env`` now."""
-    from geql.vision import VisualFeaturizer, fit_visual_featurizer
-
-    if arrays is not None:
-        return VisualFeaturizer.from_arrays(arrays, prefix="featurizer_")
-    return fit_visual_featurizer(
-        env,
-        n_frames=config["vision_frames"],
-        every=config["vision_every"],
-        n_keypoint_clusters=config["vision_clusters"],
-        detector=config["vision_detector"],
-        max_keypoints=config["vision_max_keypoints"],
-        seed=np.random.SeedSequence(config["seed_entropy"], spawn_key=(13,)),
-    )
-
-
 def _build(
     env: gym.Env,
+    choice: Choice,
+    params: dict[str, Any],
     config: dict[str, Any],
-    seed: int | np.random.SeedSequence | None,
+    seed: np.random.SeedSequence,
     featurizer: Featurizer | str | None,
     fit: bool,
     arrays: dict[str, np.ndarray] | None = None,
 ) -> Agent:
-    approximator, exploration = config["approximator"], config["exploration"]
-    n_actions = _check_action_space(env)
-    tabular = approximator in ("tabular", "rmax")
-    if featurizer == "visual":
-        featurizer = _visual_featurizer(env, config, arrays)
-    featurizer = resolve_featurizer(featurizer, env.observation_space, tabular)
-    config["featurizer"] = featurizer.name
-    if tabular and featurizer.n_states is None:
-        raise EnvironmentMismatchError(f"{approximator} needs a featurizer with discrete states")
-    gamma = config["gamma"]
-    if approximator == "rmax":
-        r_max = config["rmax_rmax"]
-        if r_max is None and hasattr(env.unwrapped, "transition_model"):
-            r_max = float(np.max(env.unwrapped.transition_model()[1]))
-        if r_max is None:
-            raise ConfigError("rmax needs rmax_rmax (the largest one-step reward) for this env")
-        config["rmax_rmax"] = float(r_max)
-        return RMaxAgent(
-            env, featurizer, config, seed, m=config["rmax_m"], r_max=r_max, gamma=gamma
-        )
-
-    alpha = HarmonicSchedule(config["alpha0"], config["alpha_decay"], config["alpha_min"])
-    epsilon = HarmonicSchedule(config["epsilon0"], config["epsilon_decay"], config["epsilon_min"])
-    d = featurizer.n_features
-    if approximator == "booster":
-        q = BoostedQ(
-            n_actions,
-            d,
-            gamma,
-            alpha,
-            config["max_depth"],
-            config["action_encoding"],
-            config["window"],
-            config["min_transitions"],
-            config["steps_per_tree"],
-            config["target_every"],
-            config["double_q"],
-            config["batch_size"],
-            config["max_trees"],
-            config["n_step"],
-            config["huber_quantile"],
-            seed=np.random.SeedSequence(config["seed_entropy"], spawn_key=(5,)),
-        )
-    elif approximator == "linear":
-        q = LinearQ(n_actions, d, gamma, alpha, config["window"])
-    elif approximator == "tabular":
-        q = TabularQ(n_actions, int(featurizer.n_states), gamma, alpha)
+    context = BuildContext(
+        env=env,
+        n_actions=_check_action_space(env),
+        seed=seed,
+        seed_entropy=config["seed_entropy"],
+        config=config,
+        fit=fit,
+        arrays=arrays,
+        tabular=choice.discrete_states,
+    )
+    if isinstance(featurizer, Featurizer):
+        context.featurizer = featurizer
     else:
-        q = BatchTreeQ(
-            n_actions,
-            d,
-            approximator,
-            gamma,
-            config["retrain_every"],
-            config["batch_window"],
-            config["n_trees"],
-            config["max_depth"],
-            config["learning_rate"],
-            seed=np.random.SeedSequence(config["seed_entropy"], spawn_key=(7,)),
-        )
-
-    agent_seed = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    if exploration == "uniform":
-        explorer = EpsilonUniform(n_actions, epsilon)
-    else:
-        if tabular:
-            collapser = StateCollapser(int(featurizer.n_states), identity=True).fit(
-                np.empty((0, 1)), np.random.default_rng(0)
-            )
-        else:
-            collapser = StateCollapser(config["n_clusters"])
-            if fit:
-                collapse_seq = np.random.SeedSequence(config["seed_entropy"], spawn_key=(11,))
-                states = _random_states(env, featurizer, config["collapser_samples"], collapse_seq)
-                collapser.fit(states, np.random.default_rng(collapse_seq.spawn(1)[0]))
-            else:
-                collapser.n_clusters_ = config["n_clusters_fitted"]
-        explorer = IAUU(
-            n_actions, epsilon, collapser, config["rho"], config["uniform_mix"], config["count"]
-        )
-        config["n_clusters_fitted"] = collapser.n_clusters_
-    return QLearningAgent(env, q, explorer, featurizer, config, agent_seed)
+        context.featurizer = choice.featurizer.build(params.get("featurizer"), context)
+    config["featurizer"] = context.featurizer.name
+    if choice.discrete_states and context.featurizer.n_states is None:
+        raise EnvironmentMismatchError(f"{choice.method} needs a featurizer with discrete states")
+    context.gamma = params["agent"].gamma
+    if choice.approximator is not None:
+        context.q_function = choice.approximator.build(params.get("approximator"), context)
+    if choice.explorer is not None:
+        context.explorer = choice.explorer.build(params.get("explorer"), context)
+    return choice.agent.build(params["agent"], context)
 
 
 def make_agent(
@@ -216,51 +223,46 @@ def make_agent(
     ``featurizer`` is a :class:`~geql.featurizers.Featurizer`, a registered name, or ``None`` for
     the default one of the observation space. ``preset`` names a bundle of hyperparameters in
     :mod:`geql.presets`: ``"geql"`` (geql's measured defaults) or ``"paper"`` (Algorithm 1 with the
-    paper's constants); ``hyperparameters`` override :data:`DEFAULTS` and the preset.
+    paper's constants); ``hyperparameters`` override it, and each must be a parameter of one of
+    the chosen components (their dataclasses in :mod:`geql.registry` say which, with ranges).
     The same seed gives the same agent and the same learning run, bit for bit.
     """
-    if approximator not in APPROXIMATORS:
-        raise ConfigError(f"unknown approximator {approximator!r}; choose one of {APPROXIMATORS}")
     if approximator == "rmax":
         exploration = None
-    elif exploration not in EXPLORATIONS:
-        raise ConfigError(f"unknown exploration {exploration!r}; choose one of {EXPLORATIONS}")
-    bundle = preset_values(preset)
-    unknown = sorted(set(hyperparameters) - set(DEFAULTS))
-    if unknown:
-        raise ConfigError(f"unknown hyperparameter(s) {unknown}; known: {sorted(DEFAULTS)}")
+    choice = choose(approximator, exploration, featurizer)
+    params = resolve_parameters(choice, preset, hyperparameters)
     env = _resolve_env(env)
     seed_seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    config = (
-        DEFAULTS
-        | bundle
-        | hyperparameters
-        | {
-            "preset": preset,
-            "approximator": approximator,
-            "exploration": exploration,
-            "seed_entropy": int(seed_seq.generate_state(1, np.uint64)[0]),
-        }
-    )
-    return _build(env, config, seed_seq, featurizer, fit=True)
+    config = {
+        "preset": preset,
+        "approximator": approximator,
+        "exploration": exploration,
+        "seed_entropy": int(seed_seq.generate_state(1, np.uint64)[0]),
+    } | _flat(params)
+    return _build(env, choice, params, config, seed_seq, featurizer, fit=True)
 
 
-def load(
+def restore_agent(
     path: str | os.PathLike[str], env: gym.Env | str, featurizer: Featurizer | None = None
 ) -> Agent:
-    """Restore an agent written by ``agent.save(path)``, acting in ``env``."""
+    """What :meth:`geql.Agent.load` does: rebuild the saved components, put the arrays back."""
     meta, arrays = read_agent_file(path)
     env = _resolve_env(env)
-    config = dict(meta["config"])
     try:
-        saved = featurizer if featurizer is not None else config.get("featurizer")
-        if saved not in ("visual",) and not isinstance(saved, Featurizer):
-            saved = None  # fixed featurizers are rebuilt from the env's observation space
+        check_same_env(meta["env"], env, path)
+        config = dict(meta["config"])
+        saved_featurizer: Featurizer | str | None = featurizer
+        if featurizer is None and config["featurizer"] in registry.names("featurizer"):
+            saved_featurizer = config["featurizer"]  # fixed featurizers follow the env's space
+        choice = choose(config["approximator"], config["exploration"], saved_featurizer)
+        params = _validated(choice, config)
         agent = _build(
             env,
+            choice,
+            params,
             config,
             np.random.SeedSequence(config["seed_entropy"]),
-            saved,
+            saved_featurizer,
             fit=False,
             arrays=arrays,
         )
@@ -279,3 +281,13 @@ def load(
         ) from error
     agent.episodes_done_ = int(meta["episodes_done"])
     return agent
+
+
+def load(
+    path: str | os.PathLike[str], env: gym.Env | str, featurizer: Featurizer | None = None
+) -> Agent:
+    """Restore an agent written by ``agent.save(path)``, acting in ``env`` (``Agent.load``)."""
+    return Agent.load(path, env, featurizer)
+
+
+DEFAULTS: dict[str, Any] = all_defaults()

@@ -8,12 +8,21 @@ samples from the Gibbs distribution ``p(a | s) ∝ exp(-rho * M(phi(s), a))`` ov
 
 from __future__ import annotations
 
-from typing import Protocol
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from geql.config import Interval, hyper
 from geql.errors import ConfigError
-from geql.schedules import HarmonicSchedule
+from geql.schedules import EpsilonParams, HarmonicSchedule
+
+if TYPE_CHECKING:
+    from geql.registry import BuildContext
+
+# The IAUU collapser's random stream (a fixed spawn key of the agent's seed).
+COLLAPSER_SEED_KEY = 11
 
 
 def greedy_action(q_row: np.ndarray, rng: np.random.Generator) -> int:
@@ -35,12 +44,42 @@ def gibbs_probabilities(counts: np.ndarray, rho: float) -> np.ndarray:
     return weights / weights.sum()
 
 
-class Explorer(Protocol):
-    n_actions: int
+class Explorer(ABC):
+    """How an agent picks its action each step; subclasses set ``Params`` and ``from_params``."""
 
+    n_actions: int
+    Params: type
+
+    @classmethod
+    @abstractmethod
+    def from_params(cls, params: EpsilonParams, context: BuildContext) -> Explorer:
+        """Build the explorer from validated parameters for ``context``'s agent."""
+
+    @abstractmethod
     def choose(self, x: np.ndarray, q_row: np.ndarray, t: int, rng: np.random.Generator) -> int:
         """Pick the action in state features ``x`` given ``Q(x, .)`` during episode ``t``."""
-        ...
+
+    def to_arrays(self, prefix: str = "") -> dict[str, np.ndarray]:
+        """What the explorer learned (nothing by default)."""
+        return {}
+
+    def load_arrays(self, arrays: dict[str, np.ndarray], prefix: str = "") -> None:  # noqa: B027 - a hook, a no-op unless overridden
+        """Restore what :meth:`to_arrays` wrote (nothing by default)."""
+
+
+@dataclass(frozen=True)
+class IAUUParams(EpsilonParams):
+    """IAUU's hyperparameters: the epsilon schedule, the Gibbs temperature and ``phi``."""
+
+    rho: float = hyper(1.0, "Gibbs temperature", interval=Interval(0, None, "left"))
+    n_clusters: int = hyper(16, "clusters of phi (k-means)", interval=Interval(1, None), kind=int)
+    collapser_samples: int = hyper(
+        2000, "random-play states phi is fit on", interval=Interval(1, None), kind=int
+    )
+    uniform_mix: float = hyper(
+        0.0, "uniform share of the exploration draw", interval=Interval(0, 1)
+    )
+    count: str = hyper("all", "which steps are counted", options=("all", "exploration"), kind=str)
 
 
 class StateCollapser:
@@ -114,8 +153,10 @@ class StateCollapser:
         return collapser
 
 
-class EpsilonUniform:
+class EpsilonUniform(Explorer):
     """With probability ``epsilon_t`` a uniformly random action, else the greedy one."""
+
+    Params = EpsilonParams
 
     def __init__(self, n_actions: int, epsilon: HarmonicSchedule) -> None:
         if n_actions < 1:
@@ -123,19 +164,18 @@ class EpsilonUniform:
         self.n_actions = int(n_actions)
         self.epsilon = epsilon
 
+    @classmethod
+    def from_params(cls, params: EpsilonParams, context: BuildContext) -> EpsilonUniform:
+        """The registry's builder."""
+        return cls(context.n_actions, params.epsilon())
+
     def choose(self, x: np.ndarray, q_row: np.ndarray, t: int, rng: np.random.Generator) -> int:
         if rng.random() < self.epsilon(t):
             return int(rng.integers(self.n_actions))
         return greedy_action(q_row, rng)
 
-    def to_arrays(self, prefix: str = "") -> dict[str, np.ndarray]:
-        return {}
 
-    def load_arrays(self, arrays: dict[str, np.ndarray], prefix: str = "") -> None:
-        """epsilon-uniform has no learned state."""
-
-
-class IAUU:
+class IAUU(Explorer):
     """IAUU exploration: Gibbs sampling over per-cluster action counts ``M(c, a)``.
 
     Parameters
@@ -153,6 +193,8 @@ class IAUU:
         ``"all"`` counts every action taken (the paper's main description); ``"exploration"`` counts
         only exploration steps (the paper's other convergence-preserving option).
     """
+
+    Params = IAUUParams
 
     def __init__(
         self,
@@ -181,6 +223,32 @@ class IAUU:
         self.count = count
         self.counts_ = np.zeros((collapser.n_clusters_, self.n_actions))
 
+    @classmethod
+    def from_params(cls, params: IAUUParams, context: BuildContext) -> IAUU:
+        """The registry's builder: ``phi`` is the identity for tabular states, else k-means on
+        random-play states (fit now, or restored from the saved arrays)."""
+        if context.tabular:
+            collapser = StateCollapser(int(context.featurizer.n_states), identity=True)
+            collapser.fit(np.empty((0, 1)), np.random.default_rng(0))
+        elif context.fit:
+            from geql.evaluation import random_states
+
+            seq = context.seed_sequence(COLLAPSER_SEED_KEY)
+            states = random_states(context.env, context.featurizer, params.collapser_samples, seq)
+            collapser = StateCollapser(params.n_clusters)
+            collapser.fit(states, np.random.default_rng(seq.spawn(1)[0]))
+        else:  # restored: load_arrays puts the saved phi and counts in place
+            collapser = StateCollapser(params.n_clusters)
+            collapser.n_clusters_ = params.n_clusters
+        return cls(
+            context.n_actions,
+            params.epsilon(),
+            collapser,
+            params.rho,
+            params.uniform_mix,
+            params.count,
+        )
+
     def probabilities(self, cluster: int) -> np.ndarray:
         """The exploration distribution ``p(a | s)`` for a state in ``cluster``."""
         p = gibbs_probabilities(self.counts_[cluster], self.rho)
@@ -206,10 +274,10 @@ class IAUU:
         return {f"{prefix}counts": self.counts_} | self.collapser.to_arrays(f"{prefix}phi_")
 
     def load_arrays(self, arrays: dict[str, np.ndarray], prefix: str = "") -> None:
-        self.collapser = StateCollapser.from_arrays(arrays, f"{prefix}phi_")
+        collapser = StateCollapser.from_arrays(arrays, f"{prefix}phi_")
         counts = np.asarray(arrays[f"{prefix}counts"], dtype=np.float64)
-        if counts.shape != self.counts_.shape:
-            raise ConfigError(
-                f"IAUU counts have shape {counts.shape}, expected {self.counts_.shape}"
-            )
+        expected = (collapser.n_clusters_, self.n_actions)
+        if counts.shape != expected:
+            raise ConfigError(f"IAUU counts have shape {counts.shape}, expected {expected}")
+        self.collapser = collapser
         self.counts_ = counts.copy()

@@ -15,12 +15,17 @@ which it numbers with ``numpy.ravel_multi_index``.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from gymnasium import spaces
 
+from geql.config import Interval, hyper
 from geql.errors import EnvironmentMismatchError
+
+if TYPE_CHECKING:
+    from geql.registry import BuildContext
 
 
 class Featurizer:
@@ -113,23 +118,59 @@ def default_featurizer(observation_space: spaces.Space, tabular: bool = False) -
     return Featurizer(lambda obs: _flat_values(space, obs), size, None, "flatten")
 
 
-# Featurizers that specs and the CLI can name. "default" follows the observation space; "visual"
-# is the paper's keypoint pipeline (geql.vision), fit on the env by make_agent.
-FEATURIZER_NAMES = ("default", "visual")
-
-
 def resolve_featurizer(
     featurizer: Featurizer | str | None, observation_space: spaces.Space, tabular: bool
 ) -> Featurizer:
-    """A ``Featurizer`` from an instance, a registered name, or ``None`` (the default one)."""
+    """A ``Featurizer`` from an instance, ``"default"``, or ``None`` (the default one)."""
     if isinstance(featurizer, Featurizer):
         return featurizer
     if featurizer is None or featurizer == "default":
         return default_featurizer(observation_space, tabular=tabular)
-    if featurizer == "visual":
+    from geql import registry
+
+    if featurizer in registry.names("featurizer"):
         raise EnvironmentMismatchError(
-            "the 'visual' featurizer is fit on an env: pass it to geql.make_agent"
+            f"featurizer {featurizer!r} is fit on an env: pass it to geql.make_agent"
         )
     raise EnvironmentMismatchError(
-        f"unknown featurizer {featurizer!r}; pass a Featurizer or one of {FEATURIZER_NAMES}"
+        f"unknown featurizer {featurizer!r}; pass a Featurizer or one of "
+        f"{list(registry.names('featurizer'))}"
+    )
+
+
+def build_default_featurizer(params: None, context: BuildContext) -> Featurizer:
+    """The registry's builder of the ``default`` featurizer."""
+    return default_featurizer(context.env.observation_space, tabular=context.tabular)
+
+
+AT_LEAST_1 = Interval(1, None)
+
+
+@dataclass(frozen=True)
+class VisualParams:
+    """The ``visual`` featurizer's settings (paper section 5.1)."""
+
+    vision_frames: int = hyper(600, "random-play frames to fit on", interval=AT_LEAST_1, kind=int)
+    vision_every: int = hyper(20, "keep every k-th frame", interval=AT_LEAST_1, kind=int)
+    vision_clusters: int = hyper(10, "keypoint codebook size", interval=AT_LEAST_1, kind=int)
+    vision_detector: str = hyper("sift", "keypoint detector", options=("sift", "orb"), kind=str)
+    vision_max_keypoints: int = hyper(
+        200, "strongest key points kept per frame", interval=AT_LEAST_1, kind=int
+    )
+
+
+def build_visual_featurizer(params: VisualParams, context: BuildContext) -> Featurizer:
+    """The paper's keypoint featurizer: restored from saved arrays, or fit on the env now."""
+    from geql.vision import VisualFeaturizer, fit_visual_featurizer
+
+    if not context.fit:
+        return VisualFeaturizer.from_arrays(context.arrays, prefix="featurizer_")
+    return fit_visual_featurizer(
+        context.env,
+        n_frames=params.vision_frames,
+        every=params.vision_every,
+        n_keypoint_clusters=params.vision_clusters,
+        detector=params.vision_detector,
+        max_keypoints=params.vision_max_keypoints,
+        seed=context.seed_sequence(13),
     )

@@ -58,7 +58,12 @@ DEFAULT_PRESET = "geql"
 
 
 def preset(name: str) -> dict[str, Any]:
-    """A copy of the named preset's hyperparameters, or a ConfigError naming the choices."""
-    if name not in PRESETS:
-        raise ConfigError(f"unknown preset {name!r}; choose one of {sorted(PRESETS)}")
-    return dict(PRESETS[name])
+    """A copy of the named preset's hyperparameters (a registered ``preset`` component), or a
+    ConfigError naming the choices."""
+    from geql import registry
+
+    if not isinstance(name, str) or name not in registry.names("preset"):
+        raise ConfigError(
+            f"unknown preset {name!r}; choose one of {list(registry.names('preset'))}"
+        )
+    return dict(registry.get("preset", name).load())

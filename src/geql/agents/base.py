@@ -1,7 +1,8 @@
-"""What every geql agent shares: the episode loop's bookkeeping, predict, save.
+"""What every geql agent shares: the episode loop's bookkeeping, predict, save and load.
 
-Subclasses implement ``_run_episode(t)``, the body of one episode of their algorithm, and
-``_state_arrays`` / ``_load_state_arrays`` for what they learned.
+Subclasses implement ``_run_episode(t)``, the body of one episode of their algorithm,
+``action_values``, and ``_state_arrays`` / ``_load_state_arrays`` for what they learned; they
+set ``Params`` and ``from_params`` for the registry. ``Agent.load`` owns restoring.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ import json
 import os
 import time
 import zipfile
+from abc import ABC, abstractmethod
 from pathlib import Path
 from typing import Any
 
@@ -18,14 +20,43 @@ import numpy as np
 
 from geql.agents.history import Callback, EpisodeHistory, EpisodeRecord, episode_extras
 from geql.atomic import atomic_savez
-from geql.errors import CorruptFileError
+from geql.envs.capabilities import episode_info_keys
+from geql.errors import CorruptFileError, EnvironmentMismatchError
 from geql.featurizers import Featurizer
 
-FORMAT_VERSION = 1
+# 2: the env's id and spaces are recorded; fitted state lives in the arrays, not the config.
+FORMAT_VERSION = 2
 
 
-class Agent:
-    """Base class: ``learn``, ``predict``, ``save``; ``geql.load`` reads what ``save`` wrote."""
+def env_identity(env: gym.Env) -> dict[str, Any]:
+    """What a saved agent records about the env it learned on, to refuse another one."""
+    return {
+        "id": getattr(getattr(env, "spec", None), "id", None),
+        "observation_space": str(env.observation_space),
+        "action_space": str(env.action_space),
+    }
+
+
+def check_same_env(saved: dict[str, Any], env: gym.Env, path: Any) -> None:
+    """An EnvironmentMismatchError if ``env`` is not the env the saved agent learned on."""
+    here = env_identity(env)
+    if saved["id"] is not None and here["id"] is not None and saved["id"] != here["id"]:
+        raise EnvironmentMismatchError(
+            f"model file {path} was trained on {saved['id']}, not on {here['id']}"
+        )
+    for key in ("observation_space", "action_space"):
+        if saved[key] != here[key]:
+            name = key.replace("_", " ")
+            raise EnvironmentMismatchError(
+                f"model file {path} was trained with the {name} {saved[key]}, "
+                f"but this env has {here[key]}"
+            )
+
+
+class Agent(ABC):
+    """Base class: ``learn``, ``predict``, ``save`` and ``load`` (what ``save`` wrote)."""
+
+    Params: type
 
     def __init__(
         self,
@@ -47,6 +78,7 @@ class Agent:
         self._env_seeded = False
         self.episodes_done_ = 0
         self.history_ = EpisodeHistory()
+        self._episode_info = episode_info_keys(env)
 
     # -- the loop -----------------------------------------------------------------------------
     def _reset_env(self) -> tuple[Any, dict[str, Any]]:
@@ -55,11 +87,11 @@ class Agent:
             return self.env.reset(seed=self._env_seed)
         return self.env.reset()
 
+    @abstractmethod
     def _run_episode(self, t: int) -> tuple[float, int, dict[str, Any]]:
         """Play and learn from episode ``t``; return (return, length, final info)."""
-        raise NotImplementedError
 
-    def _plan(self, episodes: int) -> None:
+    def _plan(self, episodes: int) -> None:  # noqa: B027 - a hook, a no-op unless overridden
         """Hook: told how many episodes ``learn`` is about to run."""
 
     def learn(
@@ -92,7 +124,7 @@ class Agent:
                     length=int(length),
                     wall_time=time.perf_counter() - began,
                     info=info,
-                    extra=episode_extras(info),
+                    extra=episode_extras(info, self._episode_info),
                 )
                 self.episodes_done_ += 1
                 self.history_.append(record)
@@ -114,20 +146,22 @@ class Agent:
         exploration = self.config.get("exploration")
         return f"{kind}-{exploration}" if exploration else kind
 
+    @abstractmethod
     def action_values(self, obs: Any) -> np.ndarray:
         """The agent's value of each action in ``obs`` (the env's own observation)."""
-        raise NotImplementedError
 
     def predict(self, obs: Any) -> int:
         """The greedy action for one observation of the env (ties go to the lowest index)."""
         return int(np.argmax(self.action_values(obs)))
 
     # -- persistence --------------------------------------------------------------------------
+    @abstractmethod
     def _state_arrays(self) -> dict[str, np.ndarray]:
-        raise NotImplementedError
+        """What the agent learned, as named arrays."""
 
+    @abstractmethod
     def _load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
-        raise NotImplementedError
+        """Restore what :meth:`_state_arrays` wrote."""
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the agent to ``path`` (.npz, no pickle), atomically."""
@@ -137,7 +171,7 @@ class Agent:
             "config": self.config,
             "n_features": self.featurizer.n_features,
             "episodes_done": self.episodes_done_,
-            "env_id": getattr(getattr(self.env, "spec", None), "id", None),
+            "env": env_identity(self.env),
         }
         arrays = (
             {"meta": np.array(json.dumps(meta))}
@@ -145,6 +179,24 @@ class Agent:
             | self._state_arrays()
         )
         atomic_savez(path, arrays)
+
+    @classmethod
+    def load(
+        cls, path: str | os.PathLike[str], env: gym.Env | str, featurizer: Featurizer | None = None
+    ) -> Agent:
+        """Restore an agent written by ``agent.save(path)``, acting in ``env``.
+
+        The file's components are rebuilt through the registry with its parameters, its learned
+        arrays put back; a file from another env (id or spaces) is refused with a clear error.
+        """
+        from geql.api import restore_agent  # the layer that builds agents from the registry
+
+        agent = restore_agent(path, env, featurizer)
+        if not isinstance(agent, cls):
+            raise EnvironmentMismatchError(
+                f"model file {path} holds a {type(agent).__name__}, not a {cls.__name__}"
+            )
+        return agent
 
 
 def read_agent_file(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
@@ -162,6 +214,10 @@ def read_agent_file(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[
         raise CorruptFileError(
             f"model file {path} is corrupt or not a geql agent ({error})"
         ) from error
-    if not isinstance(meta, dict) or meta.get("format_version") != FORMAT_VERSION:
-        raise CorruptFileError(f"model file {path} has an unknown format version")
+    version = meta.get("format_version") if isinstance(meta, dict) else None
+    if version != FORMAT_VERSION:
+        raise CorruptFileError(
+            f"model file {path} has format version {version!r}; this geql reads version "
+            f"{FORMAT_VERSION} (retrain, or load it with the geql that wrote it)"
+        )
     return meta, arrays

@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 
 from geql.errors import ConfigError, EnvironmentMismatchError
+from geql.evaluation import evaluate_greedy
 
 
 def resolve_env_id(name: str) -> str:
@@ -50,21 +51,6 @@ def parse_settings(pairs: list[str]) -> dict[str, Any]:
         except (ValueError, SyntaxError):
             settings[key] = text
     return settings
-
-
-def evaluate_greedy(agent: Any, env: gym.Env, episodes: int, seed: int) -> np.ndarray:
-    """Returns of the agent's greedy policy over ``episodes`` fresh episodes of ``env``."""
-    returns = np.empty(episodes)
-    obs, _ = env.reset(seed=seed)
-    for i in range(episodes):
-        total, done = 0.0, False
-        while not done:
-            obs, reward, terminated, truncated, _ = env.step(agent.predict(obs))
-            total += float(reward)
-            done = terminated or truncated
-        returns[i] = total
-        obs, _ = env.reset()
-    return returns
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -122,9 +108,8 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``geql train`` and ``geql evaluate`` to the ``geql`` parser."""
-    from geql.api import APPROXIMATORS, EXPLORATIONS
-    from geql.featurizers import FEATURIZER_NAMES
-    from geql.presets import DEFAULT_PRESET, PRESETS
+    from geql import registry
+    from geql.presets import DEFAULT_PRESET
 
     train = subparsers.add_parser(
         "train",
@@ -134,12 +119,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument(
         "env", help="blackjack, nchain, visual-grid, hill-climbing or a Gymnasium id"
     )
-    train.add_argument("--approximator", "-a", default="booster", choices=APPROXIMATORS)
-    train.add_argument("--exploration", "-e", default="iauu", choices=EXPLORATIONS)
+    train.add_argument("--approximator", "-a", default="booster", choices=registry.methods())
+    train.add_argument("--exploration", "-e", default="iauu", choices=registry.names("explorer"))
     train.add_argument(
         "--preset",
         default=DEFAULT_PRESET,
-        choices=sorted(PRESETS),
+        choices=registry.names("preset"),
         help="hyperparameter bundle: geql (measured defaults) or paper (Algorithm 1 with the "
         "paper's constants); --set overrides single values",
     )
@@ -155,7 +140,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument(
         "--featurizer",
         default=None,
-        choices=FEATURIZER_NAMES,
+        choices=registry.names("featurizer"),
         help="observation features: default (by observation space) or visual (the paper's "
         "keypoint pipeline, for the visual tasks)",
     )

@@ -24,9 +24,6 @@ class EpisodeRecord:
 # A callback receives each EpisodeRecord; returning False stops learning.
 Callback = Callable[[EpisodeRecord], bool | None]
 
-# Numeric keys of the final step's info that are kept as per-episode columns, when present.
-EXTRA_INFO_KEYS = ("elevation",)
-
 
 @dataclass
 class EpisodeHistory:
@@ -60,10 +57,10 @@ class EpisodeHistory:
         return columns
 
 
-def episode_extras(info: dict[str, Any]) -> dict[str, float]:
-    """Task-specific numbers worth a column, read from an episode's final info."""
+def episode_extras(info: dict[str, Any], keys: tuple[str, ...]) -> dict[str, float]:
+    """Task-specific numbers worth a column (the env's declared ``keys``) from the final info."""
     extras = {}
-    for key in EXTRA_INFO_KEYS:
+    for key in keys:
         if key in info:
             extras[f"final_{key}"] = float(info[key])
     return extras

@@ -6,6 +6,7 @@ approximators and explorers it is each of the paper's baselines, run by the same
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -13,16 +14,27 @@ import numpy as np
 
 from geql.agents.base import Agent
 from geql.approximators.base import QFunction
+from geql.config import Interval, hyper
 from geql.exploration import Explorer
 from geql.featurizers import Featurizer
+from geql.registry import BuildContext
 from geql.transitions import Transitions
 
 # An info key an env sets on a step whose action had no effect; that transition is not learned.
 ACTION_IGNORED = "action_ignored"
 
 
+@dataclass(frozen=True)
+class QLearningParams:
+    """What the Q-learning loop itself takes (the approximator and explorer take the rest)."""
+
+    gamma: float = hyper(0.95, "discount of the TD targets", interval=Interval(0, 1, "left"))
+
+
 class QLearningAgent(Agent):
     """Algorithm 1: act with ``Q`` and the explorer for an episode, then update ``Q`` once."""
+
+    Params = QLearningParams
 
     def __init__(
         self,
@@ -37,9 +49,20 @@ class QLearningAgent(Agent):
         self.q_function = q_function
         self.explorer = explorer
 
+    @classmethod
+    def from_params(cls, params: QLearningParams, context: BuildContext) -> QLearningAgent:
+        """The registry's builder: the loop around ``context``'s approximator and explorer."""
+        return cls(
+            context.env,
+            context.q_function,
+            context.explorer,
+            context.featurizer,
+            context.config,
+            context.seed,
+        )
+
     def _plan(self, episodes: int) -> None:
-        if hasattr(self.q_function, "planned_episodes"):
-            self.q_function.planned_episodes = episodes
+        self.q_function.plan(episodes)
 
     def _run_episode(self, t: int) -> tuple[float, int, dict[str, Any]]:
         Q, featurize, rng = self.q_function, self.featurizer, self.rng
@@ -58,8 +81,7 @@ class QLearningAgent(Agent):
                 # The env says the action changed nothing (a Blackjack natural): nothing to learn.
                 x = x2
                 continue
-            if Q.online:
-                Q.update_step(x, action, float(reward), x2, terminated, t)
+            Q.observe_step(x, action, float(reward), x2, terminated, t)  # the Q table learns here
             X.append(x)
             A.append(action)
             R.append(reward)

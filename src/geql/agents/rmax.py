@@ -9,15 +9,19 @@ try every pair ``m`` times before it settles. Needs discrete states (a tabular f
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from geql.agents.base import Agent
+from geql.config import Interval, hyper
+from geql.envs.capabilities import KnownModel
 from geql.errors import ConfigError
 from geql.exploration import greedy_action
 from geql.featurizers import Featurizer
+from geql.registry import BuildContext
 
 
 def value_iteration(
@@ -46,8 +50,24 @@ def value_iteration(
     return Q
 
 
+@dataclass(frozen=True)
+class RMaxParams:
+    """RMax's hyperparameters."""
+
+    gamma: float = hyper(0.95, "discount", interval=Interval(0, 1, "left"))
+    rmax_m: int = hyper(5, "tries before a pair is known", interval=Interval(1, None), kind=int)
+    rmax_rmax: float | None = hyper(
+        None,
+        "the largest one-step reward (None: from the env's exact model)",
+        interval=Interval(0, None, "neither"),
+        nullable=True,
+    )
+
+
 class RMaxAgent(Agent):
     """RMax for environments with finitely many states and actions."""
+
+    Params = RMaxParams
 
     def __init__(
         self,
@@ -77,6 +97,28 @@ class RMaxAgent(Agent):
         self.reward_sums_ = np.zeros((S, A))
         self.next_counts_ = np.zeros((S, A, S + 1))  # last column: episode terminated
         self.q_ = np.full((S, A), self.v_max)
+
+    @classmethod
+    def from_params(cls, params: RMaxParams, context: BuildContext) -> RMaxAgent:
+        """The registry's builder. Without ``rmax_rmax``, R_max is read from the env's exact model
+        (an env that offers one subclasses :class:`~geql.envs.capabilities.KnownModel`); when
+        restoring, it comes from the saved arrays."""
+        r_max = params.rmax_rmax
+        if r_max is None and not context.fit:
+            r_max = float(context.arrays["rmax_r_max"])
+        if r_max is None and isinstance(context.env.unwrapped, KnownModel):
+            r_max = float(np.max(context.env.unwrapped.transition_model()[1]))
+        if r_max is None:
+            raise ConfigError("rmax needs rmax_rmax (the largest one-step reward) for this env")
+        return cls(
+            context.env,
+            context.featurizer,
+            context.config,
+            context.seed,
+            m=params.rmax_m,
+            r_max=r_max,
+            gamma=params.gamma,
+        )
 
     def _observe(self, s: int, a: int, reward: float, s2: int, terminated: bool) -> None:
         if self.counts_[s, a] >= self.m:
@@ -117,6 +159,7 @@ class RMaxAgent(Agent):
             "rmax_counts": self.counts_,
             "rmax_reward_sums": self.reward_sums_,
             "rmax_next_counts": self.next_counts_,
+            "rmax_r_max": np.array(self.r_max),
         }
 
     def _load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:

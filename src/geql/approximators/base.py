@@ -2,36 +2,65 @@
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections import deque
-from typing import Protocol
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from geql.errors import ConfigError
 from geql.transitions import Transitions
 
+if TYPE_CHECKING:
+    from geql.registry import BuildContext
 
-class QFunction(Protocol):
+
+class QFunction(ABC):
     """A Q-function over feature vectors, updated once per episode (Algorithm 1, lines 8-9).
 
     ``values`` maps ``(n, d)`` features to ``(n, n_actions)`` values; ``values_row`` is the
-    single-row fast path the agent calls every step. Approximators with ``online = True`` (the
-    Q table) also take ``update_step`` after every transition.
+    single-row fast path the agent calls every step. ``observe_step`` (called after every
+    transition; the Q table learns there) and ``plan`` (told how many episodes a run will have;
+    the batch learners size their ensembles by it) are hooks with no-op defaults. Subclasses set
+    ``Params`` (their parameter dataclass) and ``from_params`` (the registry's builder).
     """
 
     n_actions: int
     n_features: int
-    online: bool
+    Params: type
 
-    def values(self, X: np.ndarray) -> np.ndarray: ...
+    @classmethod
+    @abstractmethod
+    def from_params(cls, params: Any, context: BuildContext) -> QFunction:
+        """Build the approximator from validated parameters for ``context``'s agent."""
 
-    def values_row(self, x: np.ndarray) -> np.ndarray: ...
+    @abstractmethod
+    def values(self, X: np.ndarray) -> np.ndarray:
+        """``Q(x, a)`` for every row of ``X`` and every action: ``(n, n_actions)``."""
 
-    def update(self, batch: Transitions, t: int) -> None: ...
+    @abstractmethod
+    def values_row(self, x: np.ndarray) -> np.ndarray:
+        """``Q(x, .)`` for one feature vector."""
 
-    def to_arrays(self, prefix: str = "") -> dict[str, np.ndarray]: ...
+    @abstractmethod
+    def update(self, batch: Transitions, t: int) -> None:
+        """Learn from episode ``t``'s transitions."""
 
-    def load_arrays(self, arrays: dict[str, np.ndarray], prefix: str = "") -> None: ...
+    def observe_step(  # noqa: B027 - a hook, a no-op unless overridden
+        self, x: np.ndarray, action: int, reward: float, x2: np.ndarray, terminated: bool, t: int
+    ) -> None:
+        """Hook called after every transition (no-op unless the approximator learns online)."""
+
+    def plan(self, episodes: int) -> None:  # noqa: B027 - a hook, a no-op unless overridden
+        """Hook: the run will have ``episodes`` episodes in total (no-op by default)."""
+
+    @abstractmethod
+    def to_arrays(self, prefix: str = "") -> dict[str, np.ndarray]:
+        """What was learned, as named arrays (saved without pickle)."""
+
+    @abstractmethod
+    def load_arrays(self, arrays: dict[str, np.ndarray], prefix: str = "") -> None:
+        """Restore what :meth:`to_arrays` wrote."""
 
 
 def check_sizes(n_actions: int, n_features: int, gamma: float) -> None:

@@ -11,22 +11,47 @@ defaults to the number of episodes of the run, the most trees the booster grows 
 from __future__ import annotations
 
 from collections import deque
+from dataclasses import dataclass
 
 import numpy as np
 
 from geql import trees
-from geql.approximators.base import as_matrix, check_sizes
+from geql.approximators.base import QFunction, as_matrix, check_sizes
+from geql.config import Interval, hyper
 from geql.errors import ConfigError
+from geql.registry import BuildContext
 from geql.transitions import Transitions, td_targets
 from geql.trees import TreeEnsemble
 
 METHODS = ("batchboost", "forest")
 
 
-class BatchTreeQ:
+@dataclass(frozen=True)
+class BatchParams:
+    """The batch learners' hyperparameters (the paper: retrain every 50 on the last 50)."""
+
+    retrain_every: int = hyper(
+        50, "retrain every this many episodes", interval=Interval(1, None), kind=int
+    )
+    batch_window: int = hyper(
+        50, "retrain on the latest this many episodes", interval=Interval(1, None), kind=int
+    )
+    n_trees: int | None = hyper(
+        None,
+        "trees per action (None: as many as episodes)",
+        interval=Interval(1, None),
+        kind=int,
+        nullable=True,
+    )
+    max_depth: int = hyper(2, "depth of each tree", interval=Interval(1, 20), kind=int)
+    learning_rate: float = hyper(0.1, "batchboost's shrinkage", interval=Interval(0, 1, "right"))
+
+
+class BatchTreeQ(QFunction):
     """Q-function retrained in batch every ``retrain_every`` episodes."""
 
-    online = False
+    Params = BatchParams
+    method_name = "batchboost"
 
     def __init__(
         self,
@@ -66,6 +91,25 @@ class BatchTreeQ:
         self._window: deque[Transitions] = deque(maxlen=self.batch_window)
         self.episodes_seen_ = 0
         self.ensemble_ = TreeEnsemble(n_features, n_outputs=n_actions, max_depth=max_depth)
+
+    @classmethod
+    def from_params(cls, params: BatchParams, context: BuildContext) -> BatchTreeQ:
+        """A batch learner for ``context``'s featurizer (the registry's builder)."""
+        return cls(
+            context.n_actions,
+            context.n_features,
+            cls.method_name,
+            context.gamma,
+            params.retrain_every,
+            params.batch_window,
+            params.n_trees,
+            params.max_depth,
+            params.learning_rate,
+            seed=context.seed_sequence(7),
+        )
+
+    def plan(self, episodes: int) -> None:
+        self.planned_episodes = episodes
 
     def values(self, X: np.ndarray) -> np.ndarray:
         return self.ensemble_.predict(as_matrix(X, self.n_features))
@@ -125,3 +169,15 @@ class BatchTreeQ:
         if (ensemble.n_features, ensemble.n_outputs) != (self.n_features, self.n_actions):
             raise ConfigError("saved batch ensemble does not match the agent's feature sizes")
         self.ensemble_ = ensemble
+
+
+class BatchBoostQ(BatchTreeQ):
+    """``batchboost``: each retrain fits a gradient-boosted ensemble per action."""
+
+    method_name = "batchboost"
+
+
+class ForestQ(BatchTreeQ):
+    """``forest``: each retrain fits a random forest per action."""
+
+    method_name = "forest"

@@ -45,16 +45,62 @@ by each new tree alone, so a round costs one fit plus one pass of the new tree o
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from geql.approximators.base import EpisodeWindow, as_matrix, check_sizes
+from geql.approximators.base import EpisodeWindow, QFunction, as_matrix, check_sizes
+from geql.config import Interval, hyper
 from geql.errors import ConfigError
-from geql.schedules import HarmonicSchedule
+from geql.registry import BuildContext
+from geql.schedules import HarmonicSchedule, StepSizeParams
 from geql.transitions import Transitions
 from geql.tree_fit import presort
 from geql.trees import TreeEnsemble, gradient_boosting
 
 ACTION_ENCODINGS = ("per_action", "shared", "feature")
+AT_LEAST_0, AT_LEAST_1 = Interval(0, None), Interval(1, None)
+
+
+@dataclass(frozen=True)
+class BoosterParams(StepSizeParams):
+    """The booster's hyperparameters; the defaults are Algorithm 1's (the ``paper`` preset)."""
+
+    max_depth: int = hyper(2, "depth of each regression tree", interval=Interval(1, 20), kind=int)
+    action_encoding: str = hyper(
+        "per_action", "how the action enters a tree", options=ACTION_ENCODINGS, kind=str
+    )
+    window: int = hyper(
+        1, "fit on at least this many latest episodes", interval=AT_LEAST_1, kind=int
+    )
+    min_transitions: int = hyper(
+        0, "fit on at least this many latest transitions", interval=AT_LEAST_0, kind=int
+    )
+    steps_per_tree: int = hyper(
+        0,
+        "a boosting round per this many steps (0: one per episode)",
+        interval=AT_LEAST_0,
+        kind=int,
+    )
+    target_every: int = hyper(
+        0, "refresh a frozen target every k rounds (0: none)", interval=AT_LEAST_0, kind=int
+    )
+    double_q: bool = hyper(False, "Double-Q targets on the frozen target", kind=bool)
+    batch_size: int = hyper(0, "random subsample per tree (0: all)", interval=AT_LEAST_0, kind=int)
+    max_trees: int = hyper(
+        0, "distil the oldest half past this many trees (0: no cap)", interval=AT_LEAST_0, kind=int
+    )
+    n_step: int = hyper(1, "n-step (Watkins) targets", interval=AT_LEAST_1, kind=int)
+    huber_quantile: float = hyper(
+        0.0, "clip residuals at this quantile (0: least squares)", interval=Interval(0, 1, "left")
+    )
+
+    def check(self, where: str) -> None:
+        """Cross-field rules (the schedule's, Double-Q's need of a target)."""
+        super().check(where)
+        if self.double_q and not self.target_every:
+            raise ConfigError(f"{where}: double_q needs a frozen target: set target_every >= 1")
+
 
 # How the distilled part of a capped ensemble is fit: deeper trees, a short boosting run.
 DISTILL_DEPTH = 6
@@ -94,10 +140,10 @@ def n_step_targets(
     return targets + gamma ** (last - rows + 1.0) * bootstrap
 
 
-class BoostedQ:
+class BoostedQ(QFunction):
     """Q-function as a growing additive ensemble of small trees (GEQL)."""
 
-    online = False
+    Params = BoosterParams
 
     def __init__(
         self,
@@ -176,6 +222,28 @@ class BoostedQ:
         else:
             self.ensemble_ = TreeEnsemble(n_features + n_actions, n_outputs=1, max_depth=max_depth)
             self._eye = np.eye(n_actions)
+
+    @classmethod
+    def from_params(cls, params: BoosterParams, context: BuildContext) -> BoostedQ:
+        """The booster for ``context``'s env and featurizer (the registry's builder)."""
+        return cls(
+            context.n_actions,
+            context.n_features,
+            context.gamma,
+            params.alpha(),
+            params.max_depth,
+            params.action_encoding,
+            params.window,
+            params.min_transitions,
+            params.steps_per_tree,
+            params.target_every,
+            params.double_q,
+            params.batch_size,
+            params.max_trees,
+            params.n_step,
+            params.huber_quantile,
+            seed=context.seed_sequence(5),
+        )
 
     @property
     def n_trees(self) -> int:

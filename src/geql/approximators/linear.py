@@ -9,11 +9,21 @@ each step moves ``Q(x, a)`` a fraction ``alpha_t`` of the way to its target.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numba import njit
 
-from geql.approximators.base import EpisodeWindow, as_matrix, check_sizes, saved_array
-from geql.schedules import HarmonicSchedule
+from geql.approximators.base import (
+    EpisodeWindow,
+    QFunction,
+    as_matrix,
+    check_sizes,
+    saved_array,
+)
+from geql.config import Interval, hyper
+from geql.registry import BuildContext
+from geql.schedules import HarmonicSchedule, StepSizeParams
 from geql.transitions import Transitions, td_targets
 
 
@@ -33,10 +43,19 @@ def _nlms_pass(W: np.ndarray, X: np.ndarray, A: np.ndarray, y: np.ndarray, alpha
         W[a, d] += step
 
 
-class LinearQ:
+@dataclass(frozen=True)
+class LinearParams(StepSizeParams):
+    """Linear Q-learning's hyperparameters (the paper's schedule by default)."""
+
+    window: int = hyper(
+        1, "fit on the latest this many episodes", interval=Interval(1, None), kind=int
+    )
+
+
+class LinearQ(QFunction):
     """Linear Q-learning baseline, updated from the most recent episode only."""
 
-    online = False
+    Params = LinearParams
 
     def __init__(
         self,
@@ -54,6 +73,13 @@ class LinearQ:
         self.window = int(window)
         self._recent = EpisodeWindow(window)
         self.weights_ = np.zeros((n_actions, n_features + 1))  # last column: bias
+
+    @classmethod
+    def from_params(cls, params: LinearParams, context: BuildContext) -> LinearQ:
+        """The linear Q-function for ``context``'s featurizer (the registry's builder)."""
+        return cls(
+            context.n_actions, context.n_features, context.gamma, params.alpha(), params.window
+        )
 
     def values(self, X: np.ndarray) -> np.ndarray:
         X = as_matrix(X, self.n_features)

@@ -10,9 +10,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from geql.approximators.base import as_matrix, check_sizes, saved_array
+from geql.approximators.base import QFunction, as_matrix, check_sizes, saved_array
 from geql.errors import ConfigError
-from geql.schedules import HarmonicSchedule
+from geql.registry import BuildContext
+from geql.schedules import HarmonicSchedule, StepSizeParams
 from geql.transitions import Transitions
 
 
@@ -31,10 +32,10 @@ def _q_learning_step(
     table[s, a] += alpha * (r + bootstrap - table[s, a])
 
 
-class TabularQ:
+class TabularQ(QFunction):
     """A ``(n_states, n_actions)`` table of action values."""
 
-    online = True
+    Params = StepSizeParams
 
     def __init__(
         self,
@@ -53,6 +54,13 @@ class TabularQ:
         self.alpha = alpha or HarmonicSchedule(0.15, 0.04)
         self.table_ = np.zeros((n_states, n_actions))
 
+    @classmethod
+    def from_params(cls, params: StepSizeParams, context: BuildContext) -> TabularQ:
+        """The table for ``context``'s discrete featurizer (the registry's builder)."""
+        return cls(
+            context.n_actions, int(context.featurizer.n_states), context.gamma, params.alpha()
+        )
+
     def values(self, X: np.ndarray) -> np.ndarray:
         X = as_matrix(X, 1)
         return self.table_[X[:, 0].astype(np.int64)]
@@ -60,7 +68,7 @@ class TabularQ:
     def values_row(self, x: np.ndarray) -> np.ndarray:
         return self.table_[int(x[0])]
 
-    def update_step(
+    def observe_step(
         self, x: np.ndarray, action: int, reward: float, x2: np.ndarray, terminated: bool, t: int
     ) -> None:
         _q_learning_step(

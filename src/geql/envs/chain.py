@@ -41,13 +41,14 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from geql.envs.capabilities import KnownModel
 from geql.errors import ConfigError
 
 FORWARD = 0
 RETURN = 1
 
 
-class NChainEnv(gym.Env[int, int]):
+class NChainEnv(gym.Env[int, int], KnownModel):
     """Strens' n-Chain; see the module docstring for the dynamics.
 
     Parameters

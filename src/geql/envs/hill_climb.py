@@ -43,6 +43,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from geql.envs.capabilities import EPISODE_INFO
 from geql.envs.voxel.blocks import LIQUID, SOLID, Block
 from geql.envs.voxel.creatures import Herd
 from geql.envs.voxel.physics import ACTION_NAMES, column_top, is_solid
@@ -100,7 +101,7 @@ class VisualHillClimbingEnv(FirstPersonRender, gym.Env):
     draw_arm : draw the agent's arm.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 2, EPISODE_INFO: ("elevation",)}
     action_names: tuple[str, ...] = ACTION_NAMES
 
     def __init__(

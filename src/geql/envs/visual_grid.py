@@ -48,6 +48,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from geql.envs.capabilities import EPISODE_INFO
 from geql.envs.voxel.blocks import Block
 from geql.envs.voxel.terrain import fractal_noise, plant_trees
 from geql.envs.voxel.weather import Sky
@@ -135,7 +136,7 @@ class VisualGridWorldEnv(FirstPersonRender, gym.Env):
     time_of_day : fixed time of day of the (still, clear) sky.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 2, EPISODE_INFO: ("elevation",)}
     action_names: tuple[str, ...] = ("north", "east", "south", "west")
 
     def __init__(

@@ -13,24 +13,18 @@ from pathlib import Path
 
 import numpy as np
 
+from geql import registry
 from geql.experiments.specs import ConfigSpec
+from geql.registry import Component
 
-APPROXIMATOR_COLORS = {
-    "booster": "red",
-    "forest": "blue",
-    "batchboost": "green",
-    "linear": "black",
-    "tabular": "purple",
-    "rmax": "orange",
-}
-APPROXIMATOR_LABELS = {
-    "booster": "GEQL booster",
-    "forest": "batch forest",
-    "batchboost": "batch boost",
-    "linear": "linear",
-    "tabular": "tabular Q-learning",
-    "rmax": "RMax",
-}
+
+def _method(name: str) -> Component | None:
+    """The registered approximator or stand-alone agent ``name`` (its colour and label)."""
+    if name in registry.names("approximator"):
+        return registry.get("approximator", name)
+    return registry.standalone_agent(name)
+
+
 EXPLORATION_LINESTYLES = {"iauu": "-", "uniform": "--", None: "-"}
 EXPLORATION_LABELS = {"iauu": "IAUU", "uniform": "uniform"}
 
@@ -47,12 +41,13 @@ class CurveStyle:
 
 def style_for(config: ConfigSpec) -> CurveStyle:
     """The config's own style fields, falling back to the paper's legend."""
-    default_label = APPROXIMATOR_LABELS.get(config.approximator, config.approximator)
+    method = _method(config.approximator)
+    default_label = method.label if method is not None else config.approximator
     if config.exploration:
         default_label += f", {EXPLORATION_LABELS.get(config.exploration, config.exploration)}"
     return CurveStyle(
         label=config.label or default_label,
-        color=config.color or APPROXIMATOR_COLORS.get(config.approximator, "gray"),
+        color=config.color or (method.color if method is not None else None) or "gray",
         linestyle=config.linestyle or EXPLORATION_LINESTYLES.get(config.exploration, "-"),
         band=config.exploration == "iauu" if config.band is None else config.band,
     )

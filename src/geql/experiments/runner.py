@@ -58,7 +58,7 @@ class RunPlan:
                 featurizer=self.spec.featurizer,
                 approximator=config.approximator,
                 exploration=config.exploration,
-                agent_kwargs=self.spec.merged_agent_kwargs(config),
+                agent_kwargs=self.spec.agent_options(config),
                 episodes=self.episodes,
             )
             for trial in range(self.trials)

@@ -22,10 +22,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from geql import registry
 from geql.errors import ConfigError
 
-APPROXIMATORS = ("booster", "linear", "batchboost", "forest", "tabular", "rmax")
-EXPLORATIONS = ("uniform", "iauu")
 CLAIM_KINDS = ("greater", "no_difference", "learns")
 CLAIM_METRICS = ("run_mean", "last_mean")
 SCALES = ("quick", "paper")
@@ -108,8 +107,18 @@ class ExperimentSpec:
         raise ConfigError(f"spec {self.name!r} has no config {name!r}")
 
     def merged_agent_kwargs(self, config: ConfigSpec) -> dict[str, Any]:
-        """Spec-wide agent options overridden by the config's own."""
+        """Spec-wide agent options overridden by the config's own (the results identity)."""
         return {**self.agent_kwargs, **config.agent_kwargs}
+
+    def agent_options(self, config: ConfigSpec) -> dict[str, Any]:
+        """What ``make_agent`` gets for ``config``: the spec-wide options its components take
+        (the batch learners' ``retrain_every`` does not reach the booster), then its own."""
+        from geql.api import options_taken
+
+        shared = options_taken(
+            config.approximator, config.exploration, self.agent_kwargs, self.featurizer
+        )
+        return shared | config.agent_kwargs
 
     def scale(self, name: str) -> Scale:
         """The scale called ``name`` (``quick`` or ``paper``)."""
@@ -166,17 +175,19 @@ def _validate(spec: ExperimentSpec) -> None:
     for c in spec.configs:
         if not c.name or "/" in c.name or c.name.startswith("."):
             raise ConfigError(f"{where}: config name {c.name!r} is not a valid folder name")
-        if c.approximator not in APPROXIMATORS:
+        methods, explorations = registry.methods(), registry.names("explorer")
+        if c.approximator not in methods:
             raise ConfigError(
                 f"{where}: config {c.name!r} has approximator {c.approximator!r}; "
-                f"expected one of {APPROXIMATORS}"
+                f"expected one of {methods}"
             )
-        if c.approximator == "rmax" and c.exploration is not None:
-            raise ConfigError(f"{where}: config {c.name!r}: rmax takes no exploration")
-        if c.approximator != "rmax" and c.exploration not in EXPLORATIONS:
+        standalone = registry.standalone_agent(c.approximator) is not None
+        if standalone and c.exploration is not None:
+            raise ConfigError(f"{where}: config {c.name!r}: {c.approximator} takes no exploration")
+        if not standalone and c.exploration not in explorations:
             raise ConfigError(
                 f"{where}: config {c.name!r} has exploration {c.exploration!r}; "
-                f"expected one of {EXPLORATIONS}"
+                f"expected one of {explorations}"
             )
     if not spec.scales:
         raise ConfigError(f"{where}: needs at least one scale")
@@ -187,8 +198,32 @@ def _validate(spec: ExperimentSpec) -> None:
         raise ConfigError(f"{where}: seed must be a non-negative int, got {spec.seed!r}")
     if spec.last_k < 1:
         raise ConfigError(f"{where}: last_k must be >= 1, got {spec.last_k}")
+    _validate_agent_options(spec)
     for claim in spec.claims:
         _validate_claim(spec, claim)
+
+
+def _validate_agent_options(spec: ExperimentSpec) -> None:
+    """Every config's components and parameters, checked now rather than inside its trials."""
+    from geql import registry
+    from geql.api import choose, resolve_parameters
+
+    where = f"spec {spec.name!r}"
+    if spec.featurizer is not None and spec.featurizer not in registry.names("featurizer"):
+        raise ConfigError(
+            f"{where}: unknown featurizer {spec.featurizer!r}; "
+            f"choose one of {list(registry.names('featurizer'))}"
+        )
+    taken: set[str] = {"preset"}
+    for c in spec.configs:
+        options = spec.agent_options(c)
+        preset = options.pop("preset", "geql")
+        choice = choose(c.approximator, c.exploration, spec.featurizer)
+        resolve_parameters(choice, preset, options, where=f"{where}, config {c.name!r}")
+        taken |= choice.accepted()
+    unused = sorted(set(spec.agent_kwargs) - taken)
+    if unused:
+        raise ConfigError(f"{where}: agent_kwargs {unused} are taken by none of its configs")
 
 
 def _validate_claim(spec: ExperimentSpec, claim: ClaimSpec) -> None:

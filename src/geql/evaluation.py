@@ -1,0 +1,47 @@
+"""Library helpers for running policies: greedy evaluation and random rollouts.
+
+The model is Stable-Baselines3's ``common/evaluation.py``: helpers that tests, benchmarks, the
+CLI and the agents' builders share live here, never in a CLI module.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+
+def evaluate_greedy(agent: Any, env: gym.Env, episodes: int, seed: int) -> np.ndarray:
+    """Returns of ``agent.predict`` (its greedy policy) over ``episodes`` fresh episodes."""
+    returns = np.empty(episodes)
+    obs, _ = env.reset(seed=seed)
+    for i in range(episodes):
+        total, done = 0.0, False
+        while not done:
+            obs, reward, terminated, truncated, _ = env.step(agent.predict(obs))
+            total += float(reward)
+            done = terminated or truncated
+        returns[i] = total
+        obs, _ = env.reset()
+    return returns
+
+
+def random_states(
+    env: gym.Env,
+    featurize: Callable[[Any], np.ndarray],
+    n_samples: int,
+    seed_seq: np.random.SeedSequence,
+) -> np.ndarray:
+    """Feature vectors of ``n_samples`` states visited by a uniformly random policy."""
+    rng = np.random.default_rng(seed_seq)
+    n_actions = int(env.action_space.n)
+    states = []
+    obs, _ = env.reset(seed=int(rng.integers(2**31 - 1)))
+    while len(states) < n_samples:
+        states.append(featurize(obs))
+        obs, _, terminated, truncated, _ = env.step(int(rng.integers(n_actions)))
+        if terminated or truncated:
+            obs, _ = env.reset()
+    return np.asarray(states)

@@ -1,0 +1,244 @@
+"""One registry of geql's components: approximators, explorers, agents, featurizers, presets.
+
+Each entry maps a name to its builder (an ``"module:attribute"`` entry point, imported only
+when it is used, so this module imports nothing heavy), its parameter dataclass, what it needs
+(discrete states, an explorer) and its plot colour. :func:`geql.make_agent`, the spec loader,
+the CLI's choices and the plots all read it, so adding a component is one new module plus one
+:func:`register` call (the model is Gymnasium's ``register(id, entry_point)``).
+
+Builders share one signature: ``builder(params, context) -> component``, where ``params`` is the
+validated parameter dataclass (``None`` for a component without parameters) and ``context`` a
+:class:`BuildContext`. For a class, the builder is its ``from_params`` classmethod and its
+parameter dataclass its ``Params`` attribute.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from geql.errors import ConfigError
+
+KINDS = ("approximator", "explorer", "agent", "featurizer", "preset")
+
+
+@dataclass(frozen=True)
+class Component:
+    """One registered component. ``needs`` may hold ``"discrete_states"`` (a tabular
+    featurizer), ``"approximator"`` and ``"explorer"`` (an agent built around them)."""
+
+    kind: str
+    name: str
+    entry_point: str
+    summary: str
+    needs: frozenset[str] = frozenset()
+    params_entry_point: str | None = None
+    color: str | None = None
+    label: str | None = None
+
+    def load(self) -> Any:
+        """The object the entry point names (imported now)."""
+        return _resolve(self.entry_point)
+
+    def params_class(self) -> type | None:
+        """The component's parameter dataclass, or ``None`` if it takes no parameters."""
+        if self.params_entry_point is not None:
+            return _resolve(self.params_entry_point)
+        return getattr(self.load(), "Params", None)
+
+    def param_names(self) -> frozenset[str]:
+        """The names of the parameters this component takes."""
+        cls = self.params_class()
+        return frozenset(cls.__dataclass_fields__) if cls is not None else frozenset()
+
+    def build(self, params: Any, context: BuildContext) -> Any:
+        """Build the component for ``context`` from its validated parameters."""
+        target = self.load()
+        return getattr(target, "from_params", target)(params, context)
+
+
+@dataclass
+class BuildContext:
+    """What a component's builder knows about the agent being built (filled in order).
+
+    ``fit`` is False when a saved agent is being restored: learned state then comes from the
+    saved ``arrays`` rather than from the env. ``seed_sequence(key)`` is a component's own random
+    stream, derived from the agent's seed entropy and a fixed key per component.
+    """
+
+    env: Any
+    n_actions: int
+    seed: np.random.SeedSequence
+    seed_entropy: int
+    config: dict[str, Any]
+    fit: bool = True
+    arrays: dict[str, np.ndarray] | None = None
+    tabular: bool = False
+    gamma: float = 0.95
+    featurizer: Any = None
+    q_function: Any = None
+    explorer: Any = None
+    extras: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def n_features(self) -> int:
+        """The featurizer's output size."""
+        return int(self.featurizer.n_features)
+
+    def seed_sequence(self, key: int) -> np.random.SeedSequence:
+        """The random stream of the component with spawn key ``key``."""
+        return np.random.SeedSequence(self.seed_entropy, spawn_key=(key,))
+
+
+def _resolve(entry_point: str) -> Any:
+    module_name, _, attribute = entry_point.partition(":")
+    target: Any = importlib.import_module(module_name)
+    for part in attribute.split("."):
+        target = getattr(target, part)
+    return target
+
+
+_REGISTRY: dict[str, dict[str, Component]] = {kind: {} for kind in KINDS}
+
+
+def register(
+    kind: str,
+    name: str,
+    entry_point: str,
+    summary: str = "",
+    *,
+    needs: tuple[str, ...] = (),
+    params: str | None = None,
+    color: str | None = None,
+    label: str | None = None,
+) -> Component:
+    """Add a component; a name already taken within its kind is an error."""
+    if kind not in KINDS:
+        raise ConfigError(f"unknown component kind {kind!r}; choose one of {KINDS}")
+    if name in _REGISTRY[kind]:
+        raise ConfigError(f"a {kind} called {name!r} is already registered")
+    component = Component(
+        kind, name, entry_point, summary, frozenset(needs), params, color, label or name
+    )
+    _REGISTRY[kind][name] = component
+    return component
+
+
+def names(kind: str) -> tuple[str, ...]:
+    """The registered names of one kind, in registration order."""
+    return tuple(_REGISTRY[kind])
+
+
+def get(kind: str, name: str) -> Component:
+    """The component ``name`` of ``kind``, or a ConfigError naming the choices."""
+    try:
+        return _REGISTRY[kind][name]
+    except KeyError:
+        raise ConfigError(
+            f"unknown {kind} {name!r}; choose one of {list(_REGISTRY.get(kind, ()))}"
+        ) from None
+
+
+def methods() -> tuple[str, ...]:
+    """What ``make_agent``'s second argument may name: every approximator (Q-learning with it)
+    and every agent that stands alone (needs no approximator), such as ``rmax``."""
+    standalone = [c.name for c in _REGISTRY["agent"].values() if "approximator" not in c.needs]
+    return names("approximator") + tuple(standalone)
+
+
+def standalone_agent(method: str) -> Component | None:
+    """The agent ``method`` names when it is not an approximator (``rmax``), else ``None``."""
+    component = _REGISTRY["agent"].get(method)
+    if component is not None and "approximator" not in component.needs:
+        return component
+    return None
+
+
+# -- the built-in components ------------------------------------------------------------------
+register(
+    "approximator",
+    "booster",
+    "geql.approximators.booster:BoostedQ",
+    "GEQL: a growing sum of small regression trees fit to TD residuals",
+    color="red",
+    label="GEQL booster",
+)
+register(
+    "approximator",
+    "linear",
+    "geql.approximators.linear:LinearQ",
+    "linear Q-learning",
+    color="black",
+    label="linear",
+)
+register(
+    "approximator",
+    "batchboost",
+    "geql.approximators.batch:BatchBoostQ",
+    "gradient boosting, retrained in batch",
+    color="green",
+    label="batch boost",
+)
+register(
+    "approximator",
+    "forest",
+    "geql.approximators.batch:ForestQ",
+    "a random forest, retrained in batch",
+    color="blue",
+    label="batch forest",
+)
+register(
+    "approximator",
+    "tabular",
+    "geql.approximators.tabular:TabularQ",
+    "a Q table (discrete states)",
+    needs=("discrete_states",),
+    color="purple",
+    label="tabular Q-learning",
+)
+register(
+    "explorer",
+    "uniform",
+    "geql.exploration:EpsilonUniform",
+    "epsilon-greedy with uniformly random exploration",
+)
+register(
+    "explorer",
+    "iauu",
+    "geql.exploration:IAUU",
+    "epsilon-greedy exploring by a Gibbs distribution over cluster-action counts",
+)
+register(
+    "agent",
+    "q_learning",
+    "geql.agents.q_learning:QLearningAgent",
+    "Algorithm 1 with any approximator and explorer",
+    needs=("approximator", "explorer"),
+)
+register(
+    "agent",
+    "rmax",
+    "geql.agents.rmax:RMaxAgent",
+    "RMax: model-based, optimistic about unknown state-action pairs",
+    needs=("discrete_states",),
+    color="orange",
+    label="RMax",
+)
+register(
+    "featurizer",
+    "default",
+    "geql.featurizers:build_default_featurizer",
+    "follows the observation space (one-hot, flattened, tuple values, state index)",
+)
+register(
+    "featurizer",
+    "visual",
+    "geql.featurizers:build_visual_featurizer",
+    "the paper's keypoint pipeline, fit on the env (section 5.1)",
+    params="geql.featurizers:VisualParams",
+)
+register("preset", "paper", "geql.presets:PAPER", "Algorithm 1 with the paper's constants")
+register("preset", "geql", "geql.presets:GEQL", "geql's measured defaults")
