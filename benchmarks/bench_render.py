@@ -16,8 +16,8 @@ import time
 
 import numpy as np
 
-from geql.envs.voxel.blocks import Block
-from geql.envs.voxel.render import Renderer, SkyState
+from geql.envs.voxel.render.renderer import Renderer, SkyLight
+from geql.envs.voxel.sim.blocks import Block
 
 
 def hilly_world(seed: int = 0) -> np.ndarray:
@@ -70,7 +70,7 @@ def fps(
     for _ in range(5):
         start = time.perf_counter()
         for k in range(frames):
-            renderer.render(blocks, eye, (k % 4) * np.pi / 2, pitch, sky=SkyState(), out=out)
+            renderer.render(blocks, eye, (k % 4) * np.pi / 2, pitch, sky=SkyLight(), out=out)
         best = max(best, frames / (time.perf_counter() - start))
     return best
 
@@ -83,7 +83,7 @@ def main() -> None:
 
     from geql.envs.hill_climb import find_start
     from geql.envs.visual_grid import VisualGridWorldEnv
-    from geql.envs.voxel.terrain import DEFAULT_SEA_LEVEL, generate_blocks
+    from geql.envs.voxel.sim.terrain import DEFAULT_SEA_LEVEL, generate_blocks
 
     world = generate_blocks(0)
     x, y, z = find_start(world, DEFAULT_SEA_LEVEL)

@@ -18,7 +18,7 @@ import numpy as np
 
 from geql.envs.hill_climb import VisualHillClimbingEnv
 from geql.envs.visual_grid import VisualGridWorldEnv
-from geql.envs.voxel.terrain import generate_blocks
+from geql.envs.voxel.sim.terrain import generate_blocks
 
 
 def time_generation(repeats: int) -> list[float]:

@@ -15,9 +15,9 @@ import cv2
 import numpy as np
 import pytest
 
-from geql.envs.voxel.blocks import N_BLOCK_TYPES, Block
-from geql.envs.voxel.render import Renderer, SkyState
-from geql.envs.voxel.textures import flat_atlas, make_atlas
+from geql.envs.voxel.render.renderer import Renderer, SkyLight
+from geql.envs.voxel.render.textures import flat_atlas, make_atlas
+from geql.envs.voxel.sim.blocks import N_BLOCK_TYPES, Block
 from geql.errors import ConfigError
 
 GOLDEN = Path(__file__).parent / "data" / "golden_render.png"
@@ -70,7 +70,7 @@ def test_atlas_shape_and_determinism():
 
 def test_identical_inputs_give_identical_bytes(renderer):
     blocks, eye, creature = golden_world()
-    sky = SkyState(time_of_day=0.1, fog=0.3, rain=0.5, cloud_offset=3.0)
+    sky = SkyLight(time_of_day=0.1, fog=0.3, rain=0.5, cloud_offset=3.0)
     a = renderer.render(blocks, eye, 0.3, -0.2, sky=sky, creatures=creature)
     b = Renderer(96, 72).render(blocks, eye, 0.3, -0.2, sky=sky, creatures=creature)
     assert a.dtype == np.uint8 and a.shape == (72, 96, 3) and a.flags.c_contiguous
@@ -110,7 +110,7 @@ def test_columns_match_the_ray_caster_at_pitch_zero(yaw):
     # leaving the water, which only matters for water floating in the air) move a few pixels.
     blocks, eye = pooled_world(), np.array([12.3, 3.4, 5.1])
     creature = np.array([[11.0, 9.0, 4.0, 12.2, 10.5, 5.1, 240.0, 120.0, 160.0]])
-    sky = SkyState(time_of_day=0.1, rain=0.4, cloud_offset=2.0)
+    sky = SkyLight(time_of_day=0.1, rain=0.4, cloud_offset=2.0)
     args = (blocks, eye, yaw, 0.0, sky, creature)
     new = Renderer(80, 60, draw_arm=True).render(*args)
     old = Renderer(80, 60, draw_arm=True, method="raycast").render(*args)
@@ -173,7 +173,7 @@ def test_red_block_north_is_in_the_centre_only_when_facing_north(renderer):
 def test_pitch_up_shows_sky(renderer):
     blocks = flat_world()
     eye = np.array([16.5, 16.5, 5.6])
-    up = renderer.render(blocks, eye, 0.0, 1.2, sky=SkyState(clouds=False))
+    up = renderer.render(blocks, eye, 0.0, 1.2, sky=SkyLight(clouds=False))
     down = renderer.render(blocks, eye, 0.0, -1.2)
     assert up[..., 2].mean() > up[..., 0].mean() + 30  # blue sky everywhere
     assert down[..., 1].mean() > down[..., 2].mean() + 20  # green grass everywhere
@@ -182,9 +182,9 @@ def test_pitch_up_shows_sky(renderer):
 def test_midnight_is_darker_than_noon(renderer):
     blocks = flat_world()
     eye = np.array([16.5, 16.5, 5.6])
-    noon = renderer.render(blocks, eye, 0.0, sky=SkyState(time_of_day=0.25))
-    night = renderer.render(blocks, eye, 0.0, sky=SkyState(time_of_day=0.75))
-    dawn = renderer.render(blocks, eye, 0.0, sky=SkyState(time_of_day=0.0))
+    noon = renderer.render(blocks, eye, 0.0, sky=SkyLight(time_of_day=0.25))
+    night = renderer.render(blocks, eye, 0.0, sky=SkyLight(time_of_day=0.75))
+    dawn = renderer.render(blocks, eye, 0.0, sky=SkyLight(time_of_day=0.0))
     assert night.mean() < 0.4 * noon.mean()
     assert night[..., 2].mean() > night[..., 0].mean()  # night is blue-ish
     ground = slice(40, 72)
@@ -196,10 +196,10 @@ def test_fog_blends_towards_sky_colour(renderer):
     blocks = flat_world(64, 16)
     blocks[20:44, 50:52, 4:12] = Block.STONE  # a grey wall 34 blocks ahead
     eye = np.array([32.5, 16.5, 5.6])
-    clear = renderer.render(blocks, eye, 0.0, sky=SkyState(clouds=False))
-    foggy = renderer.render(blocks, eye, 0.0, sky=SkyState(clouds=False, fog=3.0))
+    clear = renderer.render(blocks, eye, 0.0, sky=SkyLight(clouds=False))
+    foggy = renderer.render(blocks, eye, 0.0, sky=SkyLight(clouds=False, fog=3.0))
     wall = (slice(36, 40), slice(40, 56))
-    horizon_colour = renderer.render(np.zeros_like(blocks), eye, 0.0, sky=SkyState(clouds=False))[
+    horizon_colour = renderer.render(np.zeros_like(blocks), eye, 0.0, sky=SkyLight(clouds=False))[
         36, 48
     ].astype(float)
     d_clear = np.abs(clear[wall].astype(float) - horizon_colour).mean()
@@ -251,7 +251,7 @@ def test_rain_and_arm_change_the_frame(renderer):
     blocks = flat_world()
     eye = np.array([16.5, 16.5, 5.6])
     dry = renderer.render(blocks, eye, 0.0)
-    wet = renderer.render(blocks, eye, 0.0, sky=SkyState(rain=1.0))
+    wet = renderer.render(blocks, eye, 0.0, sky=SkyLight(rain=1.0))
     assert wet.mean() < dry.mean()
     arm = Renderer(96, 72, draw_arm=True).render(blocks, eye, 0.0)
     corner = (slice(54, 72), slice(64, 96))
@@ -295,9 +295,9 @@ def test_bad_arguments_raise_config_errors(renderer):
     with pytest.raises(ConfigError):
         Renderer(atlas=np.zeros((3, 3, 16, 16, 3), dtype=np.uint8))
     with pytest.raises(ConfigError):
-        SkyState(time_of_day=1.5)
+        SkyLight(time_of_day=1.5)
     with pytest.raises(ConfigError):
-        SkyState(rain=2.0)
+        SkyLight(rain=2.0)
     blocks = flat_world()
     with pytest.raises(ConfigError):
         renderer.render(blocks.astype(np.int32), np.zeros(3), 0.0)

@@ -7,9 +7,9 @@ import pytest
 from sklearn.ensemble import GradientBoostingRegressor, RandomForestRegressor
 from sklearn.tree import DecisionTreeRegressor
 
-from geql import tree_fit
 from geql.errors import ConfigError, CorruptFileError
 from geql.trees import TreeEnsemble, gradient_boosting, random_forest
+from geql.trees import _kernels as tree_fit
 
 
 def leaf_indices(ensemble: TreeEnsemble, index: int, X: np.ndarray) -> np.ndarray:

@@ -12,7 +12,7 @@ import geql.envs  # noqa: F401  (registers the ids)
 from geql.cli import main
 from geql.envs.hill_climb import VisualHillClimbingEnv
 from geql.envs.visual_grid import GOAL_CELL, VisualGridWorldEnv, goal_distance
-from geql.envs.voxel.physics import FORWARD, JUMP, JUMP_FORWARD, TURN_LEFT, TURN_RIGHT
+from geql.envs.voxel.sim.physics import FORWARD, JUMP, JUMP_FORWARD, TURN_LEFT, TURN_RIGHT
 
 SMALL = {"width": 64, "height": 48}
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from geql.envs.voxel.blocks import LIQUID, N_BLOCK_TYPES, SOLID, Block
-from geql.envs.voxel.creatures import Herd
-from geql.envs.voxel.mapview import top_down_map
-from geql.envs.voxel.occupancy import occupancy_grid
-from geql.envs.voxel.physics import (
+from geql.envs.voxel.render.mapview import top_down_map
+from geql.envs.voxel.sim.blocks import LIQUID, N_BLOCK_TYPES, SOLID, Block
+from geql.envs.voxel.sim.creatures import Herd
+from geql.envs.voxel.sim.occupancy import occupancy_grid
+from geql.envs.voxel.sim.physics import (
     FORWARD,
     JUMP,
     JUMP_FORWARD,
@@ -19,9 +19,9 @@ from geql.envs.voxel.physics import (
     settle,
     step_agent,
 )
-from geql.envs.voxel.terrain import generate_blocks, generate_terrain
-from geql.envs.voxel.weather import Sky
-from geql.envs.voxel.world import Agent, World
+from geql.envs.voxel.sim.terrain import generate_blocks, generate_terrain
+from geql.envs.voxel.sim.weather import Weather
+from geql.envs.voxel.sim.world import Pose, World
 from geql.errors import ConfigError
 
 SEA = 20
@@ -181,7 +181,7 @@ def test_swimming_at_the_surface():
 
 
 def test_world_act_and_elevation():
-    world = World(flat(), sea_level=1, agent=Agent(3, 3, 2))
+    world = World(flat(), sea_level=1, agent=Pose(3, 3, 2))
     world.act(FORWARD)
     assert world.agent.position == (3, 4, 2) and world.elevation == 1
     info = world.info()
@@ -256,21 +256,21 @@ def test_animals_walk_legally_and_reproducibly(terrain):
 
 
 def test_clock_runs_wraps_and_can_stop():
-    sky = Sky(time_of_day=0.9, day_length=10, weather=False)
+    sky = Weather(time_of_day=0.9, day_length=10, weather=False)
     for _ in range(2):
         sky.step()
     assert sky.time_of_day == pytest.approx(0.1)
     assert sky.cloud_offset > 0 and sky.rain == 0 and sky.fog == 0
-    still = Sky(time_of_day=0.3, day_night=False)
+    still = Weather(time_of_day=0.3, day_night=False)
     still.step()
     assert still.time_of_day == 0.3
     with pytest.raises(ConfigError):
-        Sky(day_length=0)
+        Weather(day_length=0)
 
 
 def test_weather_changes_reproducibly_and_eases():
     def run(seed):
-        sky = Sky(change_prob=0.05, rng=np.random.default_rng(seed))
+        sky = Weather(change_prob=0.05, rng=np.random.default_rng(seed))
         history = []
         for _ in range(400):
             sky.step()

@@ -17,8 +17,8 @@ import numpy as np
 
 import geql  # noqa: F401  (registers the envs)
 from geql.cli import main as geql_main
-from geql.envs.voxel.cli import annotate
-from geql.envs.voxel.render import SkyState
+from geql.cli.voxel import annotate
+from geql.envs.voxel.render.renderer import SkyLight
 
 HERE = Path(__file__).resolve().parent
 
@@ -52,10 +52,10 @@ def sky_views() -> None:
     world = env.world
     frames = []
     for label, sky in [
-        ("noon", SkyState(time_of_day=0.25)),
-        ("sunset", SkyState(time_of_day=0.5)),
-        ("midnight", SkyState(time_of_day=0.75)),
-        ("rain", SkyState(time_of_day=0.3, rain=0.8, fog=0.3)),
+        ("noon", SkyLight(time_of_day=0.25)),
+        ("sunset", SkyLight(time_of_day=0.5)),
+        ("midnight", SkyLight(time_of_day=0.75)),
+        ("rain", SkyLight(time_of_day=0.3, rain=0.8, fog=0.3)),
     ]:
         agent = world.agent
         eye = np.array([agent.x + 0.5, agent.y + 0.5, agent.z + 1.6])

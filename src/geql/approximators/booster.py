@@ -55,8 +55,8 @@ from geql.errors import ConfigError
 from geql.registry import BuildContext
 from geql.schedules import HarmonicSchedule, StepSizeParams
 from geql.transitions import Transitions
-from geql.tree_fit import presort
 from geql.trees import TreeEnsemble, gradient_boosting
+from geql.trees._kernels import presort
 
 ACTION_ENCODINGS = ("per_action", "shared", "feature")
 AT_LEAST_0, AT_LEAST_1 = Interval(0, None), Interval(1, None)

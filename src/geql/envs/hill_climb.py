@@ -8,11 +8,11 @@ rivers, beaches, caves, pits and trees. Animals wander (``animals``), the sun ri
 Observation space
     ``Dict(rgb=Box(0, 255, (height, width, 3), uint8), occupancy=MultiBinary(36))``: the agent's
     first-person view (320 x 240 by default, with its arm in the corner when ``draw_arm``) and its
-    4 x 3 x 3 occupancy grid (see ``geql.envs.voxel.occupancy``).
+    4 x 3 x 3 occupancy grid (see ``geql.envs.voxel.sim.occupancy``).
 
 Action space
     ``Discrete(5)``: 0 forward, 1 turn left, 2 turn right, 3 jump, 4 jump + forward
-    (``env.unwrapped.action_names``). Movement rules: ``geql.envs.voxel.physics`` (plain walking
+    (``env.unwrapped.action_names``). Movement rules: ``geql.envs.voxel.sim.physics`` (plain walking
     cannot step up; jump + forward climbs at most ``max_step`` blocks; falls have any height;
     water is swum at its surface; jump alone lands where it started).
 
@@ -44,12 +44,13 @@ import numpy as np
 from gymnasium import spaces
 
 from geql.envs.capabilities import EPISODE_INFO
-from geql.envs.voxel.blocks import LIQUID, SOLID, Block
-from geql.envs.voxel.creatures import Herd
-from geql.envs.voxel.physics import ACTION_NAMES, column_top, is_solid
-from geql.envs.voxel.terrain import DEFAULT_SEA_LEVEL, DEFAULT_SIZE, generate_blocks
-from geql.envs.voxel.weather import Sky
-from geql.envs.voxel.world import Agent, Camera, FirstPersonRender, World, observation_space
+from geql.envs.voxel.render.camera import Camera, FirstPersonRender, observation_space
+from geql.envs.voxel.sim.blocks import LIQUID, SOLID, Block
+from geql.envs.voxel.sim.creatures import Herd
+from geql.envs.voxel.sim.physics import ACTION_NAMES, column_top, is_solid
+from geql.envs.voxel.sim.terrain import DEFAULT_SEA_LEVEL, DEFAULT_SIZE, generate_blocks
+from geql.envs.voxel.sim.weather import Weather
+from geql.envs.voxel.sim.world import Pose, World
 from geql.errors import ConfigError
 
 DEFAULT_WORLD_SEED = 0
@@ -135,16 +136,16 @@ class VisualHillClimbingEnv(FirstPersonRender, gym.Env):
         self.action_space = spaces.Discrete(len(ACTION_NAMES))
         blocks = generate_blocks(self.world_seed, DEFAULT_SIZE, DEFAULT_SEA_LEVEL)
         self.start = find_start(blocks, DEFAULT_SEA_LEVEL)
-        self.world = World(blocks, DEFAULT_SEA_LEVEL, agent=Agent(*self.start), max_step=max_step)
+        self.world = World(blocks, DEFAULT_SEA_LEVEL, agent=Pose(*self.start), max_step=max_step)
         self._obs: dict[str, np.ndarray] | None = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         rng = self.np_random
-        self.world.agent = Agent(*self.start, facing=0)
+        self.world.agent = Pose(*self.start, facing=0)
         self.world.steps = 0
         start_time = float(rng.random()) if self.day_night else 0.25
-        self.world.sky = Sky(
+        self.world.sky = Weather(
             time_of_day=start_time,
             day_length=self.day_length,
             day_night=self.day_night,

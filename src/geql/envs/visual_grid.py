@@ -12,7 +12,7 @@ Observation space
     ``Dict(rgb=Box(0, 255, (height, width, 3), uint8), occupancy=MultiBinary(36))``: the agent's
     first-person view (320 x 240 by default; the agent always faces north, level by
     default, ``pitch`` radians otherwise) and its 4 x 3 x 3 occupancy grid (see
-    ``geql.envs.voxel.occupancy``).
+    ``geql.envs.voxel.sim.occupancy``).
 
 Action space
     ``Discrete(4)``: 0 north, 1 east, 2 south, 3 west (``env.unwrapped.action_names``). The agent
@@ -49,10 +49,11 @@ import numpy as np
 from gymnasium import spaces
 
 from geql.envs.capabilities import EPISODE_INFO
-from geql.envs.voxel.blocks import Block
-from geql.envs.voxel.terrain import fractal_noise, plant_trees
-from geql.envs.voxel.weather import Sky
-from geql.envs.voxel.world import Agent, Camera, FirstPersonRender, World, observation_space
+from geql.envs.voxel.render.camera import Camera, FirstPersonRender, observation_space
+from geql.envs.voxel.sim.blocks import Block
+from geql.envs.voxel.sim.terrain import fractal_noise, plant_trees
+from geql.envs.voxel.sim.weather import Weather
+from geql.envs.voxel.sim.world import Pose, World
 from geql.errors import ConfigError
 
 GRID_SIZE = 6
@@ -157,14 +158,14 @@ class VisualGridWorldEnv(FirstPersonRender, gym.Env):
         self.world = World(
             build_arena(scenery_seed),
             sea_level=FLOOR_Z,
-            sky=Sky(time_of_day=time_of_day, day_night=False, weather=False, cloud_speed=0.0),
+            sky=Weather(time_of_day=time_of_day, day_night=False, weather=False, cloud_speed=0.0),
         )
         self.cell = START_CELL
         self._place_agent()
         self._obs: dict[str, np.ndarray] | None = None
 
     def _place_agent(self) -> None:
-        self.world.agent = Agent(
+        self.world.agent = Pose(
             ARENA_ORIGIN[0] + self.cell[0], ARENA_ORIGIN[1] + self.cell[1], FLOOR_Z, facing=0
         )
 

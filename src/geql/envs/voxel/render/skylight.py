@@ -1,6 +1,6 @@
-"""Sky, light and weather: what the renderer needs to know about the time of day.
+"""Sky light: the sun, sky colour, clouds, fog and rain as the renderer draws them.
 
-``SkyState`` is the renderer's input; ``sky_params`` turns it into the flat float64 vector the
+``SkyLight`` is the renderer's input; ``sky_params`` turns it into the flat float64 vector the
 numba kernel reads (indices ``P_*``), so the kernel takes one array instead of twenty scalars.
 """
 
@@ -50,7 +50,7 @@ _RAIN_GREY = np.array([128.0, 132.0, 140.0])
 
 
 @dataclass(frozen=True)
-class SkyState:
+class SkyLight:
     """Time of day and weather as the renderer sees them.
 
     time_of_day : float in [0, 1): 0.0 sunrise, 0.25 noon, 0.5 sunset, 0.75 midnight.
@@ -89,7 +89,7 @@ def sun_direction(time_of_day: float) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
-def sky_params(sky: SkyState, view_distance: float, cloud_height: float) -> np.ndarray:
+def sky_params(sky: SkyLight, view_distance: float, cloud_height: float) -> np.ndarray:
     """The kernel's parameter vector for one frame (see the ``P_*`` indices)."""
     elevation = math.sin(2.0 * math.pi * sky.time_of_day)
     day = _smoothstep(-0.25, 0.3, elevation)

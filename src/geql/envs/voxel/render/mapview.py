@@ -8,7 +8,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from geql.envs.voxel.blocks import BASE_COLOR, LIQUID
+from geql.envs.voxel.sim.blocks import BASE_COLOR, LIQUID
 from geql.errors import GeqlError
 
 

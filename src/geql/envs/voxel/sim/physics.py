@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from geql.envs.voxel.blocks import LIQUID, SOLID
+from geql.envs.voxel.sim.blocks import LIQUID, SOLID
 
 # (dx, dy) of facing 0..3 = north, east, south, west; a tuple so it cannot be mutated.
 FACING_VECTORS: tuple[tuple[int, int], ...] = ((0, 1), (1, 0), (0, -1), (-1, 0))

@@ -12,8 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from geql.envs.voxel.blocks import Block
-from geql.envs.voxel.raymarch import (
+from geql.envs.voxel.render.raymarch import (
     BIG,
     I_AXIS,
     I_BLOCK,
@@ -31,7 +30,7 @@ from geql.envs.voxel.raymarch import (
     march_group,
     texel,
 )
-from geql.envs.voxel.sky import (
+from geql.envs.voxel.render.skylight import (
     FASTMATH,
     P_HORIZON,
     P_LIGHT,
@@ -43,6 +42,7 @@ from geql.envs.voxel.sky import (
     rain_streak,
     sky_color,
 )
+from geql.envs.voxel.sim.blocks import Block
 
 # Brightness by face: top, east/west, north/south, bottom (Minecraft-like directional shading).
 FACE_SHADE = (1.0, 0.82, 0.68, 0.5)

@@ -22,8 +22,8 @@ WEATHER_TARGETS: dict[str, tuple[float, float]] = {
 }
 
 
-class Sky:
-    """Clock, clouds and weather; :meth:`state` gives the renderer's ``SkyState``.
+class Weather:
+    """Clock, clouds and weather (the camera turns them into the renderer's ``SkyLight``).
 
     Parameters
     ----------
@@ -75,18 +75,6 @@ class Sky:
         rain_target, fog_target = WEATHER_TARGETS[self.condition]
         self.rain = _ease(self.rain, rain_target)
         self.fog = _ease(self.fog, fog_target)
-
-    def state(self):
-        """The renderer's frozen ``SkyState`` for the current sky."""
-        from geql.envs.voxel.render import SkyState
-
-        return SkyState(
-            time_of_day=self.time_of_day,
-            fog=self.fog,
-            rain=self.rain,
-            clouds=True,
-            cloud_offset=self.cloud_offset,
-        )
 
     def is_daytime(self) -> bool:
         """Whether the sun is up (between sunrise and sunset)."""

@@ -15,7 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from geql.envs.voxel.blocks import BASE_COLOR, N_BLOCK_TYPES, Block
+from geql.envs.voxel.sim.blocks import BASE_COLOR, N_BLOCK_TYPES, Block
 
 TEXTURE_SIZE = 16
 FACE_TOP, FACE_SIDE, FACE_BOTTOM = 0, 1, 2

@@ -1,9 +1,9 @@
-"""The voxel world's state (blocks, agent, animals, sky) and the camera that looks at it.
+"""The voxel world's state: blocks, the agent's pose, animals and weather.
 
 A :class:`World` is plain state plus a few helpers; movement rules live in
-:mod:`~geql.envs.voxel.physics`, animals in :mod:`~geql.envs.voxel.creatures`, the sky in
-:mod:`~geql.envs.voxel.weather`. The :class:`Camera` builds the ray-caster renderer only when the
-first frame is asked for, so everything else works (and is tested) without it.
+:mod:`~geql.envs.voxel.sim.physics`, animals in :mod:`~geql.envs.voxel.sim.creatures`, the time
+of day and weather in :mod:`~geql.envs.voxel.sim.weather`. What the agent sees is drawn by
+:mod:`geql.envs.voxel.render` (the camera in :mod:`~geql.envs.voxel.render.camera`).
 """
 
 from __future__ import annotations
@@ -12,29 +12,18 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from gymnasium import spaces
 
-from geql.envs.voxel.creatures import Herd
-from geql.envs.voxel.occupancy import occupancy_grid
-from geql.envs.voxel.physics import settle, step_agent
-from geql.envs.voxel.weather import Sky
+from geql.envs.voxel.sim.creatures import Herd
+from geql.envs.voxel.sim.occupancy import occupancy_grid
+from geql.envs.voxel.sim.physics import settle, step_agent
+from geql.envs.voxel.sim.weather import Weather
 from geql.errors import ConfigError
 
 EYE_HEIGHT = 1.6
 
 
-def observation_space(width: int, height: int) -> spaces.Dict:
-    """``Dict(rgb=Box(0, 255, (height, width, 3), uint8), occupancy=MultiBinary(36))``."""
-    return spaces.Dict(
-        {
-            "rgb": spaces.Box(0, 255, (int(height), int(width), 3), dtype=np.uint8),
-            "occupancy": spaces.MultiBinary(36),
-        }
-    )
-
-
 @dataclass
-class Agent:
+class Pose:
     """The agent's pose: column ``(x, y)``, feet height ``z`` and facing 0..3 (N, E, S, W)."""
 
     x: int
@@ -72,9 +61,9 @@ class World:
         self,
         blocks: np.ndarray,
         sea_level: int,
-        agent: Agent | None = None,
+        agent: Pose | None = None,
         herd: Herd | None = None,
-        sky: Sky | None = None,
+        sky: Weather | None = None,
         max_step: int = 1,
     ) -> None:
         blocks = np.asarray(blocks)
@@ -89,10 +78,10 @@ class World:
         self.max_step = int(max_step)
         if agent is None:
             x, y = blocks.shape[0] // 2, blocks.shape[1] // 2
-            agent = Agent(x, y, settle(blocks, x, y, blocks.shape[2]))
+            agent = Pose(x, y, settle(blocks, x, y, blocks.shape[2]))
         self.agent = agent
         self.herd = herd
-        self.sky = sky if sky is not None else Sky(day_night=False, weather=False)
+        self.sky = sky if sky is not None else Weather(day_night=False, weather=False)
         self.steps = 0
 
     @property
@@ -142,79 +131,3 @@ class World:
             "sea_level": self.sea_level,
             "time_of_day": self.sky.time_of_day,
         }
-
-
-class Camera:
-    """First-person view of a world; the renderer is created on the first frame.
-
-    Parameters
-    ----------
-    width, height : frame size in pixels (the paper uses 320 x 240).
-    pitch : view pitch in radians (negative looks down).
-    draw_arm : draw the agent's arm in the lower right corner.
-    view_distance : how far rays travel before the sky.
-    """
-
-    def __init__(
-        self,
-        width: int = 320,
-        height: int = 240,
-        pitch: float = 0.0,
-        draw_arm: bool = False,
-        view_distance: float = 96.0,
-    ) -> None:
-        if int(width) < 8 or int(height) < 8:
-            raise ConfigError(f"frame size must be at least 8 x 8, got {width} x {height}")
-        self.width = int(width)
-        self.height = int(height)
-        self.pitch = float(pitch)
-        self.draw_arm = bool(draw_arm)
-        self.view_distance = float(view_distance)
-        self._renderer = None
-        self._frame = np.zeros((self.height, self.width, 3), dtype=np.uint8)
-
-    @property
-    def renderer(self):
-        if self._renderer is None:
-            from geql.envs.voxel.render import Renderer
-
-            self._renderer = Renderer(
-                width=self.width,
-                height=self.height,
-                view_distance=self.view_distance,
-                draw_arm=self.draw_arm,
-            )
-        return self._renderer
-
-    def frame(self, world: World) -> np.ndarray:
-        """A fresh ``(height, width, 3)`` uint8 image of what the agent sees."""
-        image = self.renderer.render(
-            world.blocks,
-            world.agent.eye(),
-            world.agent.yaw(),
-            self.pitch,
-            sky=world.sky.state(),
-            creatures=world.creature_boxes(),
-            out=self._frame,
-        )
-        # The buffer is reused between frames; observations must not change under the caller.
-        return image.copy()
-
-    def observe(self, world: World) -> dict[str, np.ndarray]:
-        """The observation dict of :func:`observation_space`."""
-        return {"rgb": self.frame(world), "occupancy": world.occupancy()}
-
-
-class FirstPersonRender:
-    """``render()`` for the voxel task envs: the agent's current frame in ``rgb_array`` mode.
-
-    Mixed into envs that keep ``render_mode``, ``camera``, ``world`` and the last observation
-    ``_obs`` (``None`` before the first reset).
-    """
-
-    def render(self) -> np.ndarray | None:
-        if self.render_mode != "rgb_array":
-            return None
-        if self._obs is None:
-            return self.camera.frame(self.world)
-        return self._obs["rgb"].copy()

@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from geql.envs.voxel.raycast import creature_color
-from geql.envs.voxel.raymarch import BIG
-from geql.envs.voxel.sky import FASTMATH, P_HORIZON, P_LIGHT, P_VIEW_DISTANCE, hash2
+from geql.envs.voxel.render.raycast import creature_color
+from geql.envs.voxel.render.raymarch import BIG
+from geql.envs.voxel.render.skylight import FASTMATH, P_HORIZON, P_LIGHT, P_VIEW_DISTANCE, hash2
 
 _JIT = {"cache": True, "fastmath": FASTMATH, "boundscheck": False}
 

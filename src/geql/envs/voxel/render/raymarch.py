@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from geql.envs.voxel.sky import FASTMATH
+from geql.envs.voxel.render.skylight import FASTMATH
 
 KIND_AIR, KIND_OPAQUE, KIND_CUTOUT, KIND_LIQUID = 0, 1, 2, 3
 TILE_SHIFT = 3  # tiles of 8x8 columns for the coarse empty-space skip

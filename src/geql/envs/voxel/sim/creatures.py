@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from geql.envs.voxel.blocks import LIQUID, SOLID, Block
-from geql.envs.voxel.physics import (
+from geql.envs.voxel.sim.blocks import LIQUID, SOLID, Block
+from geql.envs.voxel.sim.physics import (
     FACING_VECTORS,
     column_top,
     fits,

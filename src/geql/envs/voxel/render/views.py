@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from geql.envs.voxel.raymarch import BIG
+from geql.envs.voxel.render.raymarch import BIG
 
 # A pitched view may cost at most this many output frames of pixels, else the ray caster draws it.
 MAX_VIRTUAL_PIXELS = 4.0

@@ -25,8 +25,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from geql.envs.voxel.raymarch import BIG, KIND_AIR, KIND_CUTOUT, KIND_LIQUID
-from geql.envs.voxel.sky import (
+from geql.envs.voxel.render.raymarch import BIG, KIND_AIR, KIND_CUTOUT, KIND_LIQUID
+from geql.envs.voxel.render.skylight import (
     CLOUD_CELL,
     CLOUD_MASK_SIZE,
     FASTMATH,

@@ -1,8 +1,10 @@
 """The ``geql`` command line: ``geql train | run | report | reproduce | list | render | play``.
 
-Each group of subcommands lives beside the code it drives and registers itself here through a
-``register(subparsers)`` function; this module only dispatches and turns user errors into a
-one-line message with exit code 2.
+Each group of subcommands is a module of this package (``train``: train and evaluate;
+``experiments``: run, report, reproduce, list; ``voxel``: render and play) that registers itself
+through a ``register(subparsers)`` function; this module only dispatches, and is the one error
+boundary: user errors become a one-line message with exit code 2. The CLI is the only layer
+that prints and exits; the library below it raises.
 """
 
 from __future__ import annotations
@@ -16,9 +18,9 @@ from geql.errors import GeqlError
 
 def build_parser() -> argparse.ArgumentParser:
     from geql import __version__
-    from geql.agents import cli as agent_cli
-    from geql.envs.voxel import cli as voxel_cli
-    from geql.experiments import cli as experiment_cli
+    from geql.cli import experiments as experiment_cli
+    from geql.cli import train as agent_cli
+    from geql.cli import voxel as voxel_cli
 
     parser = argparse.ArgumentParser(
         prog="geql",

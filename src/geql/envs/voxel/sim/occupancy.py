@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from geql.envs.voxel.blocks import OCCUPIED
-from geql.envs.voxel.physics import FACING_VECTORS
+from geql.envs.voxel.sim.blocks import OCCUPIED
+from geql.envs.voxel.sim.physics import FACING_VECTORS
 
 GRID_SHAPE = (4, 3, 3)
 GRID_SIZE = 36

@@ -49,13 +49,13 @@ def make_voxel_env(name: str, args: argparse.Namespace):
 
 
 def _save_png(path: str | Path, rgb: np.ndarray) -> Path:
-    from geql.envs.voxel.mapview import save_map
+    from geql.envs.voxel.render.mapview import save_map
 
     return save_map(path, rgb)
 
 
 def _render(args: argparse.Namespace) -> int:
-    from geql.envs.voxel.mapview import top_down_map
+    from geql.envs.voxel.render.mapview import top_down_map
 
     if args.steps < 0:
         raise ConfigError(f"--steps must be >= 0, got {args.steps}")
@@ -127,7 +127,7 @@ def _write_video(path: Path, frames: list[np.ndarray], fps: float) -> None:
 
 
 def _play(args: argparse.Namespace) -> int:
-    from geql.envs.voxel.mapview import top_down_map
+    from geql.envs.voxel.render.mapview import top_down_map
 
     if args.episodes < 1:
         raise ConfigError(f"--episodes must be >= 1, got {args.episodes}")

@@ -16,11 +16,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from geql.envs.voxel.blocks import Block
+from geql.envs.voxel.sim.blocks import Block
 from geql.errors import ConfigError
 
 if TYPE_CHECKING:
-    from geql.envs.voxel.world import World
+    from geql.envs.voxel.sim.world import World
 
 DEFAULT_SIZE = (128, 128, 64)
 DEFAULT_SEA_LEVEL = 20
@@ -244,18 +244,18 @@ def generate_terrain(
     weather: bool = True,
     day_length: int = 2400,
 ) -> World:
-    """A :class:`~geql.envs.voxel.world.World` on freshly generated terrain.
+    """A :class:`~geql.envs.voxel.sim.world.World` on freshly generated terrain.
 
     The agent is dropped into the middle column facing north; ``animals`` of them are spawned
     around it; the sky starts at noon. The seed fixes the whole world, animals and weather too.
     """
-    from geql.envs.voxel.creatures import Herd
-    from geql.envs.voxel.weather import Sky
-    from geql.envs.voxel.world import World
+    from geql.envs.voxel.sim.creatures import Herd
+    from geql.envs.voxel.sim.weather import Weather
+    from geql.envs.voxel.sim.world import World
 
     blocks = generate_blocks(seed, size, sea_level)
     sky_seed, herd_seed = np.random.SeedSequence([int(seed), 0x5C1E]).spawn(2)
-    sky = Sky(
+    sky = Weather(
         day_length=day_length,
         day_night=day_night,
         weather=weather,

@@ -20,31 +20,37 @@ import sys
 
 import numpy as np
 
-from geql.envs.voxel import columns, layers
-from geql.envs.voxel.blocks import LIQUID, N_BLOCK_TYPES, OPAQUE, Block
-from geql.envs.voxel.raycast import FACE_SHADE, SKIN, raycast_columns, raycast_parallel
-from geql.envs.voxel.raymarch import KIND_AIR, KIND_CUTOUT, KIND_LIQUID, KIND_OPAQUE, TILE_SHIFT
-from geql.envs.voxel.raymarch import heightmaps as tile_heightmaps
-from geql.envs.voxel.sky import (
+from geql.envs.voxel.render import columns, layers
+from geql.envs.voxel.render.raycast import FACE_SHADE, SKIN, raycast_columns, raycast_parallel
+from geql.envs.voxel.render.raymarch import (
+    KIND_AIR,
+    KIND_CUTOUT,
+    KIND_LIQUID,
+    KIND_OPAQUE,
+    TILE_SHIFT,
+)
+from geql.envs.voxel.render.raymarch import heightmaps as tile_heightmaps
+from geql.envs.voxel.render.skylight import (
     P_CLOUD_OFFSET,
     P_LIGHT,
     P_MIP_FAR,
     P_MIP_NEAR,
     P_RAIN,
-    SkyState,
+    SkyLight,
     make_cloud_mask,
     sky_params,
 )
-from geql.envs.voxel.textures import make_atlas
-from geql.envs.voxel.views import Screen, level_screen, pitched_screen
+from geql.envs.voxel.render.textures import make_atlas
+from geql.envs.voxel.render.views import Screen, level_screen, pitched_screen
+from geql.envs.voxel.sim.blocks import LIQUID, N_BLOCK_TYPES, OPAQUE, Block
 from geql.errors import ConfigError
 
-__all__ = ["Renderer", "SkyState", "camera_directions"]
+__all__ = ["Renderer", "SkyLight", "camera_directions"]
 
 METHODS = ("columns", "raycast")
 _DIRECTION_CACHE_SIZE = 64
 _SCREEN_CACHE_SIZE = 16
-_CLEAR_SKY = SkyState()
+_CLEAR_SKY = SkyLight()
 _WATER = int(Block.WATER)
 _N_IDS = 256  # every uint8 id gets a table entry, so unknown ids cannot index out of bounds
 
@@ -53,7 +59,7 @@ class _FrameTables:
     """Everything one sky state fixes: the parameter vector, lit texels, fog, rain lanes."""
 
     def __init__(
-        self, renderer: Renderer, sky: SkyState, previous: _FrameTables | None = None
+        self, renderer: Renderer, sky: SkyLight, previous: _FrameTables | None = None
     ) -> None:
         vd = renderer.view_distance
         p = sky_params(sky, vd, renderer.cloud_height)
@@ -258,7 +264,7 @@ class Renderer:
         )
         self._directions: dict[tuple[float, float], np.ndarray] = {}
         self._screens: dict[float, Screen | None] = {}
-        self._frame_tables: tuple[SkyState, _FrameTables] | None = None
+        self._frame_tables: tuple[SkyLight, _FrameTables] | None = None
         self._heights: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
         self._column_maps: tuple[np.ndarray, np.ndarray] | None = None
         self._no_creatures = np.zeros((0, 9), dtype=np.float64)
@@ -281,7 +287,7 @@ class Renderer:
         eye: np.ndarray,
         yaw: float,
         pitch: float = 0.0,
-        sky: SkyState = _CLEAR_SKY,
+        sky: SkyLight = _CLEAR_SKY,
         creatures: np.ndarray | None = None,
         out: np.ndarray | None = None,
     ) -> np.ndarray:
@@ -299,8 +305,8 @@ class Renderer:
             raise ConfigError(f"eye must be 3 finite numbers, got {eye!r}")
         if not (math.isfinite(yaw) and math.isfinite(pitch) and abs(pitch) <= math.pi / 2):
             raise ConfigError(f"yaw must be finite and |pitch| <= pi/2, got {yaw!r}, {pitch!r}")
-        if not isinstance(sky, SkyState):
-            raise ConfigError(f"sky must be a SkyState, got {type(sky).__name__}")
+        if not isinstance(sky, SkyLight):
+            raise ConfigError(f"sky must be a SkyLight, got {type(sky).__name__}")
         if creatures is None:
             creatures = self._no_creatures
         else:
@@ -366,7 +372,7 @@ class Renderer:
             )
         return self._screens[pitch]
 
-    def _tables(self, sky: SkyState) -> _FrameTables:
+    def _tables(self, sky: SkyLight) -> _FrameTables:
         if self._frame_tables is None or self._frame_tables[0] != sky:
             previous = None if self._frame_tables is None else self._frame_tables[1]
             self._frame_tables = (sky, _FrameTables(self, sky, previous))

@@ -2,14 +2,14 @@
 
 GEQL's Q-function is a sum of depth-2 trees that grows by one tree per episode, and it is evaluated
 for every action at every environment step. So all trees live in preallocated arrays of a fixed
-complete layout (see :mod:`geql.tree_fit`) that double when full, and prediction is one numba loop
-over rows and trees whatever their number. Leaves are stored already multiplied by the tree's
-weight: nothing needs the weight afterwards, and a separate ``weight[t] * leaf`` in the hot loop
-measured ~3% slower for 1000 trees.
+complete layout (see :mod:`geql.trees._kernels`) that double when full, and prediction is one
+numba loop over rows and trees whatever their number. Leaves are stored already multiplied by the
+tree's weight: nothing needs the weight afterwards, and a separate ``weight[t] * leaf`` in the hot
+loop measured ~3% slower for 1000 trees.
 
-The same ensemble holds the batch baselines: :func:`gradient_boosting` (Friedman's least-squares
-boosting) and :func:`random_forest` (bagged trees), each optionally into one output column of a
-shared ensemble so that one model per action costs one predict call.
+The same ensemble holds the batch baselines (:mod:`geql.trees.boosting`,
+:mod:`geql.trees.forest`), each optionally into one output column of a shared ensemble so that
+one model per action costs one predict call.
 """
 
 from __future__ import annotations
@@ -22,13 +22,12 @@ import numpy as np
 
 from geql.atomic import atomic_savez
 from geql.errors import ConfigError, CorruptFileError
-from geql.tree_fit import (
+from geql.trees._kernels import (
     NONFINITE_X,
     NONFINITE_Y,
     fit_tree_kernel,
     predict_one,
     predict_rows,
-    presort,
 )
 
 FORMAT_VERSION = 1
@@ -132,8 +131,8 @@ class TreeEnsemble:
 
         The tree has depth ``<= max_depth`` (default: the ensemble's), at least one sample per
         leaf, and adds to output column ``output``. Samples of ``sample_weight`` 0 are ignored.
-        ``presorted`` may be ``presort(X)`` (from :mod:`geql.tree_fit`), computed once for many
-        fits on the same rows. Returns the tree's (unscaled, weighted) training sum of squared
+        ``presorted`` may be ``presort(X)`` (from :mod:`geql.trees._kernels`), computed once for
+        many fits on the same rows. Returns the tree's (unscaled, weighted) training sum of squared
         errors.
         """
         X = _as_float_matrix(X, self.n_features)
@@ -372,7 +371,7 @@ def _check_tree_values(feature, threshold, leaf, n_features, error) -> None:
         raise error("tree leaf values must be finite")
 
 
-def _check_batch(
+def check_batch(
     X: object, y: object, n_trees: int, max_depth: int
 ) -> tuple[np.ndarray, np.ndarray]:
     X = np.asarray(X)
@@ -387,7 +386,7 @@ def _check_batch(
     return X, y
 
 
-def _target_ensemble(ensemble, n_features, n_outputs, output, max_depth) -> TreeEnsemble:
+def target_ensemble(ensemble, n_features, n_outputs, output, max_depth) -> TreeEnsemble:
     if ensemble is None:
         ensemble = TreeEnsemble(n_features, n_outputs, max_depth)
     elif ensemble.n_features != n_features:
@@ -396,85 +395,4 @@ def _target_ensemble(ensemble, n_features, n_outputs, output, max_depth) -> Tree
         raise ConfigError(f"max_depth {max_depth} exceeds the ensemble's {ensemble.max_depth}")
     if not 0 <= output < ensemble.n_outputs:
         raise ConfigError(f"output must be in [0, {ensemble.n_outputs}), got {output}")
-    return ensemble
-
-
-def gradient_boosting(
-    X: object,
-    y: object,
-    n_trees: int,
-    learning_rate: float = 0.1,
-    max_depth: int = 2,
-    n_outputs: int = 1,
-    output: int = 0,
-    ensemble: TreeEnsemble | None = None,
-) -> TreeEnsemble:
-    """Friedman's least-squares gradient boosting: ``bias = mean(y)``, then ``n_trees`` trees,
-    each fit to the current residuals and shrunk by ``learning_rate``.
-
-    Matches scikit-learn's ``GradientBoostingRegressor(loss="squared_error", subsample=1.0)``
-    (its ``friedman_mse`` criterion picks the same splits as plain least squares). With
-    ``ensemble``, the model is added to column ``output`` of that ensemble, which should not
-    already hold a model in that column: the fit ignores what the column holds.
-    """
-    X, y = _check_batch(X, y, n_trees, max_depth)
-    if not (np.isfinite(learning_rate) and learning_rate > 0):
-        raise ConfigError(f"learning_rate must be > 0, got {learning_rate!r}")
-    if not np.all(np.isfinite(y)):
-        raise ValueError("y contains NaN or infinity")
-    ensemble = _target_ensemble(ensemble, X.shape[1], n_outputs, output, max_depth)
-    init = float(np.mean(y))
-    ensemble.bias[output] += init
-    current = np.full(X.shape[0], init)
-    order = presort(X)
-    no_order = np.empty((0, 0), np.int64)
-    no_weights = np.empty(0)
-    pred = np.empty(X.shape[0])
-    for _ in range(n_trees):
-        ensemble._fit(
-            X, y - current, no_weights, order, no_order, max_depth, learning_rate, output, pred
-        )
-        current += learning_rate * pred
-    return ensemble
-
-
-def random_forest(
-    X: object,
-    y: object,
-    n_trees: int,
-    max_depth: int = 2,
-    *,
-    rng: np.random.Generator,
-    max_features: float = 1.0,
-    n_outputs: int = 1,
-    output: int = 0,
-    ensemble: TreeEnsemble | None = None,
-) -> TreeEnsemble:
-    """Bagged regression trees: each fit on a bootstrap sample drawn with ``rng``, weight
-    ``1/n_trees``; each split searches ``max(1, int(max_features * n_features))`` features drawn
-    at random (more when drawn ones are constant), as scikit-learn's ``RandomForestRegressor``.
-
-    With ``ensemble``, the forest is added to column ``output`` of that ensemble.
-    """
-    X, y = _check_batch(X, y, n_trees, max_depth)
-    if not isinstance(rng, np.random.Generator):
-        raise ConfigError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-    if not (isinstance(max_features, float | int) and 0 < max_features <= 1):
-        raise ConfigError(f"max_features must be a fraction in (0, 1], got {max_features!r}")
-    ensemble = _target_ensemble(ensemble, X.shape[1], n_outputs, output, max_depth)
-    n, n_features = X.shape
-    n_drawn = max(1, int(max_features * n_features))
-    n_internal = (1 << max_depth) - 1
-    order = presort(X)
-    no_order = np.empty((0, 0), np.int64)
-    no_pred = np.empty(0)
-    for _ in range(n_trees):
-        counts = np.bincount(rng.integers(0, n, n), minlength=n).astype(np.float64)
-        if n_drawn < n_features:
-            feature_order = np.argsort(rng.random((n_internal, n_features)), axis=1)
-        else:
-            feature_order = no_order
-        ensemble._fit(
-            X, y, counts, order, feature_order, max_depth, 1.0 / n_trees, output, no_pred, n_drawn
-        )
     return ensemble

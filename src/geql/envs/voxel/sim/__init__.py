@@ -1,0 +1,1 @@
+"""The voxel world's simulation: blocks, terrain, physics, creatures, weather, occupancy."""
