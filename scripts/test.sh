@@ -3,5 +3,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-.venv/bin/ruff check src tests benchmarks
+.venv/bin/ruff check src tests benchmarks scripts docs/images
+.venv/bin/ruff format --check src tests benchmarks scripts docs/images
 .venv/bin/python -m pytest "$@"

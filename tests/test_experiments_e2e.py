@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -188,6 +189,72 @@ def test_kill_minus_nine_then_resume_equals_an_uninterrupted_run(tmp_path):
         returns_in(run_dir, "nchain", trials, episodes),
         returns_in(clean_out / "nchain-quick", "nchain", trials, episodes),
     )
+
+
+def _descendants(pid: int) -> set[int]:
+    """Every live process below ``pid`` (read from /proc)."""
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    found, todo = set(), [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            found.add(child)
+            todo.append(child)
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process tree from /proc")
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_killing_a_run_leaves_no_worker_processes_behind(tmp_path, sig):
+    # Only the run's own process gets the signal (not its process group), as from `kill PID`.
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "geql",
+            "run",
+            "blackjack",
+            "--scale",
+            "quick",
+            "--workers",
+            "2",
+            "--no-progress",
+            "--out",
+            str(tmp_path),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not list(tmp_path.glob("*/*/trial-*.parquet")):
+            assert proc.poll() is None
+            time.sleep(0.05)
+        workers = _descendants(proc.pid)
+        assert len(workers) >= 3  # the fork server and its two workers, at least
+        proc.send_signal(sig)
+        proc.wait(timeout=30)
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and any(_alive(p) for p in workers):
+            time.sleep(0.1)
+        assert not [p for p in workers if _alive(p)], "worker processes outlived the run"
+    finally:
+        for pid in _descendants(proc.pid) | {proc.pid}:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
 
 
 def test_ray_backend_gives_the_local_results(tmp_path):

@@ -188,6 +188,28 @@ def test_report_checks_claims_on_fake_data(tmp_path, backend):
     assert summary.trials_loaded == summary.trials_expected == 60
 
 
+def test_force_never_moves_aside_a_folder_another_run_is_filling(tmp_path, backend):
+    run_dir = tmp_path / "run"
+    run_experiment(
+        make_plan(toy_spec(), "quick", trials=1),
+        run_dir,
+        backend,
+        progress=False,
+        trial_fn=fake_trial,
+    )
+    before = sorted(p.relative_to(run_dir) for p in run_dir.rglob("*"))
+    other = make_plan(toy_spec(), "quick", trials=1, episodes=7)  # another spec hash: needs --force
+    with ResultStore(run_dir).lock():  # a run in progress holds the lock
+        with pytest.raises(ConfigError, match="another geql run"):
+            run_experiment(other, run_dir, backend, progress=False, force=True, trial_fn=fake_trial)
+    assert sorted(p.relative_to(run_dir) for p in run_dir.rglob("*")) == before
+    assert not list(tmp_path.glob("run.backup-*"))
+    summary = run_experiment(
+        other, run_dir, backend, progress=False, force=True, trial_fn=fake_trial
+    )
+    assert summary.backup is not None and summary.completed == 3
+
+
 def test_a_second_writer_on_the_same_folder_is_refused(tmp_path, backend):
     plan = make_plan(toy_spec(), "quick", trials=1)
     store = ResultStore(tmp_path / "run")

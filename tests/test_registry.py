@@ -224,3 +224,19 @@ def test_a_spec_with_a_typo_is_refused_when_it_is_loaded() -> None:
     data["featurizer"] = "pixels"
     with pytest.raises(ConfigError, match="unknown featurizer 'pixels'"):
         spec_from_dict(data)
+
+
+def test_a_read_only_install_points_numba_at_a_writable_cache(tmp_path) -> None:
+    from pathlib import Path
+
+    from geql._numba_cache import ensure_cache_dir
+
+    read_only = {Path("/ro/pkg/__pycache__"), Path("/ro/home/.cache/numba")}
+    environ = {"HOME": "/ro/home"}
+    chosen = ensure_cache_dir(environ, Path("/ro/pkg"), lambda p: p not in read_only)
+    assert chosen is not None and environ["NUMBA_CACHE_DIR"] == chosen
+    assert Path(chosen).is_dir()
+    # Left alone: a user's own setting, or a writable source tree or home.
+    assert ensure_cache_dir({"NUMBA_CACHE_DIR": "/mine"}, Path("/ro/pkg"), lambda p: False) is None
+    assert ensure_cache_dir({"HOME": "/ro/home"}, Path("/ok"), lambda p: "/ok" in str(p)) is None
+    assert ensure_cache_dir({"HOME": "/h"}, Path("/ro/pkg"), lambda p: p not in read_only) is None

@@ -6,13 +6,17 @@
 >>> returns = agent.learn(episodes=500)
 """
 
-from geql import envs as envs  # registers the geql/ environment ids with Gymnasium
-from geql.agents.base import Agent
-from geql.agents.history import EpisodeHistory, EpisodeRecord
-from geql.api import APPROXIMATORS, DEFAULTS, EXPLORATIONS, load, make_agent
-from geql.envs import ENV_IDS
-from geql.evaluation import evaluate_greedy
-from geql.registry import register
+from geql._numba_cache import ensure_cache_dir  # noqa: E402
+
+ensure_cache_dir()  # before anything imports numba: a read-only install must still start
+
+from geql import envs as envs  # noqa: E402  (registers the geql/ environment ids with Gymnasium)
+from geql.agents.base import Agent  # noqa: E402
+from geql.agents.history import EpisodeHistory, EpisodeRecord  # noqa: E402
+from geql.api import APPROXIMATORS, DEFAULTS, EXPLORATIONS, load, make_agent  # noqa: E402
+from geql.envs import ENV_IDS  # noqa: E402
+from geql.evaluation import evaluate_greedy  # noqa: E402
+from geql.registry import register  # noqa: E402
 
 __version__ = "0.1.0"
 

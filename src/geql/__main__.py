@@ -1,3 +1,5 @@
+"""``python -m geql``: the ``geql`` command line."""
+
 import sys
 
 from geql.cli import main

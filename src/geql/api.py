@@ -32,8 +32,11 @@ EXPLORATIONS = registry.names("explorer")
 
 @dataclass(frozen=True)
 class Choice:
-    """The components an agent is made of: an agent, and (for Q-learning) an approximator and
-    an explorer, and a featurizer (``None`` when a Featurizer instance is passed in)."""
+    """The components an agent is made of.
+
+    An agent, for Q-learning an approximator and an explorer, and a featurizer (``None`` when a
+    Featurizer instance is passed in).
+    """
 
     method: str
     agent: Component
@@ -95,8 +98,11 @@ def options_taken(
     options: dict[str, Any],
     featurizer: Featurizer | str | None = None,
 ) -> dict[str, Any]:
-    """The entries of ``options`` that ``make_agent(env, method, exploration)`` takes (and
-    ``preset``): how one set of shared options (a spec's) reaches several kinds of agent."""
+    """The entries of ``options`` that ``make_agent(env, method, exploration)`` takes.
+
+    ``preset`` is always kept. This is how one set of shared options (a spec's) reaches several
+    kinds of agent.
+    """
     accepted = choose(method, exploration, featurizer).accepted() | {"preset"}
     return {k: v for k, v in options.items() if k in accepted}
 
@@ -104,8 +110,11 @@ def options_taken(
 def resolve_parameters(
     choice: Choice, preset: str, overrides: dict[str, Any], where: str = "make_agent"
 ) -> dict[str, Any]:
-    """Each component's validated parameters, by kind: the preset's values for the parameters
-    the components take, overridden by ``overrides``, in which every key must be taken."""
+    """Each component's validated parameters, by kind.
+
+    The preset's values for the parameters the components take, overridden by ``overrides``, in
+    which every key must be taken by one of the components.
+    """
     bundle = preset_values(preset)
     accepted = choice.accepted()
     unknown = sorted(set(overrides) - accepted)

@@ -225,8 +225,11 @@ class IAUU(Explorer):
 
     @classmethod
     def from_params(cls, params: IAUUParams, context: BuildContext) -> IAUU:
-        """The registry's builder: ``phi`` is the identity for tabular states, else k-means on
-        random-play states (fit now, or restored from the saved arrays)."""
+        """Build IAUU for ``context`` (the registry's builder).
+
+        ``phi`` is the identity for tabular states, else k-means on random-play states (fit now,
+        or restored from the saved arrays).
+        """
         if context.tabular:
             collapser = StateCollapser(int(context.featurizer.n_states), identity=True)
             collapser.fit(np.empty((0, 1)), np.random.default_rng(0))

@@ -58,8 +58,11 @@ DEFAULT_PRESET = "geql"
 
 
 def preset(name: str) -> dict[str, Any]:
-    """A copy of the named preset's hyperparameters (a registered ``preset`` component), or a
-    ConfigError naming the choices."""
+    """A copy of the named preset's hyperparameters.
+
+    Presets are registered components of kind ``preset``; an unknown name is a ConfigError that
+    names the choices.
+    """
     from geql import registry
 
     if not isinstance(name, str) or name not in registry.names("preset"):

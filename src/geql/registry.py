@@ -27,8 +27,11 @@ KINDS = ("approximator", "explorer", "agent", "featurizer", "preset")
 
 @dataclass(frozen=True)
 class Component:
-    """One registered component. ``needs`` may hold ``"discrete_states"`` (a tabular
-    featurizer), ``"approximator"`` and ``"explorer"`` (an agent built around them)."""
+    """One registered component.
+
+    ``needs`` may hold ``"discrete_states"`` (a tabular featurizer), ``"approximator"`` and
+    ``"explorer"`` (an agent built around them).
+    """
 
     kind: str
     name: str
@@ -143,8 +146,11 @@ def get(kind: str, name: str) -> Component:
 
 
 def methods() -> tuple[str, ...]:
-    """What ``make_agent``'s second argument may name: every approximator (Q-learning with it)
-    and every agent that stands alone (needs no approximator), such as ``rmax``."""
+    """What ``make_agent``'s second argument may name.
+
+    Every approximator (Q-learning with it) and every agent that stands alone (needs no
+    approximator), such as ``rmax``.
+    """
     standalone = [c.name for c in _REGISTRY["agent"].values() if "approximator" not in c.needs]
     return names("approximator") + tuple(standalone)
 

@@ -100,9 +100,12 @@ class RMaxAgent(Agent):
 
     @classmethod
     def from_params(cls, params: RMaxParams, context: BuildContext) -> RMaxAgent:
-        """The registry's builder. Without ``rmax_rmax``, R_max is read from the env's exact model
-        (an env that offers one subclasses :class:`~geql.envs.capabilities.KnownModel`); when
-        restoring, it comes from the saved arrays."""
+        """Build RMax for ``context`` (the registry's builder).
+
+        Without ``rmax_rmax``, R_max is read from the env's exact model (an env that offers one
+        subclasses :class:`~geql.envs.capabilities.KnownModel`); when restoring, it comes from
+        the saved arrays.
+        """
         r_max = params.rmax_rmax
         if r_max is None and not context.fit:
             r_max = float(context.arrays["rmax_r_max"])

@@ -1,0 +1,1 @@
+"""Q-function approximators: the GEQL booster and the paper's baselines."""

@@ -10,6 +10,7 @@ that prints and exits; the library below it raises.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -17,6 +18,7 @@ from geql.errors import GeqlError
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``geql`` parser with every subcommand registered."""
     from geql import __version__
     from geql.cli import experiments as experiment_cli
     from geql.cli import train as agent_cli
@@ -35,6 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``geql`` with ``argv``; return the exit code (2 for every user error)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "handler", None):
@@ -43,11 +46,40 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.handler(args) or 0)
     except GeqlError as error:
-        print(f"geql: error: {error}", file=sys.stderr)
-        return 2
+        return _error(str(error))
+    except BrokenPipeError:
+        # The reader went away (`geql list | head -1`): stop quietly, as Unix tools do.
+        _silence_stdout()
+        return 1
+    except OSError as error:  # PermissionError, IsADirectoryError, a full disk, ...
+        return _error(os_error_message(error))
     except KeyboardInterrupt:
         print("geql: interrupted", file=sys.stderr)
         return 130
+
+
+def os_error_message(error: OSError) -> str:
+    """One line for an operating-system error: what failed and on which path."""
+    reason = error.strerror or str(error) or type(error).__name__
+    where = error.filename if error.filename is not None else ""
+    if error.filename2 is not None:
+        where = f"{where} -> {error.filename2}"
+    return f"{reason}: {where}" if where else reason
+
+
+def _error(message: str) -> int:
+    first = message.strip().splitlines()[0] if message.strip() else "unknown error"
+    print(f"geql: error: {first}", file=sys.stderr)
+    return 2
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so the interpreter's final flush cannot raise again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == "__main__":

@@ -1,44 +1,7 @@
 """Blackjack exactly as Example 5.1 of Sutton and Barto, *Reinforcement Learning: An Introduction*.
 
-The player plays one hand against a dealer; cards come from an infinite deck (drawn with
-replacement), so each draw is an ace (value 1) with probability 1/13, each of 2..9 with probability
-1/13 and a ten-valued card (10, jack, queen, king) with probability 4/13. An ace counts as 11
-("usable") whenever that does not take the hand over 21.
-
-Observation space
-    ``Tuple(Discrete(32), Discrete(11), Discrete(2))``: the player's current sum (4..21 while
-    playing, up to 31 after a bust), the dealer's face-up card (1..10, 1 is an ace) and whether the
-    player holds a usable ace (0 or 1). These are the spaces of gymnasium's ``Blackjack-v1``, so
-    the two can be swapped. Observations are plain ``(int, int, int)`` tuples.
-
-Action space
-    ``Discrete(2)``: 0 = stick, 1 = hit.
-
-Rewards
-    0 for a hit that does not bust; -1 for a bust. On sticking the dealer draws until the dealer's
-    sum is 17 or more (a soft 17 sticks) and the result is +1 win, 0 draw, -1 loss; a dealer bust is
-    a win. A natural (ace plus ten-valued card as the first two cards) wins +1 unless the dealer
-    also has a natural, which is a draw (0). These are gymnasium's ``sab=True`` rules.
-
-Starting state
-    The player gets two cards, then the dealer gets a face-up and a face-down card (the order in
-    which ``_draw_card`` is called; tests rig it).
-
-Episode end
-    Termination only: the player sticks or busts. A natural is settled by the player's first action
-    whatever it is, because in Sutton and Barto the game is decided the moment a natural is dealt
-    (gymnasium, unable to end an episode at reset, lets the player hit on it instead; under any
-    policy that sticks on 21 the two environments agree). That first step's info has
-    ``action_ignored=True``: geql's learners leave the forced transition out of their training
-    data, since it says nothing about the action. There is no truncation.
-
-Decisions below 12
-    A player sum below 12 is observed and decided here, as in gymnasium's ``Blackjack-v1``; Sutton
-    and Barto's example starts its states at 12, since hitting below 12 can never bust and is
-    always right. A learner here has to learn that too (``policy_value`` scores it exactly).
-
-Rendering
-    ``render_mode=None`` or ``"ansi"`` (a one-line text description).
+See :class:`BlackjackEnv` for the rules, spaces and rewards; :func:`policy_value` scores a policy
+exactly under them.
 """
 
 from __future__ import annotations
@@ -62,12 +25,61 @@ def _total(hard_sum: int, has_ace: bool) -> int:
 
 
 class BlackjackEnv(gym.Env[Observation, int]):
-    """Sutton and Barto's Blackjack (Example 5.1); see the module docstring for the full rules.
+    """Sutton and Barto's Blackjack (Example 5.1 of *Reinforcement Learning: An Introduction*).
 
-    Parameters
-    ----------
-    render_mode : {None, "ansi"}
-        ``"ansi"`` makes :meth:`render` return a text line describing the table.
+    Description
+    -----------
+    The player plays one hand against a dealer; cards come from an infinite deck (drawn with
+    replacement), so each draw is an ace (value 1) with probability 1/13, each of 2..9 with
+    probability 1/13 and a ten-valued card (10, jack, queen, king) with probability 4/13. An ace
+    counts as 11 ("usable") whenever that does not take the hand over 21.
+
+    Decisions below 12: a player sum below 12 is observed and decided here, as in gymnasium's
+    ``Blackjack-v1``; Sutton and Barto's example starts its states at 12, since hitting below 12
+    can never bust and is always right. A learner here has to learn that too (``policy_value``
+    scores it exactly).
+
+    Action Space
+    ------------
+    ``Discrete(2)``: 0 = stick, 1 = hit.
+
+    Observation Space
+    -----------------
+    ``Tuple(Discrete(32), Discrete(11), Discrete(2))``: the player's current sum (4..21 while
+    playing, up to 31 after a bust), the dealer's face-up card (1..10, 1 is an ace) and whether the
+    player holds a usable ace (0 or 1). These are the spaces of gymnasium's ``Blackjack-v1``, so
+    the two can be swapped. Observations are plain ``(int, int, int)`` tuples.
+
+    Rewards
+    -------
+    0 for a hit that does not bust; -1 for a bust. On sticking the dealer draws until the dealer's
+    sum is 17 or more (a soft 17 sticks) and the result is +1 win, 0 draw, -1 loss; a dealer bust
+    is a win. A natural (ace plus ten-valued card as the first two cards) wins +1 unless the dealer
+    also has a natural, which is a draw (0). These are gymnasium's ``sab=True`` rules.
+
+    Starting State
+    --------------
+    The player gets two cards, then the dealer gets a face-up and a face-down card (the order in
+    which ``_draw_card`` is called; tests rig it).
+
+    Episode End
+    -----------
+    Termination only: the player sticks or busts. A natural is settled by the player's first action
+    whatever it is, because in Sutton and Barto the game is decided the moment a natural is dealt
+    (gymnasium, unable to end an episode at reset, lets the player hit on it instead; under any
+    policy that sticks on 21 the two environments agree). That first step's info has
+    ``action_ignored=True``: geql's learners leave the forced transition out of their training
+    data, since it says nothing about the action. There is no truncation.
+
+    Arguments
+    ---------
+    render_mode : {None, "ansi"}, default None
+        Rendering: ``None`` renders nothing (:meth:`render` returns ``None``); ``"ansi"`` makes
+        :meth:`render` return a one-line text description of the table.
+
+    Version History
+    ---------------
+    v0: the first version in geql, registered as ``geql/Blackjack-v0``.
     """
 
     metadata = {"render_modes": ["ansi"], "render_fps": 4}

@@ -1,34 +1,6 @@
 """The n-Chain of Strens (2000), "A Bayesian framework for reinforcement learning".
 
-A chain of ``n`` states 0..n-1. Moving forward pays nothing until the last state, where staying
-forward pays a large reward; returning to the start pays a small reward at once. The greedy agent
-keeps returning, so finding the large reward is an exploration problem.
-
-Observation space
-    ``Discrete(n)``: the index of the current state (a plain ``int``).
-
-Action space
-    ``Discrete(2)``: 0 = forward, 1 = return. With probability ``slip`` the *other* action's
-    effect happens instead (one ``random()`` draw per step).
-
-Rewards
-    The effect that actually happens decides the reward: forward from state ``i < n-1`` moves to
-    ``i+1`` and pays 0; forward in state ``n-1`` stays there and pays ``large``; return moves to
-    state 0 and pays ``small``. The paper's phrase "zero reward in all states except transitions to
-    state n-1" is read with Strens' and the old Gym ``NChain-v0`` rule that the large reward is
-    paid for moving forward *from* the last state. Defaults follow the paper (``small=2``,
-    ``large=100``, ``slip=0.2``, ``n=5``); the old Gym environment used ``large=10``.
-
-Starting state
-    State 0.
-
-Episode end
-    The task never terminates; ``geql/NChain-v0`` is registered with ``max_episode_steps=1000``, so
-    episodes end by truncation (``truncated=True``), never ``terminated=True``.
-
-Model
-    :meth:`NChainEnv.transition_model` returns the exact dynamics ``(P, R)``, slip included, for
-    model-based agents and tests.
+See :class:`NChainEnv` for the dynamics, spaces and rewards.
 """
 
 from __future__ import annotations
@@ -49,10 +21,46 @@ RETURN = 1
 
 
 class NChainEnv(gym.Env[int, int], KnownModel):
-    """Strens' n-Chain; see the module docstring for the dynamics.
+    """The n-Chain of Strens (2000), "A Bayesian framework for reinforcement learning".
 
-    Parameters
-    ----------
+    Description
+    -----------
+    A chain of ``n`` states 0..n-1. Moving forward pays nothing until the last state, where staying
+    forward pays a large reward; returning to the start pays a small reward at once. The greedy
+    agent keeps returning, so finding the large reward is an exploration problem.
+
+    Model: :meth:`NChainEnv.transition_model` returns the exact dynamics ``(P, R)``, slip included,
+    for model-based agents and tests.
+
+    Action Space
+    ------------
+    ``Discrete(2)``: 0 = forward, 1 = return. With probability ``slip`` the *other* action's
+    effect happens instead (one ``random()`` draw per step).
+
+    Observation Space
+    -----------------
+    ``Discrete(n)``: the index of the current state (a plain ``int``).
+
+    Rewards
+    -------
+    The effect that actually happens decides the reward: forward from state ``i < n-1`` moves to
+    ``i+1`` and pays 0; forward in state ``n-1`` stays there and pays ``large``; return moves to
+    state 0 and pays ``small``. The paper's phrase "zero reward in all states except transitions
+    to state n-1" is read with Strens' and the old Gym ``NChain-v0`` rule that the large reward is
+    paid for moving forward *from* the last state. Defaults follow the paper (``small=2``,
+    ``large=100``, ``slip=0.2``, ``n=5``); the old Gym environment used ``large=10``.
+
+    Starting State
+    --------------
+    State 0.
+
+    Episode End
+    -----------
+    The task never terminates; ``geql/NChain-v0`` is registered with ``max_episode_steps=1000``,
+    so episodes end by truncation (``truncated=True``), never ``terminated=True``.
+
+    Arguments
+    ---------
     n : int, default 5
         Number of states, at least 2.
     slip : float, default 0.2
@@ -61,8 +69,13 @@ class NChainEnv(gym.Env[int, int], KnownModel):
         Reward of the return effect.
     large : float, default 100.0
         Reward of the forward effect in the last state (old Gym used 10).
-    render_mode : {None, "ansi"}
-        ``"ansi"`` makes :meth:`render` return the chain as text with the agent marked.
+    render_mode : {None, "ansi"}, default None
+        ``"ansi"`` makes :meth:`render` return the chain as text with the agent marked (as
+        ``[i]``); ``None`` renders nothing.
+
+    Version History
+    ---------------
+    v0: the first version in geql, registered as ``geql/NChain-v0``.
     """
 
     metadata = {"render_modes": ["ansi"], "render_fps": 4}

@@ -1,40 +1,6 @@
 """Visual Hill Climbing (section 5 of Abel et al. 2016): climb as high as you can in a voxel world.
 
-The world comes from the terrain generator (``world_seed``; one fixed default world, as the paper
-used one): 128 x 128 x 64 blocks with hills, snowy mountains, a sea at height 20 with lakes and
-rivers, beaches, caves, pits and trees. Animals wander (``animals``), the sun rises and sets
-(``day_night``; a day is ``day_length`` steps) and rain or fog roll in (``weather``).
-
-Observation space
-    ``Dict(rgb=Box(0, 255, (height, width, 3), uint8), occupancy=MultiBinary(36))``: the agent's
-    first-person view (320 x 240 by default, with its arm in the corner when ``draw_arm``) and its
-    4 x 3 x 3 occupancy grid (see ``geql.envs.voxel.sim.occupancy``).
-
-Action space
-    ``Discrete(5)``: 0 forward, 1 turn left, 2 turn right, 3 jump, 4 jump + forward
-    (``env.unwrapped.action_names``). Movement rules: ``geql.envs.voxel.sim.physics`` (plain walking
-    cannot step up; jump + forward climbs at most ``max_step`` blocks; falls have any height;
-    water is swum at its surface; jump alone lands where it started).
-
-Rewards
-    After each step: the change of the agent's feet height (+N up, -N down) plus its elevation
-    above the sea surface after the step divided by 1000.
-
-Starting state
-    A fixed cell: the dry land column nearest the world's centre whose ground is within one block
-    of the sea surface, facing north. The reset seed draws the start time of day, the weather
-    generator and the animals' places and walks, so a seed fixes the whole episode.
-
-Episode end
-    Never terminated; truncated after 80 steps (``max_episode_steps=80`` at registration: the
-    paper's 40 s at 2 actions per second).
-
-Info
-    ``position`` (x, y, z), ``facing``, ``elevation`` (feet height minus sea level), ``sea_level``,
-    ``time_of_day``.
-
-Rendering
-    ``render_mode="rgb_array"`` returns the current view.
+See :class:`VisualHillClimbingEnv` for the world, spaces, rewards and episode ends.
 """
 
 from __future__ import annotations
@@ -87,19 +53,73 @@ def find_start(blocks: np.ndarray, sea_level: int, radius: int = 3) -> tuple[int
 
 
 class VisualHillClimbingEnv(FirstPersonRender, gym.Env):
-    """The paper's Visual Hill Climbing; see the module docstring for spaces, rewards and ends.
+    """Visual Hill Climbing (section 5 of Abel et al. 2016): climb high in a voxel world.
 
-    Parameters
-    ----------
-    render_mode : None or "rgb_array".
-    world_seed : seed of the terrain (fixed for the env's life).
-    width, height : frame size in pixels.
-    animals : number of wandering animals (0 or False for none; True means 8).
-    day_night : whether the clock runs; if False it stays noon.
-    weather : whether rain and fog come and go.
-    day_length : steps per day.
-    max_step : highest ledge jump + forward can climb.
-    draw_arm : draw the agent's arm.
+    Description
+    -----------
+    The world comes from the terrain generator (``world_seed``; one fixed default world, as the
+    paper used one): 128 x 128 x 64 blocks with hills, snowy mountains, a sea at height 20 with
+    lakes and rivers, beaches, caves, pits and trees. Animals wander (``animals``), the sun rises
+    and sets (``day_night``; a day is ``day_length`` steps) and rain or fog roll in (``weather``).
+
+    Action Space
+    ------------
+    ``Discrete(5)``: 0 forward, 1 turn left, 2 turn right, 3 jump, 4 jump + forward
+    (``env.unwrapped.action_names``). Movement rules: ``geql.envs.voxel.sim.physics`` (plain
+    walking cannot step up; jump + forward climbs at most ``max_step`` blocks; falls have any
+    height; water is swum at its surface; jump alone lands where it started).
+
+    Observation Space
+    -----------------
+    ``Dict(rgb=Box(0, 255, (height, width, 3), uint8), occupancy=MultiBinary(36))``: the agent's
+    first-person view (320 x 240 by default, with its arm in the corner when ``draw_arm``) and its
+    4 x 3 x 3 occupancy grid (see ``geql.envs.voxel.sim.occupancy``).
+
+    Info: the ``info`` dict holds ``position`` (x, y, z), ``facing``, ``elevation`` (feet height
+    minus sea level), ``sea_level``, ``time_of_day``.
+
+    Rewards
+    -------
+    After each step: the change of the agent's feet height (+N up, -N down) plus its elevation
+    above the sea surface after the step divided by 1000.
+
+    Starting State
+    --------------
+    A fixed cell: the dry land column nearest the world's centre whose ground is within one block
+    of the sea surface, facing north. The reset seed draws the start time of day, the weather
+    generator and the animals' places and walks, so a seed fixes the whole episode.
+
+    Episode End
+    -----------
+    Never terminated; truncated after 80 steps (``max_episode_steps=80`` at registration: the
+    paper's 40 s at 2 actions per second).
+
+    Arguments
+    ---------
+    render_mode : {None, "rgb_array"}, default None
+        Rendering: ``"rgb_array"`` makes :meth:`render` return the current view.
+    world_seed : int, default 0
+        Seed of the terrain (fixed for the env's life).
+    width : int, default 320
+        Frame width in pixels.
+    height : int, default 240
+        Frame height in pixels.
+    animals : int or bool, default True
+        Number of wandering animals (0 or False for none; True means 8).
+    day_night : bool, default True
+        Whether the clock runs; if False it stays noon.
+    weather : bool, default True
+        Whether rain and fog come and go.
+    day_length : int, default 2400
+        Steps per day.
+    max_step : int, default 1
+        Highest ledge jump + forward can climb.
+    draw_arm : bool, default True
+        Draw the agent's arm.
+
+    Version History
+    ---------------
+    v0: the first version in geql, registered as ``geql/VisualHillClimbing-v0``.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2, EPISODE_INFO: ("elevation",)}

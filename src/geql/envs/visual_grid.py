@@ -1,42 +1,6 @@
 """Visual Grid World (section 5 of Abel et al. 2016): walk a 6 x 6 voxel arena to a blue pillar.
 
-The arena is 6 x 6 cells, one block per cell, with cell ``(i, j)`` (``i`` east, ``j`` north) the
-block column ``(ARENA_ORIGIN[0] + i, ARENA_ORIGIN[1] + j)``. Its floor is a checkerboard of planks
-and white wool; a wall of cobblestone one block high rings it, low enough for the agent (eye 1.6
-blocks above the floor) to see over it. The goal cell (5, 5), in the north-east corner, has a
-blue wool floor, and a blue wool pillar five blocks tall stands on the wall corner just beyond
-it. Outside the wall the world is a grass plain rising into hills, with trees and red, yellow
-and white wool columns at seeded places (``scenery_seed``), so every cell has its own view.
-
-Observation space
-    ``Dict(rgb=Box(0, 255, (height, width, 3), uint8), occupancy=MultiBinary(36))``: the agent's
-    first-person view (320 x 240 by default; the agent always faces north, level by
-    default, ``pitch`` radians otherwise) and its 4 x 3 x 3 occupancy grid (see
-    ``geql.envs.voxel.sim.occupancy``).
-
-Action space
-    ``Discrete(4)``: 0 north, 1 east, 2 south, 3 west (``env.unwrapped.action_names``). The agent
-    never rotates. A move into the arena wall leaves it in place.
-
-Rewards
-    After each step, minus the Euclidean distance (in cells) from the agent's new cell to the goal
-    cell (5, 5): -5 at distance 5, 0 on reaching the goal. The best return from the start,
-    ``VisualGridWorldEnv.optimal_return()``, is about -32.39 (the paper says "roughly -31"): ten
-    moves alternating east and north.
-
-Starting state
-    Cell (0, 0), facing north. All transitions are deterministic.
-
-Episode end
-    Terminated on reaching the goal cell. Truncated after 80 steps (``max_episode_steps=80`` at
-    registration: the paper's 40 s at 2 actions per second).
-
-Info
-    ``cell`` (i, j), ``position`` (x, y, z) of the block column, ``facing``, ``elevation``,
-    ``sea_level``, ``time_of_day``.
-
-Rendering
-    ``render_mode="rgb_array"`` returns the current view.
+See :class:`VisualGridWorldEnv` for the arena, spaces, rewards and episode ends.
 """
 
 from __future__ import annotations
@@ -66,7 +30,7 @@ FLOOR_Z = 4  # the agent's feet height on the arena floor
 
 
 def build_arena(scenery_seed: int = 0) -> np.ndarray:
-    """The block array of the arena and its surroundings (see the module docstring)."""
+    """The block array of the arena and its surroundings (see :class:`VisualGridWorldEnv`)."""
     sx, sy, sz = WORLD_SHAPE
     ox, oy = ARENA_ORIGIN
     rng = np.random.default_rng(np.random.SeedSequence([int(scenery_seed), 0x6A1D]))
@@ -125,16 +89,69 @@ def grid_move(cell: tuple[int, int], action: int) -> tuple[int, int]:
 
 
 class VisualGridWorldEnv(FirstPersonRender, gym.Env):
-    """The paper's Visual Grid World; see the module docstring for spaces, rewards and ends.
+    """Visual Grid World (section 5 of Abel et al. 2016): walk a 6 x 6 voxel arena to a pillar.
 
-    Parameters
-    ----------
-    render_mode : None or "rgb_array".
-    width, height : frame size in pixels.
-    pitch : view pitch in radians (negative looks down at the floor tiles). The default 0 keeps
-        the renderer on its fast level-view path.
-    scenery_seed : seed of the trees, hills and coloured columns around the arena.
-    time_of_day : fixed time of day of the (still, clear) sky.
+    Description
+    -----------
+    The arena is 6 x 6 cells, one block per cell, with cell ``(i, j)`` (``i`` east, ``j`` north)
+    the block column ``(ARENA_ORIGIN[0] + i, ARENA_ORIGIN[1] + j)``. Its floor is a checkerboard
+    of planks and white wool; a wall of cobblestone one block high rings it, low enough for the
+    agent (eye 1.6 blocks above the floor) to see over it. The goal cell (5, 5), in the north-east
+    corner, has a blue wool floor, and a blue wool pillar five blocks tall stands on the wall
+    corner just beyond it. Outside the wall the world is a grass plain rising into hills, with
+    trees and red, yellow and white wool columns at seeded places (``scenery_seed``), so every
+    cell has its own view.
+
+    Action Space
+    ------------
+    ``Discrete(4)``: 0 north, 1 east, 2 south, 3 west (``env.unwrapped.action_names``). The agent
+    never rotates. A move into the arena wall leaves it in place.
+
+    Observation Space
+    -----------------
+    ``Dict(rgb=Box(0, 255, (height, width, 3), uint8), occupancy=MultiBinary(36))``: the agent's
+    first-person view (320 x 240 by default; the agent always faces north, level by default,
+    ``pitch`` radians otherwise) and its 4 x 3 x 3 occupancy grid (see
+    ``geql.envs.voxel.sim.occupancy``).
+
+    Info: the ``info`` dict holds ``cell`` (i, j), ``position`` (x, y, z) of the block column,
+    ``facing``, ``elevation``, ``sea_level``, ``time_of_day``.
+
+    Rewards
+    -------
+    After each step, minus the Euclidean distance (in cells) from the agent's new cell to the goal
+    cell (5, 5): -5 at distance 5, 0 on reaching the goal. The best return from the start,
+    ``VisualGridWorldEnv.optimal_return()``, is about -32.39 (the paper says "roughly -31"): ten
+    moves alternating east and north.
+
+    Starting State
+    --------------
+    Cell (0, 0), facing north. All transitions are deterministic.
+
+    Episode End
+    -----------
+    Terminated on reaching the goal cell. Truncated after 80 steps (``max_episode_steps=80`` at
+    registration: the paper's 40 s at 2 actions per second).
+
+    Arguments
+    ---------
+    render_mode : {None, "rgb_array"}, default None
+        Rendering: ``"rgb_array"`` makes :meth:`render` return the current view.
+    width : int, default 320
+        Frame width in pixels.
+    height : int, default 240
+        Frame height in pixels.
+    pitch : float, default 0.0
+        View pitch in radians (negative looks down at the floor tiles). The default 0 keeps the
+        renderer on its fast level-view path.
+    scenery_seed : int, default 0
+        Seed of the trees, hills and coloured columns around the arena.
+    time_of_day : float, default 0.25
+        Fixed time of day of the (still, clear) sky.
+
+    Version History
+    ---------------
+    v0: the first version in geql, registered as ``geql/VisualGridWorld-v0``.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2, EPISODE_INFO: ("elevation",)}

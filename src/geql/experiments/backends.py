@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import select
+import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -37,6 +40,36 @@ class Backend(Protocol):
         ...
 
     def close(self) -> None: ...
+
+
+def _exit_with(pid: int) -> None:
+    """Worker initializer: exit as soon as process ``pid`` (the run's own process) is gone.
+
+    Killing ``geql run`` (SIGTERM, SIGKILL) must not leave workers computing behind it. The fork
+    server does not help: every worker holds its liveness pipe open, so a watcher thread waits
+    on a pidfd of the run's process (Linux), or polls it elsewhere.
+    """
+
+    def watch() -> None:
+        try:
+            handle = os.pidfd_open(pid)
+        except (AttributeError, OSError):
+            handle = None
+        if handle is not None:
+            select.select([handle], [], [])  # readable once the process has exited
+        else:
+            while True:
+                time.sleep(0.5)
+                try:
+                    os.kill(pid, 0)
+                except ProcessLookupError:
+                    break
+                except PermissionError:
+                    continue
+        os._exit(1)
+
+    if os.getpid() != pid:
+        threading.Thread(target=watch, name="geql-parent-watch", daemon=True).start()
 
 
 def default_workers() -> int:
@@ -70,7 +103,12 @@ class LocalBackend:
             context.set_forkserver_preload(_PRELOAD)
         else:
             context = multiprocessing.get_context("spawn")
-        return ProcessPoolExecutor(max_workers=self.capacity, mp_context=context)
+        return ProcessPoolExecutor(
+            max_workers=self.capacity,
+            mp_context=context,
+            initializer=_exit_with,
+            initargs=(os.getpid(),),
+        )
 
     def submit(self, key: Any, fn: Callable[..., Any], *args: Any) -> None:
         try:

@@ -170,8 +170,8 @@ def run_experiment(
         raise ConfigError(f"--retries must be >= 0, got {retries}")
     start = time.perf_counter()
     store = ResultStore(run_dir)
-    backup = store.prepare(plan.manifest(), force=force)
     with store.lock():
+        backup = store.prepare(plan.manifest(), force=force)
         store.remove_temp_files()
         jobs = plan.jobs()
         pending: deque[TrialJob] = deque()

@@ -111,8 +111,11 @@ class ExperimentSpec:
         return {**self.agent_kwargs, **config.agent_kwargs}
 
     def agent_options(self, config: ConfigSpec) -> dict[str, Any]:
-        """What ``make_agent`` gets for ``config``: the spec-wide options its components take
-        (the batch learners' ``retrain_every`` does not reach the booster), then its own."""
+        """What ``make_agent`` gets for ``config``.
+
+        The spec-wide options its components take (the batch learners' ``retrain_every`` does
+        not reach the booster), then its own.
+        """
         from geql.api import options_taken
 
         shared = options_taken(

@@ -145,15 +145,21 @@ class ResultStore:
         shutil.move(str(self.run_dir), str(target))
         return target
 
+    @property
+    def lock_path(self) -> Path:
+        """The writer lock: beside the folder, so moving the folder aside keeps it held."""
+        return self.run_dir.parent / f".{self.run_dir.name}.lock"
+
     @contextmanager
     def lock(self) -> Iterator[None]:
         """Hold the folder's writer lock, so two runs never fill the same folder at once.
 
-        An ``flock`` on ``.lock``: the kernel drops it when the holder dies, even by ``kill -9``,
-        so a killed run never leaves a stale lock behind.
+        An ``flock`` on :attr:`lock_path`: the kernel drops it when the holder dies, even by
+        ``kill -9``, so a killed run never leaves a stale lock behind. A run takes it before it
+        looks at the folder, so ``--force`` never moves aside a folder another run is filling.
         """
-        self.run_dir.mkdir(parents=True, exist_ok=True)
-        with open(self.run_dir / ".lock", "w") as handle:
+        self.run_dir.parent.mkdir(parents=True, exist_ok=True)
+        with open(self.lock_path, "w") as handle:
             try:
                 fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError as error:

@@ -40,7 +40,7 @@ class TrialJob:
         return (self.config_index, self.trial)
 
     def seed_sequence(self) -> np.random.SeedSequence:
-        """This trial's own seed, spawned from the spec's root seed by (config, trial)."""
+        """The trial's own seed, spawned from the spec's root seed by (config, trial)."""
         return np.random.SeedSequence(entropy=self.root_seed, spawn_key=self.spawn_key)
 
 

@@ -1,5 +1,7 @@
-"""Friedman's least-squares gradient boosting into a :class:`TreeEnsemble` (the ``batchboost``
-baseline and the booster's distillation)."""
+"""Friedman's least-squares gradient boosting into a :class:`TreeEnsemble`.
+
+The ``batchboost`` baseline and the booster's distillation use it.
+"""
 
 from __future__ import annotations
 
@@ -20,8 +22,10 @@ def gradient_boosting(
     output: int = 0,
     ensemble: TreeEnsemble | None = None,
 ) -> TreeEnsemble:
-    """Friedman's least-squares gradient boosting: ``bias = mean(y)``, then ``n_trees`` trees,
-    each fit to the current residuals and shrunk by ``learning_rate``.
+    """Fit Friedman's least-squares gradient boosting.
+
+    ``bias = mean(y)``, then ``n_trees`` trees, each fit to the current residuals and shrunk by
+    ``learning_rate``.
 
     Matches scikit-learn's ``GradientBoostingRegressor(loss="squared_error", subsample=1.0)``
     (its ``friedman_mse`` criterion picks the same splits as plain least squares). With

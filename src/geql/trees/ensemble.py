@@ -160,8 +160,10 @@ class TreeEnsemble:
         return self._fit(X, y, w, order, none_int, depth, weight, output, self._none_float)
 
     def _fit(self, X, y, w, presorted, feature_order, depth, weight, output, pred, max_features=0):
-        """Fit into the next slot from validated arrays, training predictions into ``pred`` (if
-        not empty); returns the SSE."""
+        """Fit into the next slot from validated arrays; return the SSE.
+
+        Training predictions go into ``pred`` (if not empty).
+        """
         if not math.isfinite(weight):
             raise ValueError(f"weight must be finite, got {weight}")
         weight = float(weight)
@@ -186,9 +188,12 @@ class TreeEnsemble:
         weight: float = 1.0,
         output: int = 0,
     ) -> None:
-        """Append a tree given in the complete layout: ``2**max_depth - 1`` (feature, threshold)
-        pairs in breadth-first order and ``2**max_depth`` leaf values (a row goes right when
-        ``x[feature] > threshold``; ``threshold = inf`` sends every row left)."""
+        """Append a tree given in the complete layout.
+
+        ``2**max_depth - 1`` (feature, threshold) pairs in breadth-first order and
+        ``2**max_depth`` leaf values (a row goes right when ``x[feature] > threshold``;
+        ``threshold = inf`` sends every row left).
+        """
         n_internal = (1 << self.max_depth) - 1
         feature = np.asarray(feature)
         threshold = np.asarray(threshold, dtype=np.float64)
@@ -235,8 +240,10 @@ class TreeEnsemble:
         return out
 
     def predict_range(self, X: object, start: int, stop: int, bias: bool = True) -> np.ndarray:
-        """Like :meth:`predict`, summing only trees ``start .. stop-1`` (and the bias if ``bias``):
-        what a few new trees add, or the ensemble as it was when it held ``stop`` trees."""
+        """Like :meth:`predict`, summing only trees ``start .. stop-1`` (and the bias if ``bias``).
+
+        That is what a few new trees add, or the ensemble as it was when it held ``stop`` trees.
+        """
         X = _as_float_matrix(X, self.n_features)
         if not 0 <= start <= stop <= self._n_trees:
             raise ValueError(f"tree range [{start}, {stop}) is outside [0, {self._n_trees}]")
@@ -284,8 +291,11 @@ class TreeEnsemble:
 
     @classmethod
     def from_arrays(cls, arrays: Mapping[str, np.ndarray], prefix: str = "") -> TreeEnsemble:
-        """Rebuild an ensemble from :meth:`to_arrays` output; raises ``CorruptFileError`` if the
-        arrays are missing, of the wrong shape or type, or hold out-of-range values."""
+        """Rebuild an ensemble from :meth:`to_arrays` output.
+
+        Raises ``CorruptFileError`` if the arrays are missing, of the wrong shape or type, or hold
+        out-of-range values.
+        """
         missing = [prefix + key for key in _KEYS if prefix + key not in arrays]
         if missing:
             raise CorruptFileError(f"tree ensemble arrays missing: {', '.join(missing)}")
@@ -374,6 +384,7 @@ def _check_tree_values(feature, threshold, leaf, n_features, error) -> None:
 def check_batch(
     X: object, y: object, n_trees: int, max_depth: int
 ) -> tuple[np.ndarray, np.ndarray]:
+    """Validate a batch learner's inputs; return ``X`` and ``y`` as float arrays."""
     X = np.asarray(X)
     if X.ndim != 2 or X.shape[0] == 0 or X.shape[1] == 0:
         raise ValueError(f"X must be a non-empty 2-D array, got shape {X.shape}")
@@ -387,6 +398,7 @@ def check_batch(
 
 
 def target_ensemble(ensemble, n_features, n_outputs, output, max_depth) -> TreeEnsemble:
+    """The ensemble a batch learner fits into: ``ensemble`` checked, or a new one."""
     if ensemble is None:
         ensemble = TreeEnsemble(n_features, n_outputs, max_depth)
     elif ensemble.n_features != n_features:

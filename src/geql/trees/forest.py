@@ -21,8 +21,10 @@ def random_forest(
     output: int = 0,
     ensemble: TreeEnsemble | None = None,
 ) -> TreeEnsemble:
-    """Bagged regression trees: each fit on a bootstrap sample drawn with ``rng``, weight
-    ``1/n_trees``; each split searches ``max(1, int(max_features * n_features))`` features drawn
+    """Fit bagged regression trees.
+
+    Each tree is fit on a bootstrap sample drawn with ``rng``, with weight ``1/n_trees``; each
+    split searches ``max(1, int(max_features * n_features))`` features drawn
     at random (more when drawn ones are constant), as scikit-learn's ``RandomForestRegressor``.
 
     With ``ensemble``, the forest is added to column ``output`` of that ensemble.

@@ -54,8 +54,10 @@ _JIT = {"cache": True, "fastmath": FASTMATH, "boundscheck": False}
 
 @njit(**_JIT)
 def column_heights(blocks, words, kind, hm, hsolid):
-    """Per column (x, y): hm = 1 + its highest non-air z, hsolid = 1 + its highest z that is
-    neither air nor liquid (0 if none); return the maximum of hm.
+    """Fill the per-column heightmaps ``hm`` and ``hsolid``; return the maximum of ``hm``.
+
+    Per column (x, y): hm = 1 + its highest non-air z, hsolid = 1 + its highest z that is
+    neither air nor liquid (0 if none).
 
     ``words`` is the same array seen as little-endian 64-bit words along z (8 blocks per read),
     or an empty (sx, sy, 0) array when that view is not available.

@@ -125,8 +125,10 @@ def overlay(out, lane_on, lane_phase, rain, arm_pix, arm_val, skin):
 
 @njit(**_JIT)
 def gather(src, rows, cols, out):
-    """out[i, j] = src[cols[i, j], rows[i, j]]: the pitched view resampled from a level one
-    (``src`` column-major)."""
+    """Resample the pitched view from a level one: out[i, j] = src[cols[i, j], rows[i, j]].
+
+    ``src`` is column-major.
+    """
     for i in range(out.shape[0]):
         for j in range(out.shape[1]):
             a, b = cols[i, j], rows[i, j]

@@ -252,6 +252,7 @@ def raycast_parallel(
     arm,
     out,
 ):
+    """:func:`raycast_columns` over the whole frame, in 16 column chunks run in parallel."""
     width = out.shape[0]
     n_chunks = 16
     for k in prange(n_chunks):

@@ -12,6 +12,8 @@ import numpy as np
 
 
 class Block(IntEnum):
+    """The block ids of the voxel world."""
+
     AIR = 0
     GRASS = 1
     DIRT = 2
