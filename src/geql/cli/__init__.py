@@ -13,8 +13,19 @@ import argparse
 import os
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from geql.errors import GeqlError
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with its errors as one ``geql: error:`` line (exit 2) instead of usage + error."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print the one-line error and exit with code 2."""
+        command = self.prog.removeprefix("geql").strip()
+        where = f" {command}" if command else ""
+        self.exit(2, f"geql{where}: error: {message} (see --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -24,7 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     from geql.cli import train as agent_cli
     from geql.cli import voxel as voxel_cli
 
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="geql",
         description="Exploratory gradient boosting for reinforcement learning (GEQL).",
     )
@@ -39,7 +50,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``geql`` with ``argv``; return the exit code (2 for every user error)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as stop:  # --help, --version, or an argument error already printed
+        return int(stop.code or 0) if not isinstance(stop.code, str) else 2
     if not getattr(args, "handler", None):
         parser.print_help()
         return 2

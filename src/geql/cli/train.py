@@ -5,12 +5,12 @@ from __future__ import annotations
 import argparse
 import ast
 import time
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
+from geql.atomic import check_output_path
 from geql.errors import ConfigError, EnvironmentMismatchError
 from geql.evaluation import evaluate_greedy
 
@@ -49,7 +49,10 @@ def parse_settings(pairs: list[str]) -> dict[str, Any]:
         try:
             settings[key] = ast.literal_eval(text)
         except (ValueError, SyntaxError):
-            settings[key] = text
+            try:
+                settings[key] = float(text)  # nan, inf, 1e-3 written plainly
+            except ValueError:
+                settings[key] = text
     return settings
 
 
@@ -57,9 +60,8 @@ def _train(args: argparse.Namespace) -> int:
     import geql
 
     env_id = resolve_env_id(args.env)
-    if args.save and not Path(args.save).resolve().parent.is_dir():
-        # Fail before training, not after it.
-        raise ConfigError(f"cannot save to {args.save}: its folder does not exist")
+    if args.save:
+        check_output_path(args.save, "--save")  # fail before training, not after it
     env = gym.make(env_id)
     agent = geql.make_agent(
         env,

@@ -13,6 +13,8 @@ from typing import Any
 import cv2
 import numpy as np
 
+from geql.atomic import atomic_path, atomic_write_bytes, check_output_path
+from geql.envs.voxel.render.mapview import IMAGE_EXTENSIONS
 from geql.errors import ConfigError, GeqlError
 
 PANEL_WIDTH = 170
@@ -54,11 +56,26 @@ def _save_png(path: str | Path, rgb: np.ndarray) -> Path:
     return save_map(path, rgb)
 
 
+MAX_FRAME_SIDE = 4096
+
+
+def _check_frame_args(args: argparse.Namespace) -> None:
+    """The frame size and the map's path, refused before any world is built."""
+    for name in ("width", "height"):
+        value = getattr(args, name)
+        if value is not None and not 8 <= value <= MAX_FRAME_SIDE:
+            raise ConfigError(f"--{name} must be between 8 and {MAX_FRAME_SIDE}, got {value}")
+    if args.map:
+        check_output_path(args.map, "--map", IMAGE_EXTENSIONS)
+
+
 def _render(args: argparse.Namespace) -> int:
     from geql.envs.voxel.render.mapview import top_down_map
 
     if args.steps < 0:
         raise ConfigError(f"--steps must be >= 0, got {args.steps}")
+    check_output_path(args.out, "--out", IMAGE_EXTENSIONS)
+    _check_frame_args(args)
     env = make_voxel_env(args.env, args)
     obs, info = env.reset(seed=args.seed)
     env.action_space.seed(args.seed)
@@ -107,23 +124,27 @@ def _policy(args: argparse.Namespace, env):
     return agent.predict
 
 
+VIDEO_EXTENSIONS = (".gif", ".mp4")
+
+
 def _write_video(path: Path, frames: list[np.ndarray], fps: float) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    suffix = path.suffix.lower()
-    if suffix == ".gif":
+    """Encode ``frames`` to ``path`` atomically: a failure leaves the old file as it was."""
+    if path.suffix.lower() == ".gif":
         import imageio.v3 as iio
 
-        iio.imwrite(path, np.stack(frames), duration=1000.0 / fps, loop=0)
-    elif suffix == ".mp4":
-        h, w = frames[0].shape[:2]
-        writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
+        data = iio.imwrite(
+            "<bytes>", np.stack(frames), extension=".gif", duration=1000.0 / fps, loop=0
+        )
+        atomic_write_bytes(path, data)
+        return
+    h, w = frames[0].shape[:2]
+    with atomic_path(path) as tmp:
+        writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
         if not writer.isOpened():
             raise GeqlError(f"cannot write MP4 {path} (no codec); record a .gif instead")
         for frame in frames:
             writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
         writer.release()
-    else:
-        raise ConfigError(f"--record must end in .gif or .mp4, got {path.name}")
 
 
 def _play(args: argparse.Namespace) -> int:
@@ -133,9 +154,8 @@ def _play(args: argparse.Namespace) -> int:
         raise ConfigError(f"--episodes must be >= 1, got {args.episodes}")
     if args.fps <= 0:
         raise ConfigError(f"--fps must be positive, got {args.fps}")
-    record = Path(args.record)
-    if record.suffix.lower() not in (".gif", ".mp4"):
-        raise ConfigError(f"--record must end in .gif or .mp4, got {record.name}")
+    record = check_output_path(args.record, "--record", VIDEO_EXTENSIONS)
+    _check_frame_args(args)
     env = make_voxel_env(args.env, args)
     act = _policy(args, env)
     names = env.unwrapped.action_names

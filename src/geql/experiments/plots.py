@@ -8,12 +8,14 @@ RMax dashed, Q-learning dotted, bands on all).
 
 from __future__ import annotations
 
+import io
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from geql import registry
+from geql.atomic import atomic_write_bytes
 from geql.experiments.specs import ConfigSpec
 from geql.registry import Component
 
@@ -96,7 +98,9 @@ def plot_running_average(
         ax.legend(fontsize=8, loc="best")
         fig.tight_layout()
         path = Path(path)
-        fig.savefig(path, format="png")
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png")
+        atomic_write_bytes(path, buffer.getvalue())
     finally:
         plt.close(fig)
     return path

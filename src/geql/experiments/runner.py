@@ -108,7 +108,52 @@ def make_plan(
     episodes = base.episodes if episodes is None else episodes
     if trials < 1 or episodes < 1:
         raise ConfigError(f"--trials and --episodes must be >= 1, got {trials} and {episodes}")
+    if trials > MAX_TRIALS or episodes > MAX_EPISODES:
+        raise ConfigError(
+            f"--trials must be at most {MAX_TRIALS:,} and --episodes at most {MAX_EPISODES:,} "
+            f"per trial, got {trials:,} and {episodes:,}"
+        )
     return RunPlan(spec, scale, trials, episodes)
+
+
+# Far beyond any figure (the paper's largest is 5000 trials), small enough that the job list
+# and the store's bookkeeping fit in memory: a typo such as --trials 10000000000 fails at once.
+MAX_TRIALS = 1_000_000
+MAX_EPISODES = 100_000_000
+
+
+def check_runnable(spec: ExperimentSpec) -> None:
+    """What a spec's trials will need, checked once before any trial runs.
+
+    The env is made with the spec's options (an unknown id or a bad option fails here, not in
+    every trial), its action space must be ``Discrete``, and configs that need discrete states
+    need an observation space a tabular featurizer can number. Agent options were checked when
+    the spec was loaded.
+    """
+    import gymnasium as gym
+
+    import geql.envs  # noqa: F401  (registers the geql/ ids)
+    from geql.api import _check_action_space, choose
+    from geql.errors import ConfigError, EnvironmentMismatchError, GeqlError
+    from geql.featurizers import default_featurizer
+
+    where = f"spec {spec.name!r}"
+    try:
+        env = gym.make(spec.env_id, **spec.env_kwargs)
+    except GeqlError as error:
+        raise ConfigError(f"{where}: env_kwargs {spec.env_kwargs}: {error}") from error
+    except (gym.error.Error, TypeError, ValueError, ImportError) as error:
+        raise ConfigError(f"{where}: cannot make env {spec.env_id!r}: {error}") from error
+    try:
+        _check_action_space(env)
+        for config in spec.configs:
+            if choose(config.approximator, config.exploration, spec.featurizer).discrete_states:
+                try:
+                    default_featurizer(env.observation_space, tabular=True)
+                except EnvironmentMismatchError as error:
+                    raise ConfigError(f"{where}, config {config.name!r}: {error}") from error
+    finally:
+        env.close()
 
 
 @dataclass
@@ -169,6 +214,7 @@ def run_experiment(
     if retries < 0:
         raise ConfigError(f"--retries must be >= 0, got {retries}")
     start = time.perf_counter()
+    check_runnable(plan.spec)
     store = ResultStore(run_dir)
     with store.lock():
         backup = store.prepare(plan.manifest(), force=force)

@@ -8,6 +8,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from geql.atomic import atomic_write_bytes, check_output_path
 from geql.envs.voxel.sim.blocks import BASE_COLOR, LIQUID
 from geql.errors import GeqlError
 
@@ -68,10 +69,14 @@ def top_down_map(
     return image
 
 
+IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".bmp")
+
+
 def save_map(path: str | Path, image: np.ndarray) -> Path:
-    """Write an RGB image as PNG (creating the folder); raises GeqlError if it cannot."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwrite(str(path), cv2.cvtColor(image, cv2.COLOR_RGB2BGR)):
-        raise GeqlError(f"could not write image {path}")
+    """Write an RGB image (PNG, JPEG or BMP, by extension) atomically; GeqlError if it cannot."""
+    path = check_output_path(path, "image", IMAGE_EXTENSIONS)
+    ok, encoded = cv2.imencode(path.suffix.lower(), cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
+    if not ok:
+        raise GeqlError(f"could not encode image {path}")
+    atomic_write_bytes(path, encoded.tobytes())
     return path

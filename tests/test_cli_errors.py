@@ -1,0 +1,149 @@
+"""Every class of bad input through the real CLI: exit 2, one line, no traceback, nothing lost.
+
+Each case is checked before any work: the files already on disk stay byte-identical and no
+results folder is left behind.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from geql.cli import main
+
+NCHAIN_SPEC = Path(__file__).parent / "../src/geql/experiments/specs/nchain.toml"
+
+
+def _spec_with(tmp_path: Path, old: str, new: str) -> str:
+    text = NCHAIN_SPEC.read_text()
+    assert old in text
+    path = tmp_path / "edited.toml"
+    path.write_text(text.replace(old, new))
+    return str(path)
+
+
+def _digest(folder: Path) -> dict[str, str]:
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
+
+
+CASES = {
+    # arguments and hyperparameters
+    "unknown env": (["train", "no-such-env"], "unknown environment"),
+    "hyperparameter not taken": (["train", "blackjack", "--set", "max_dpth=3"], "max_dpth"),
+    "NaN hyperparameter": (["train", "blackjack", "--set", "gamma=nan"], "gamma must be finite"),
+    "infinite hyperparameter": (["train", "blackjack", "--set", "alpha0=inf"], "alpha0"),
+    "wrong type": (["train", "blackjack", "--set", "max_depth=2.5"], "max_depth must be an int"),
+    "out of range": (["train", "blackjack", "--set", "epsilon0=1.5"], "epsilon0 must be in"),
+    "zero episodes": (["train", "blackjack", "-n", "0"], "must be >= 1"),
+    "huge trials": (["run", "nchain", "--trials", "10000000000"], "at most 1,000,000"),
+    "unknown spec": (["run", "no-such-spec"], "unknown spec"),
+    # output paths
+    "save into a directory": (["train", "nchain", "-n", "1", "--save", "{tmp}"], "directory"),
+    "save into a missing folder": (
+        ["train", "nchain", "-n", "1", "--save", "{tmp}/no/such/a.npz"],
+        "does not exist",
+    ),
+    "unknown image extension": (["render", "visual-grid", "--out", "{tmp}/f.xyz"], "must end in"),
+    "absurd image size": (
+        ["render", "visual-grid", "--out", "{tmp}/f.png", "--width", "100000"],
+        "--width must be between",
+    ),
+    "record into a missing folder": (
+        ["play", "visual-grid", "--record", "{tmp}/no/a.gif"],
+        "does not exist",
+    ),
+    "unknown record extension": (["play", "visual-grid", "--record", "{tmp}/a.avi"], ".gif"),
+}
+
+
+@pytest.mark.parametrize("args,message", list(CASES.values()), ids=list(CASES))
+def test_bad_arguments_are_one_line_exit_2_and_touch_nothing(
+    args, message, tmp_path, capsys
+) -> None:
+    keep = tmp_path / "keep.gif"
+    keep.write_bytes(b"an old recording")
+    before = _digest(tmp_path)
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    if argv[0] == "run":
+        argv += ["--out", str(tmp_path / "results")]
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], err
+    assert "Traceback" not in err
+    assert _digest(tmp_path) == before
+    assert not (tmp_path / "results").exists()
+
+
+SPEC_CASES = {
+    "agent option typo": ("[agent_kwargs]", "[agent_kwargs]\nrhoo = 0.5", "['rhoo']"),
+    "bad env option": ("max_episode_steps = 50", "max_episode_steps = 50\nslip = 2.0", "slip"),
+    "unknown env option": ("max_episode_steps = 50", "max_episode_steps = 50\nsize = 2", "size"),
+    "unknown env id": ('"geql/NChain-v0"', '"geql/NoSuchEnv-v0"', "NoSuchEnv"),
+    "unknown featurizer": ("last_k = 10", 'last_k = 10\nfeaturizer = "pixels"', "pixels"),
+    "NaN in a spec": ("[agent_kwargs]", "[agent_kwargs]\ngamma = nan", "gamma must be finite"),
+    "not TOML": ("[agent_kwargs]", "[agent_kwargs", "not valid TOML"),
+}
+
+
+@pytest.mark.parametrize("old,new,message", list(SPEC_CASES.values()), ids=list(SPEC_CASES))
+def test_a_bad_spec_is_refused_before_any_trial_runs(old, new, message, tmp_path, capsys) -> None:
+    spec = _spec_with(tmp_path, old, new)
+    out = tmp_path / "results"
+    code = main(["run", spec, "--scale", "quick", "--trials", "1", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1 and message in err, err
+    assert not out.exists(), "a refused spec must not leave a results folder behind"
+
+
+def test_a_failing_recording_leaves_the_old_file_intact(tmp_path, monkeypatch, capsys) -> None:
+    from geql.cli import voxel
+
+    old = tmp_path / "out.gif"
+    old.write_bytes(b"the previous recording")
+
+    def broken_encoder(*args, **kwargs):
+        raise OSError(28, "No space left on device", str(old))
+
+    import imageio.v3 as iio
+
+    monkeypatch.setattr(iio, "imwrite", broken_encoder)
+    code = main(["play", "visual-grid", "--record", str(old), "--width", "32", "--height", "24"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.strip() == f"geql: error: No space left on device: {old}"
+    assert old.read_bytes() == b"the previous recording"
+    assert [p.name for p in tmp_path.iterdir()] == ["out.gif"]  # no temp file left either
+    assert voxel.VIDEO_EXTENSIONS == (".gif", ".mp4")
+
+
+def test_os_errors_are_one_line(tmp_path, monkeypatch, capsys) -> None:
+    import geql.agents.base
+
+    def full_disk(path, arrays):
+        raise OSError(28, "No space left on device", str(path))
+
+    monkeypatch.setattr(geql.agents.base, "atomic_savez", full_disk)
+    code = main(["train", "nchain", "-n", "1", "--save", str(tmp_path / "a.npz")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.strip().endswith(f"No space left on device: {tmp_path / 'a.npz'}")
+
+
+def test_geql_list_into_a_closed_pipe_prints_no_traceback() -> None:
+    result = subprocess.run(
+        f"{sys.executable} -m geql list | head -1",
+        shell=True,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.stdout.strip() and "Traceback" not in result.stderr, result.stderr
+    assert "BrokenPipe" not in result.stderr
