@@ -204,7 +204,6 @@ def _build(
         context.featurizer = featurizer
     else:
         context.featurizer = choice.featurizer.build(params.get("featurizer"), context)
-    config["featurizer"] = context.featurizer.name
     if choice.discrete_states and context.featurizer.n_states is None:
         raise EnvironmentMismatchError(f"{choice.method} needs a featurizer with discrete states")
     context.gamma = params["agent"].gamma
@@ -261,8 +260,9 @@ def restore_agent(
         check_same_env(meta["env"], env, path)
         config = dict(meta["config"])
         saved_featurizer: Featurizer | str | None = featurizer
-        if featurizer is None and config["featurizer"] in registry.names("featurizer"):
-            saved_featurizer = config["featurizer"]  # fixed featurizers follow the env's space
+        name = str(arrays.get("featurizer_name", ""))
+        if featurizer is None and name in registry.names("featurizer"):
+            saved_featurizer = name  # the fixed featurizers are rebuilt from the env's space
         choice = choose(config["approximator"], config["exploration"], saved_featurizer)
         params = _validated(choice, config)
         agent = _build(

@@ -174,7 +174,7 @@ class Agent(ABC):
             "env": env_identity(self.env),
         }
         arrays = (
-            {"meta": np.array(json.dumps(meta))}
+            {"meta": np.array(json.dumps(meta)), "featurizer_name": np.array(self.featurizer.name)}
             | self.featurizer.to_arrays("featurizer_")
             | self._state_arrays()
         )
