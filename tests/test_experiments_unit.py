@@ -258,6 +258,16 @@ def test_claim_kinds_decide_correctly_on_clear_data():
     )
     assert evaluate_claim(flat, {"good": trial_metrics(rising, 5)}).holds is True
     assert evaluate_claim(greater, {"good": metrics["good"]}).holds is None
+    # A batch learner: a random-tie policy until its first retrain at episode 50, then a fixed
+    # policy that learns nothing more. Comparing with the first block passes by construction;
+    # comparing with the block after the first retrain does not.
+    noise = np.random.default_rng(2).normal(0, 0.1, (30, 200))
+    batch = np.where(np.arange(200) < 50, -1.0, -0.5) + noise
+    naive = ClaimSpec("b", "batch learns", "learns", configs=("batch",))
+    assert evaluate_claim(naive, {"batch": trial_metrics(batch, 50)}).holds is True
+    after = ClaimSpec("b", "batch learns", "learns", configs=("batch",), from_episode=50)
+    assert evaluate_claim(after, {"batch": trial_metrics(batch, 50)}).holds is False
+    assert evaluate_claim(after, {"batch": trial_metrics(batch[:, :120], 50)}).holds is None
 
 
 def test_styles_follow_the_paper_legend_and_plot_writes_a_png(tmp_path):

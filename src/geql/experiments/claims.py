@@ -35,13 +35,20 @@ def evaluate_claim(claim: ClaimSpec, metrics: dict[str, TrialMetrics]) -> ClaimR
         return ClaimResult(claim, None, f"needs at least 2 trials of {', '.join(missing)}")
     parts, passes, comparisons = [], [], []
     if claim.kind == "learns":
+        start = claim.from_episode
         for name in claim.configs:
             m = metrics[name]
-            test = paired_test(m.last_mean, m.first_mean, name)
+            before = m.block_mean(start)
+            if before is None:
+                return ClaimResult(
+                    claim, None, f"{name}: too few episodes after episode {start} for two blocks"
+                )
+            test = paired_test(m.last_mean, before, name)
             comparisons.append(test)
             passes.append(test.difference > 0 and test.p < claim.alpha)
+            first = f"episodes {start + 1}-{start + m.k}" if start else f"first-{m.k}"
             parts.append(
-                f"{name}: last-{m.k} {_fmt(test.mean_a)} vs first-{m.k} {_fmt(test.mean_b)} "
+                f"{name}: last-{m.k} {_fmt(test.mean_a)} vs {first} {_fmt(test.mean_b)} "
                 f"(p={_fmt(test.p)})"
             )
     else:

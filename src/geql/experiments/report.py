@@ -225,7 +225,11 @@ def _render(
         test = {
             "greater": f"A > B, Welch p < {c.alpha} ({c.metric})",
             "no_difference": f"Welch p >= {c.alpha} ({c.metric})",
-            "learns": f"last-k > first-k, paired p < {c.alpha}",
+            "learns": (
+                f"last-k > the k from episode {c.from_episode + 1}, paired p < {c.alpha}"
+                if c.from_episode
+                else f"last-k > first-k, paired p < {c.alpha}"
+            ),
         }[c.kind]
         lines.append(f"| {c.text} | {test} | {result.measured} | **{result.verdict}** |")
     lines += ["", "## Completeness", ""]

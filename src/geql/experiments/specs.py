@@ -66,7 +66,9 @@ class ClaimSpec:
     ``greater``: for every pair ``(a, b)``, mean(a) > mean(b) with Welch p < ``alpha``.
     ``no_difference``: for every pair, Welch p >= ``alpha``.
     ``learns``: for every config, the per-trial mean of the last ``last_k`` episodes exceeds that
-    of the first ``last_k`` episodes with paired t-test p < ``alpha``.
+    of the ``last_k`` episodes from episode ``from_episode`` on, with paired t-test p <
+    ``alpha``. ``from_episode`` skips what is learning-free by construction: a batch learner is
+    Q = 0 (a random-tie policy) until its first retrain, so its first block cannot be compared.
     """
 
     id: str
@@ -76,6 +78,7 @@ class ClaimSpec:
     configs: tuple[str, ...] = ()
     metric: str = "run_mean"
     alpha: float = 0.05
+    from_episode: int = 0
 
 
 @dataclass(frozen=True)
@@ -238,6 +241,10 @@ def _validate_claim(spec: ExperimentSpec, claim: ClaimSpec) -> None:
         raise ConfigError(f"{where}: metric {claim.metric!r} is not one of {CLAIM_METRICS}")
     if not 0.0 < claim.alpha < 1.0:
         raise ConfigError(f"{where}: alpha must be in (0, 1), got {claim.alpha}")
+    if isinstance(claim.from_episode, bool) or not isinstance(claim.from_episode, int):
+        raise ConfigError(f"{where}: from_episode must be an integer, got {claim.from_episode!r}")
+    if claim.from_episode < 0 or (claim.from_episode and claim.kind != "learns"):
+        raise ConfigError(f"{where}: from_episode must be >= 0 and only on 'learns' claims")
     if claim.kind == "learns":
         if not claim.configs or claim.pairs:
             raise ConfigError(f"{where}: kind 'learns' takes 'configs' and no 'pairs'")

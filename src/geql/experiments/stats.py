@@ -51,9 +51,20 @@ class TrialMetrics:
     last_mean: np.ndarray
     first_mean: np.ndarray
     k: int
+    returns: np.ndarray
 
     def metric(self, name: str) -> np.ndarray:
+        """The per-trial metric called ``name`` (``run_mean``, ``last_mean``, ``first_mean``)."""
         return getattr(self, name)
+
+    def block_mean(self, start: int) -> np.ndarray | None:
+        """Per-trial mean of the ``k`` episodes from ``start`` on.
+
+        ``None`` if that block would reach into the last ``k`` episodes (nothing to compare).
+        """
+        if start + 2 * self.k > self.returns.shape[1]:
+            return None
+        return self.returns[:, start : start + self.k].mean(axis=1)
 
 
 def trial_metrics(returns: np.ndarray, k: int) -> TrialMetrics:
@@ -65,6 +76,7 @@ def trial_metrics(returns: np.ndarray, k: int) -> TrialMetrics:
         last_mean=returns[:, -k:].mean(axis=1),
         first_mean=returns[:, :k].mean(axis=1),
         k=k,
+        returns=returns,
     )
 
 
