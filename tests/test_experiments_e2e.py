@@ -97,7 +97,7 @@ def test_failing_trials_are_retried_reported_and_exit_nonzero(tmp_path, capsys):
     broken = tmp_path / "broken.toml"
     # An env that raises at run time makes every trial fail inside the worker, like a real bug.
     broken.write_text(
-        spec.read_text().replace('env_id = "geql/NChain-v0"', 'env_id = "broken_env:Broken-v0"')
+        spec.read_text().replace('env_id = "geql/NChain-v0"', 'env_id = "fixture_envs:Broken-v0"')
     )
     out = tmp_path / "results"
     code = main(
@@ -279,3 +279,35 @@ def test_ray_backend_gives_the_local_results(tmp_path):
         returns_in(tmp_path / "ray" / plan.folder_name, "nchain", 3, 8),
         returns_in(tmp_path / "local" / plan.folder_name, "nchain", 3, 8),
     )
+
+
+def test_declared_per_step_values_are_stored_and_read_back(tmp_path):
+    spec = Path(__file__).parent / "../src/geql/experiments/specs/nchain.toml"
+    counting = tmp_path / "counting.toml"
+    text = spec.read_text().replace(
+        'env_id = "geql/NChain-v0"', 'env_id = "fixture_envs:Counting-v0"'
+    )
+    counting.write_text(text.replace("[env_kwargs]\nmax_episode_steps = 50\n", ""))
+    out = tmp_path / "results"
+    args = ["run", str(counting), "--scale", "quick", "--trials", "2", "--episodes", "3"]
+    assert main([*args, "--workers", "1", "--no-progress", "--out", str(out)]) == 0
+    run_dir = out / "nchain-quick"
+    store = ResultStore(run_dir)
+    spec_hash = json.loads((run_dir / "manifest.json").read_text())["spec_hash"]
+    columns = store.read_trial("tabular-iauu", 1, 3, spec_hash)
+    states = columns["step_state"]
+    assert len(states) == 3 and all(
+        len(s) == length + 1 for s, length in zip(states, columns["length"], strict=True)
+    )
+    assert all(s[0] == 0 and set(np.unique(s)) <= set(range(5)) for s in states)
+    # Trial 1 of tabular-iauu, re-run in this process, records the same states.
+    job = next(
+        j
+        for j in make_plan(load_spec(counting), "quick", 2, 3).jobs()
+        if j.config == "tabular-iauu" and j.trial == 1
+    )
+    from geql.experiments.trials import run_trial
+
+    again = run_trial(job)["step_state"]
+    assert all(np.array_equal(a, b) for a, b in zip(again, states, strict=True))
+    assert main(["report", str(run_dir)]) == 0

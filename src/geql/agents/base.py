@@ -18,9 +18,15 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from geql.agents.history import Callback, EpisodeHistory, EpisodeRecord, episode_extras
+from geql.agents.history import (
+    Callback,
+    EpisodeHistory,
+    EpisodeRecord,
+    StepInfoRecorder,
+    episode_extras,
+)
 from geql.atomic import atomic_savez
-from geql.envs.capabilities import episode_info_keys
+from geql.envs.capabilities import episode_info_keys, step_info_keys
 from geql.errors import CorruptFileError, EnvironmentMismatchError
 from geql.featurizers import Featurizer
 
@@ -79,6 +85,16 @@ class Agent(ABC):
         self.episodes_done_ = 0
         self.history_ = EpisodeHistory()
         self._episode_info = episode_info_keys(env)
+        self.record_step_info(step_info_keys(env))
+
+    def record_step_info(self, keys: tuple[str, ...] | list[str]) -> None:
+        """Keep ``info[key]`` at every step for ``keys`` (the env's declared ones by default).
+
+        Each episode's values land in ``history_`` as the column ``step_<key>``; an empty
+        ``keys`` records nothing (and costs nothing).
+        """
+        env = self.env.env if isinstance(self.env, StepInfoRecorder) else self.env
+        self.env = StepInfoRecorder(env, tuple(keys)) if keys else env
 
     # -- the loop -----------------------------------------------------------------------------
     def _reset_env(self) -> tuple[Any, dict[str, Any]]:
@@ -125,6 +141,7 @@ class Agent(ABC):
                     wall_time=time.perf_counter() - began,
                     info=info,
                     extra=episode_extras(info, self._episode_info),
+                    steps=self.env.pop_episode() if isinstance(self.env, StepInfoRecorder) else {},
                 )
                 self.episodes_done_ += 1
                 self.history_.append(record)

@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from geql.envs.capabilities import EPISODE_INFO
+from geql.envs.capabilities import EPISODE_INFO, STEP_INFO
 from geql.envs.voxel.render.camera import Camera, FirstPersonRender, observation_space
 from geql.envs.voxel.sim.blocks import LIQUID, SOLID, Block
 from geql.envs.voxel.sim.creatures import Herd
@@ -122,7 +122,12 @@ class VisualHillClimbingEnv(FirstPersonRender, gym.Env):
     v0: the first version in geql, registered as ``geql/VisualHillClimbing-v0``.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 2, EPISODE_INFO: ("elevation",)}
+    metadata = {
+        "render_modes": ["rgb_array"],
+        "render_fps": 2,
+        EPISODE_INFO: ("elevation",),
+        STEP_INFO: ("elevation",),
+    }
     action_names: tuple[str, ...] = ACTION_NAMES
 
     def __init__(

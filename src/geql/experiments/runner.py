@@ -60,6 +60,7 @@ class RunPlan:
                 exploration=config.exploration,
                 agent_kwargs=self.spec.agent_options(config),
                 episodes=self.episodes,
+                step_info=self.spec.step_info,
             )
             for trial in range(self.trials)
             for index, config in enumerate(self.spec.configs)

@@ -98,6 +98,7 @@ class ExperimentSpec:
     claims: tuple[ClaimSpec, ...] = ()
     last_k: int = 50
     ylabel: str = "Running average per-episode return"
+    step_info: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -143,6 +144,7 @@ class ExperimentSpec:
             "featurizer": self.featurizer,
             "seed": self.seed,
             "episodes": episodes,
+            **({"step_info": list(self.step_info)} if self.step_info is not None else {}),
             "configs": [
                 {
                     "name": c.name,
@@ -204,6 +206,10 @@ def _validate(spec: ExperimentSpec) -> None:
         raise ConfigError(f"{where}: seed must be a non-negative int, got {spec.seed!r}")
     if spec.last_k < 1:
         raise ConfigError(f"{where}: last_k must be >= 1, got {spec.last_k}")
+    if spec.step_info is not None and not all(
+        isinstance(k, str) and k.isidentifier() for k in spec.step_info
+    ):
+        raise ConfigError(f"{where}: step_info must be a list of info key names")
     _validate_agent_options(spec)
     for claim in spec.claims:
         _validate_claim(spec, claim)
@@ -305,6 +311,8 @@ def spec_from_dict(data: dict[str, Any]) -> ExperimentSpec:
                 raise ConfigError(f"claim {raw.get('id')!r}: each pair needs two config names")
             claims.append(ClaimSpec(**raw))
         scales = {k: Scale(**v) for k, v in data.pop("scales", {}).items()}
+        if data.get("step_info") is not None:
+            data["step_info"] = tuple(data["step_info"])
         return ExperimentSpec(configs=tuple(configs), claims=tuple(claims), scales=scales, **data)
     except (TypeError, KeyError) as error:
         raise ConfigError(f"spec {data.get('name')!r} is malformed: {error}") from error

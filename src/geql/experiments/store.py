@@ -46,11 +46,19 @@ def _write_json(path: Path, data: Any) -> None:
 
 
 def columns_to_table(columns: dict[str, np.ndarray]) -> pa.Table:
-    """Arrow table of per-episode columns; 2-D arrays (episodes, k) become fixed-size lists."""
+    """Arrow table of per-episode columns.
+
+    2-D arrays (episodes, k) become fixed-size lists; object arrays of float arrays (per-step
+    values, one array per episode) become variable-size lists.
+    """
     arrays = {}
     for name, values in columns.items():
         values = np.asarray(values)
-        if values.ndim == 1:
+        if values.dtype == object:
+            arrays[name] = pa.array(
+                [np.asarray(v, dtype=np.float64) for v in values], type=pa.list_(pa.float64())
+            )
+        elif values.ndim == 1:
             arrays[name] = pa.array(values)
         elif values.ndim == 2:
             flat = pa.array(np.ascontiguousarray(values).reshape(-1))
@@ -68,6 +76,12 @@ def table_to_columns(table: pa.Table) -> dict[str, np.ndarray]:
         if pa.types.is_fixed_size_list(chunked.type):
             width = chunked.type.list_size
             columns[name] = chunked.flatten().to_numpy(zero_copy_only=False).reshape(-1, width)
+        elif pa.types.is_list(chunked.type):
+            offsets = chunked.offsets.to_numpy()
+            flat = chunked.values.to_numpy(zero_copy_only=False).astype(np.float64)
+            ragged = np.empty(len(chunked), dtype=object)
+            ragged[:] = [flat[offsets[i] : offsets[i + 1]] for i in range(len(chunked))]
+            columns[name] = ragged
         else:
             columns[name] = chunked.to_numpy(zero_copy_only=False)
     return columns

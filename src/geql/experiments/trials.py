@@ -34,6 +34,7 @@ class TrialJob:
     exploration: str | None
     agent_kwargs: dict[str, Any]
     episodes: int
+    step_info: tuple[str, ...] | None = None  # None: what the env declares
 
     @property
     def spawn_key(self) -> tuple[int, int]:
@@ -72,6 +73,8 @@ def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
         agent = geql.make_agent(
             env, job.approximator, job.exploration, seed=job.seed_sequence(), **kwargs
         )
+        if job.step_info is not None:
+            agent.record_step_info(job.step_info)
         agent.learn(episodes=job.episodes, progress_bar=False)
         # learn returns the returns; the agent's history_ holds every per-episode column.
         return agent.history_.to_dict()
