@@ -61,3 +61,56 @@ def test_a_visual_spec_runs_and_reports_without_runner_changes(tmp_path) -> None
     assert (trial["length"] >= 1).all()
     assert main(["report", str(run_dir)]) == 0
     assert (run_dir / "report.md").exists() and (run_dir / "running-average.png").exists()
+
+
+def test_the_visual_system_is_fit_once_per_run_and_shared_by_every_trial(
+    tmp_path, monkeypatch
+) -> None:
+    import json
+
+    import numpy as np
+
+    import geql.visual_system
+    from geql.experiments.runner import make_plan
+    from geql.experiments.shared import VISUAL_SYSTEM
+    from geql.experiments.specs import load_spec
+    from geql.experiments.trials import run_trial
+
+    spec = tmp_path / "visual-grid-tiny.toml"
+    spec.write_text(SPEC)
+    fits = []
+    real_fit = geql.visual_system.fit_visual_system
+    monkeypatch.setattr(
+        geql.visual_system, "fit_visual_system", lambda *a, **k: fits.append(1) or real_fit(*a, **k)
+    )
+    out = tmp_path / "results"
+    args = ["run", str(spec), "--scale", "quick", "--workers", "1", "--no-progress"]
+    assert main([*args, "--trials", "1", "--out", str(out)]) == 0
+    run_dir = out / "visual-grid-tiny-quick"
+    shared = run_dir / "shared" / VISUAL_SYSTEM
+    recorded = json.loads((run_dir / "manifest.json").read_text())["shared"][VISUAL_SYSTEM]
+    assert len(fits) == 1 and shared.is_file() and len(recorded) == 64
+    first_bytes = shared.read_bytes()
+    # Resuming with more trials loads the same system: no second fit, same file, same hash.
+    assert main([*args, "--trials", "2", "--out", str(out)]) == 0
+    assert len(fits) == 1 and shared.read_bytes() == first_bytes
+    assert json.loads((run_dir / "manifest.json").read_text())["shared"][VISUAL_SYSTEM] == recorded
+    # A trial builds its agent on the shared system: it fits no featurizer of its own, and it
+    # gives the returns the run stored.
+    import geql.vision.features
+
+    def no_fit(*args, **kwargs):
+        raise AssertionError("a trial fitted its own visual featurizer")
+
+    monkeypatch.setattr(geql.vision.features, "fit_visual_featurizer", no_fit)
+    job = next(
+        j.with_shared(run_dir, {VISUAL_SYSTEM: recorded})
+        for j in make_plan(load_spec(spec), "quick", 2, 3).jobs()
+        if j.config == "booster-iauu" and j.trial == 1
+    )
+    again = run_trial(job)["return"]
+    stored = pd.read_parquet(run_dir / "booster-iauu" / "trial-1.parquet")["return"].to_numpy()
+    np.testing.assert_array_equal(again, stored)
+    # A changed shared file is refused, not silently used.
+    shared.write_bytes(first_bytes[:-10] + b"0123456789")
+    assert main([*args, "--trials", "2", "--out", str(out)]) == 2

@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 import os
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
@@ -23,6 +23,9 @@ from geql.featurizers import Featurizer
 from geql.presets import DEFAULT_PRESET
 from geql.presets import preset as preset_values
 from geql.registry import BuildContext, Component
+
+if TYPE_CHECKING:
+    from geql.visual_system import VisualSystem
 
 # The names make_agent takes, as registered when geql was imported (registry.methods() and
 # registry.names("explorer") see later registrations too).
@@ -189,6 +192,7 @@ def _build(
     featurizer: Featurizer | str | None,
     fit: bool,
     arrays: dict[str, np.ndarray] | None = None,
+    collapser: Any = None,
 ) -> Agent:
     context = BuildContext(
         env=env,
@@ -199,6 +203,7 @@ def _build(
         fit=fit,
         arrays=arrays,
         tabular=choice.discrete_states,
+        extras={"collapser": collapser} if collapser is not None else {},
     )
     if isinstance(featurizer, Featurizer):
         context.featurizer = featurizer
@@ -222,6 +227,7 @@ def make_agent(
     seed: int | np.random.SeedSequence | None = None,
     featurizer: Featurizer | str | None = None,
     preset: str = DEFAULT_PRESET,
+    visual_system: VisualSystem | None = None,
     **hyperparameters: Any,
 ) -> Agent:
     """Build an agent for ``env``.
@@ -233,10 +239,17 @@ def make_agent(
     :mod:`geql.presets`: ``"geql"`` (geql's measured defaults) or ``"paper"`` (Algorithm 1 with the
     paper's constants); ``hyperparameters`` override it, and each must be a parameter of one of
     the chosen components (their dataclasses in :mod:`geql.registry` say which, with ranges).
-    The same seed gives the same agent and the same learning run, bit for bit.
+    ``visual_system`` (a :class:`~geql.visual_system.VisualSystem`) gives the paper's shared
+    keypoint featurizer and IAUU's state collapser, fit once per task, instead of fitting them
+    for this agent. The same seed gives the same agent and the same learning run, bit for bit.
     """
     if approximator == "rmax":
         exploration = None
+    shared_collapser = None
+    if visual_system is not None:
+        if featurizer is not None and featurizer != "visual":
+            raise ConfigError("pass either a featurizer or a visual_system, not both")
+        featurizer, shared_collapser = visual_system.featurizer, visual_system.collapser
     choice = choose(approximator, exploration, featurizer)
     params = resolve_parameters(choice, preset, hyperparameters)
     env = _resolve_env(env)
@@ -247,7 +260,7 @@ def make_agent(
         "exploration": exploration,
         "seed_entropy": int(seed_seq.generate_state(1, np.uint64)[0]),
     } | _flat(params)
-    return _build(env, choice, params, config, seed_seq, featurizer, fit=True)
+    return _build(env, choice, params, config, seed_seq, featurizer, True, None, shared_collapser)
 
 
 def restore_agent(

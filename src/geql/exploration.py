@@ -233,6 +233,8 @@ class IAUU(Explorer):
         if context.tabular:
             collapser = StateCollapser(int(context.featurizer.n_states), identity=True)
             collapser.fit(np.empty((0, 1)), np.random.default_rng(0))
+        elif context.extras.get("collapser") is not None:  # the task's shared one
+            collapser = context.extras["collapser"]
         elif context.fit:
             from geql.evaluation import random_states
 

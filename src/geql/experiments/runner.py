@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from geql.experiments.backends import Backend, TaskCrashed
+from geql.experiments.shared import prepare_shared
 from geql.experiments.specs import ExperimentSpec
 from geql.experiments.store import ResultStore
 from geql.experiments.trials import TrialFn, TrialJob, run_chunk, run_trial
@@ -220,7 +221,8 @@ def run_experiment(
     with store.lock():
         backup = store.prepare(plan.manifest(), force=force)
         store.remove_temp_files()
-        jobs = plan.jobs()
+        shared = prepare_shared(plan.spec, store)
+        jobs = [job.with_shared(Path(run_dir), shared) for job in plan.jobs()]
         pending: deque[TrialJob] = deque()
         corrupt = 0
         for job in jobs:

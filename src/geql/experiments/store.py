@@ -293,6 +293,8 @@ def merge_manifests(old: dict[str, Any], new: dict[str, Any]) -> dict[str, Any]:
     """The manifest after re-running with the same hash: the larger trial set, the newer prose."""
     merged = dict(new)
     merged["created"] = old.get("created", new.get("created"))
+    if "shared" in old:  # the artefacts every trial of this run uses (their SHA-256)
+        merged["shared"] = old["shared"]
     if old.get("trials", 0) > new["trials"]:
         merged["trials"] = old["trials"]
         merged["configs"] = old["configs"]

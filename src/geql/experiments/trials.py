@@ -7,10 +7,13 @@ import PyArrow, whose allocator starts a background thread that a fork would cop
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import time
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -35,6 +38,19 @@ class TrialJob:
     agent_kwargs: dict[str, Any]
     episodes: int
     step_info: tuple[str, ...] | None = None  # None: what the env declares
+    visual_system: str | None = None  # the run's shared visual system (path), if any
+    visual_system_sha256: str | None = None
+
+    def with_shared(self, run_dir: Path, shared: dict[str, str]) -> TrialJob:
+        """The job, told where the run's shared artefacts are (see geql.experiments.shared)."""
+        from geql.experiments.shared import VISUAL_SYSTEM, shared_path
+
+        if VISUAL_SYSTEM not in shared:
+            return self
+        path = str(shared_path(run_dir, VISUAL_SYSTEM).resolve())
+        return dataclasses.replace(
+            self, visual_system=path, visual_system_sha256=shared[VISUAL_SYSTEM]
+        )
 
     @property
     def spawn_key(self) -> tuple[int, int]:
@@ -68,7 +84,15 @@ def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
     env = gym.make(job.env_id, **job.env_kwargs)
     try:
         kwargs = dict(job.agent_kwargs)
-        if job.featurizer:
+        if job.visual_system is not None:
+            from geql.experiments.shared import FIT_OPTIONS
+
+            system = _load_visual_system(job.visual_system, job.visual_system_sha256)
+            kwargs["visual_system"] = system
+            for key in FIT_OPTIONS:  # they shaped the shared system already
+                if key != "n_clusters":
+                    kwargs.pop(key, None)
+        elif job.featurizer:
             kwargs["featurizer"] = job.featurizer
         agent = geql.make_agent(
             env, job.approximator, job.exploration, seed=job.seed_sequence(), **kwargs
@@ -80,6 +104,14 @@ def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
         return agent.history_.to_dict()
     finally:
         env.close()
+
+
+@functools.lru_cache(maxsize=4)
+def _load_visual_system(path: str, sha256: str | None):  # noqa: ANN202 - a VisualSystem
+    """The run's shared visual system, read once per worker process and checked by hash."""
+    from geql.visual_system import VisualSystem
+
+    return VisualSystem.load(path, sha256)
 
 
 def run_chunk(trial_fn: TrialFn, jobs: list[TrialJob]) -> list[TrialOutcome]:

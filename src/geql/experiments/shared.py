@@ -1,0 +1,83 @@
+"""Artefacts fit once per run and shared by every trial: the paper's visual system.
+
+For a spec with ``featurizer = "visual"`` the codebook and the state collapser are fit once
+(:func:`geql.visual_system.fit_visual_system`, seeded from the spec's root seed), written to
+``<run>/shared/visual-system.npz`` and recorded by SHA-256 in the manifest. Every trial, and
+every resume, loads that file and checks its hash, so all algorithms and trials see the same
+features and the same ``phi``, as in the paper.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from geql.experiments.specs import ExperimentSpec
+from geql.experiments.store import ResultStore
+
+VISUAL_SYSTEM = "visual-system.npz"
+# The visual system's seed: the spec's root seed with a key no trial uses (trials use pairs).
+VISUAL_SYSTEM_SEED_KEY = 1 << 20
+# The spec-wide options that shape the shared system, and its fit's keyword for each.
+FIT_OPTIONS = {
+    "vision_frames": "n_frames",
+    "vision_every": "every",
+    "vision_clusters": "n_keypoint_clusters",
+    "vision_detector": "detector",
+    "vision_max_keypoints": "max_keypoints",
+    "n_clusters": "n_clusters",
+}
+
+
+def visual_system_options(spec: ExperimentSpec) -> dict[str, Any]:
+    """The fit's options from the spec's shared ``agent_kwargs`` (validated when it loaded)."""
+    from geql.errors import ConfigError
+
+    for config in spec.configs:
+        own = sorted(set(config.agent_kwargs) & set(FIT_OPTIONS))
+        if own:
+            raise ConfigError(
+                f"spec {spec.name!r}, config {config.name!r}: {own} shape the shared visual "
+                "system; set them in the spec-wide [agent_kwargs]"
+            )
+    return {FIT_OPTIONS[k]: v for k, v in spec.agent_kwargs.items() if k in FIT_OPTIONS}
+
+
+def prepare_shared(spec: ExperimentSpec, store: ResultStore) -> dict[str, str]:
+    """Fit or verify the run's shared artefacts; ``file name -> SHA-256`` (empty if none)."""
+    if spec.featurizer != "visual":
+        return {}
+    import gymnasium as gym
+    import numpy as np
+
+    import geql.envs  # noqa: F401  (registers the geql/ ids)
+    from geql.errors import CorruptFileError
+    from geql.visual_system import VisualSystem, fit_visual_system
+
+    manifest = store.read_manifest() or {}
+    recorded = manifest.get("shared", {}).get(VISUAL_SYSTEM)
+    path = shared_path(store.run_dir, VISUAL_SYSTEM)
+    if recorded is not None and path.is_file():
+        VisualSystem.load(path, recorded)  # refuses a changed or corrupt file
+        return {VISUAL_SYSTEM: recorded}
+    env = gym.make(spec.env_id, **spec.env_kwargs)
+    try:
+        seed = np.random.SeedSequence(spec.seed, spawn_key=(VISUAL_SYSTEM_SEED_KEY,))
+        system = fit_visual_system(env, seed, **visual_system_options(spec))
+    finally:
+        env.close()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    digest = system.save(path)
+    if recorded is not None and digest != recorded:
+        raise CorruptFileError(
+            f"{path} was missing and its refit differs from the one this run recorded; "
+            "pass --force to start the run afresh"
+        )
+    manifest["shared"] = {VISUAL_SYSTEM: digest}
+    store.write_manifest(manifest)
+    return {VISUAL_SYSTEM: digest}
+
+
+def shared_path(run_dir: str | Path, name: str) -> Path:
+    """Where the shared artefact ``name`` of a run lives."""
+    return Path(run_dir) / "shared" / name
