@@ -24,7 +24,7 @@ import gymnasium as gym
 import numpy as np
 
 import geql
-from geql.cli.train import positive_int
+from geql.cli.types import positive_int
 from geql.envs.blackjack import policy_value
 from geql.evaluation import evaluate_greedy
 

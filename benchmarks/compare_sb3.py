@@ -30,7 +30,7 @@ from gymnasium import spaces
 
 import geql
 import geql.envs  # noqa: F401  (registers the geql/ ids)
-from geql.cli.train import positive_int
+from geql.cli.types import positive_int
 from geql.envs.blackjack import policy_value
 from geql.featurizers import Featurizer, default_featurizer
 

@@ -45,6 +45,22 @@ CASES = {
     "zero episodes": (["train", "blackjack", "-n", "0"], "must be >= 1"),
     "huge trials": (["run", "nchain", "--trials", "10000000000"], "at most 1,000,000"),
     "unknown spec": (["run", "no-such-spec"], "unknown spec"),
+    "negative seed": (["train", "nchain", "-a", "tabular", "--seed", "-1"], "must be >= 0"),
+    "negative world seed": (
+        ["render", "hill-climbing", "--world-seed", "-3", "--out", "{tmp}/s.png"],
+        "must be >= 0",
+    ),
+    "huge greedy evaluation": (["train", "nchain", "--eval", "1000000000000"], "at most"),
+    "huge training run": (["train", "nchain", "-n", "1000000000000"], "at most"),
+    "a make_agent argument in --set": (["train", "nchain", "--set", "preset=paper"], "--preset"),
+    "absurd step size": (["train", "nchain", "--set", "alpha0=1e300"], "alpha0 must be in"),
+    "absurd n-step": (["train", "nchain", "--set", "n_step=1000000000000"], "n_step must be in"),
+    "NaN frame rate": (["play", "visual-grid", "--fps", "nan", "--record", "{tmp}/a.gif"], "fps"),
+    "huge recording": (
+        ["play", "visual-grid", "--episodes", "1000000000000", "--record", "{tmp}/a.gif"],
+        "at most 100",
+    ),
+    "absurd worker count": (["run", "nchain", "--workers", "1000000"], "at most 1,024"),
     # output paths
     "save into a directory": (["train", "nchain", "-n", "1", "--save", "{tmp}"], "directory"),
     "save into a missing folder": (
@@ -92,6 +108,10 @@ SPEC_CASES = {
     "unknown featurizer": ("last_k = 10", 'last_k = 10\nfeaturizer = "pixels"', "pixels"),
     "NaN in a spec": ("[agent_kwargs]", "[agent_kwargs]\ngamma = nan", "gamma must be finite"),
     "not TOML": ("[agent_kwargs]", "[agent_kwargs", "not valid TOML"),
+    "a name that is a number": ('name = "nchain"', "name = 5", "name must be a str"),
+    "a bad colour": ('color = "red"', 'color = "notacolor"', "not a colour"),
+    "a bad line style": ('linestyle = "-"', 'linestyle = "~~~"', "linestyle"),
+    "visual features without frames": ("last_k = 10", 'last_k = 10\nfeaturizer = "visual"', "rgb"),
 }
 
 
@@ -103,6 +123,18 @@ def test_a_bad_spec_is_refused_before_any_trial_runs(old, new, message, tmp_path
     err = capsys.readouterr().err
     assert code == 2 and len(err.strip().splitlines()) == 1 and message in err, err
     assert not out.exists(), "a refused spec must not leave a results folder behind"
+
+
+def test_a_spec_that_is_not_utf8_and_a_foreign_readme_are_refused(tmp_path, capsys) -> None:
+    spec = tmp_path / "latin1.toml"
+    spec.write_bytes(b'name = "caf\xe9"\n')
+    assert main(["run", str(spec), "--out", str(tmp_path / "r")]) == 2
+    assert "not UTF-8" in capsys.readouterr().err
+    readme = tmp_path / "README.md"
+    readme.write_text("my project\n")
+    args = ["reproduce", "--trials", "1", "--episodes", "2", "--out", str(tmp_path)]
+    assert main(args) == 2 and "not a geql reproduction index" in capsys.readouterr().err
+    assert readme.read_text() == "my project\n" and not (tmp_path / "blackjack-quick").exists()
 
 
 def test_a_failing_recording_leaves_the_old_file_intact(tmp_path, monkeypatch, capsys) -> None:

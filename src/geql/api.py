@@ -18,7 +18,7 @@ from gymnasium import spaces
 from geql import registry
 from geql.agents.base import Agent, check_same_env, read_agent_file
 from geql.config import defaults, validate
-from geql.errors import ConfigError, CorruptFileError, EnvironmentMismatchError
+from geql.errors import ConfigError, CorruptFileError, EnvironmentMismatchError, GeqlError
 from geql.featurizers import Featurizer
 from geql.presets import DEFAULT_PRESET
 from geql.presets import preset as preset_values
@@ -270,6 +270,8 @@ def restore_agent(
     meta, arrays = read_agent_file(path)
     env = _resolve_env(env)
     try:
+        if not isinstance(meta.get("env"), dict) or not isinstance(meta.get("config"), dict):
+            raise CorruptFileError(f"model file {path} has malformed metadata")
         check_same_env(meta["env"], env, path)
         config = dict(meta["config"])
         saved_featurizer: Featurizer | str | None = featurizer
@@ -288,20 +290,28 @@ def restore_agent(
             fit=False,
             arrays=arrays,
         )
+    except GeqlError:
+        raise
     except KeyError as error:
         raise CorruptFileError(f"model file {path} lacks the setting {error}") from error
-    if agent.featurizer.n_features != meta["n_features"]:
+    except (TypeError, ValueError, IndexError, AttributeError) as error:
+        raise CorruptFileError(f"model file {path} has malformed metadata ({error})") from error
+    try:
+        n_features, episodes_done = int(meta["n_features"]), int(meta["episodes_done"])
+    except (KeyError, TypeError, ValueError) as error:
+        raise CorruptFileError(f"model file {path} has malformed metadata ({error})") from error
+    if agent.featurizer.n_features != n_features:
         raise EnvironmentMismatchError(
-            f"model file {path} was trained on {meta['n_features']} features, but this env's "
+            f"model file {path} was trained on {n_features} features, but this env's "
             f"featurizer gives {agent.featurizer.n_features}"
         )
     try:
         agent._load_state_arrays(arrays)
-    except (KeyError, ValueError) as error:
+    except (KeyError, ValueError, TypeError, IndexError) as error:
         raise CorruptFileError(
             f"model file {path} is incomplete or inconsistent: {error}"
         ) from error
-    agent.episodes_done_ = int(meta["episodes_done"])
+    agent.episodes_done_ = episodes_done
     return agent
 
 

@@ -71,10 +71,10 @@ class Explorer(ABC):
 class IAUUParams(EpsilonParams):
     """IAUU's hyperparameters: the epsilon schedule, the Gibbs temperature and ``phi``."""
 
-    rho: float = hyper(1.0, "Gibbs temperature", interval=Interval(0, None, "left"))
-    n_clusters: int = hyper(16, "clusters of phi (k-means)", interval=Interval(1, None), kind=int)
+    rho: float = hyper(1.0, "Gibbs temperature", interval=Interval(0, 1e6, "right"))
+    n_clusters: int = hyper(16, "clusters of phi (k-means)", interval=Interval(1, 10**4), kind=int)
     collapser_samples: int = hyper(
-        2000, "random-play states phi is fit on", interval=Interval(1, None), kind=int
+        2000, "random-play states phi is fit on", interval=Interval(1, 10**6), kind=int
     )
     uniform_mix: float = hyper(
         0.0, "uniform share of the exploration draw", interval=Interval(0, 1)

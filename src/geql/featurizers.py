@@ -143,7 +143,7 @@ def build_default_featurizer(params: None, context: BuildContext) -> Featurizer:
     return default_featurizer(context.env.observation_space, tabular=context.tabular)
 
 
-AT_LEAST_1 = Interval(1, None)
+AT_LEAST_1 = Interval(1, 10**6)
 
 
 @dataclass(frozen=True)

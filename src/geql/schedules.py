@@ -48,9 +48,9 @@ def _check_schedule(where: str, prefix: str, initial: float, minimum: float) -> 
 class StepSizeParams:
     """The step size ``alpha_t`` of an approximator that adds ``alpha_t`` times each update."""
 
-    alpha0: float = hyper(0.15, "initial step size alpha_0", interval=Interval(0, None, "left"))
+    alpha0: float = hyper(0.15, "initial step size alpha_0", interval=Interval(0, 1, "right"))
     alpha_decay: float = hyper(0.04, "harmonic decay of alpha per episode", interval=NON_NEGATIVE)
-    alpha_min: float = hyper(0.0, "floor of alpha_t", interval=NON_NEGATIVE)
+    alpha_min: float = hyper(0.0, "floor of alpha_t", interval=Interval(0, 1))
 
     def check(self, where: str) -> None:
         """Cross-field rule: the floor is not above the start."""

@@ -55,11 +55,11 @@ class RMaxParams:
     """RMax's hyperparameters."""
 
     gamma: float = hyper(0.95, "discount", interval=Interval(0, 1, "left"))
-    rmax_m: int = hyper(5, "tries before a pair is known", interval=Interval(1, None), kind=int)
+    rmax_m: int = hyper(5, "tries before a pair is known", interval=Interval(1, 10**6), kind=int)
     rmax_rmax: float | None = hyper(
         None,
         "the largest one-step reward (None: from the env's exact model)",
-        interval=Interval(0, None, "neither"),
+        interval=Interval(0, 1e12, "right"),
         nullable=True,
     )
 

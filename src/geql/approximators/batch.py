@@ -31,15 +31,15 @@ class BatchParams:
     """The batch learners' hyperparameters (the paper: retrain every 50 on the last 50)."""
 
     retrain_every: int = hyper(
-        50, "retrain every this many episodes", interval=Interval(1, None), kind=int
+        50, "retrain every this many episodes", interval=Interval(1, 10**6), kind=int
     )
     batch_window: int = hyper(
-        50, "retrain on the latest this many episodes", interval=Interval(1, None), kind=int
+        50, "retrain on the latest this many episodes", interval=Interval(1, 10**6), kind=int
     )
     n_trees: int | None = hyper(
         None,
         "trees per action (None: as many as episodes)",
-        interval=Interval(1, None),
+        interval=Interval(1, 10**6),
         kind=int,
         nullable=True,
     )

@@ -59,7 +59,8 @@ from geql.trees import TreeEnsemble, gradient_boosting
 from geql.trees._kernels import presort
 
 ACTION_ENCODINGS = ("per_action", "shared", "feature")
-AT_LEAST_0, AT_LEAST_1 = Interval(0, None), Interval(1, None)
+# Upper bounds far beyond any use, so a typo fails at once instead of running for days.
+AT_LEAST_0, AT_LEAST_1 = Interval(0, 10**8), Interval(1, 10**8)
 
 
 @dataclass(frozen=True)
@@ -90,7 +91,7 @@ class BoosterParams(StepSizeParams):
     max_trees: int = hyper(
         0, "distil the oldest half past this many trees (0: no cap)", interval=AT_LEAST_0, kind=int
     )
-    n_step: int = hyper(1, "n-step (Watkins) targets", interval=AT_LEAST_1, kind=int)
+    n_step: int = hyper(1, "n-step (Watkins) targets", interval=Interval(1, 1000), kind=int)
     huber_quantile: float = hyper(
         0.0, "clip residuals at this quantile (0: least squares)", interval=Interval(0, 1, "left")
     )

@@ -48,7 +48,7 @@ class LinearParams(StepSizeParams):
     """Linear Q-learning's hyperparameters (the paper's schedule by default)."""
 
     window: int = hyper(
-        1, "fit on the latest this many episodes", interval=Interval(1, None), kind=int
+        1, "fit on the latest this many episodes", interval=Interval(1, 10**8), kind=int
     )
 
 

@@ -6,7 +6,11 @@ import argparse
 import sys
 from pathlib import Path
 
+from geql.cli.types import bounded_int, positive_int
 from geql.experiments.specs import SCALES
+
+# Far more than any machine's cores; a cluster of more CPUs runs Ray tasks, not local processes.
+MAX_WORKERS = 1024
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -35,10 +39,18 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
         default="paper",
         help="quick (minutes) or paper (the paper's trials and episodes)",
     )
-    parser.add_argument("--trials", type=int, help="trials per config (overrides the scale)")
-    parser.add_argument("--episodes", type=int, help="episodes per trial (overrides the scale)")
+    parser.add_argument(
+        "--trials", type=bounded_int(1, 1_000_000), help="trials per config (overrides the scale)"
+    )
+    parser.add_argument(
+        "--episodes", type=positive_int, help="episodes per trial (overrides the scale)"
+    )
     parser.add_argument("--backend", choices=("local", "ray"), default="local")
-    parser.add_argument("--workers", type=int, help="worker processes / Ray CPUs (default: all)")
+    parser.add_argument(
+        "--workers",
+        type=bounded_int(1, MAX_WORKERS),
+        help=f"worker processes / Ray CPUs (default: all cores; at most {MAX_WORKERS})",
+    )
     parser.add_argument("--ray-address", help="attach to this Ray cluster (with --backend ray)")
     parser.add_argument("--out", default="results", help="results root (default: results/)")
     parser.add_argument(
@@ -46,7 +58,9 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="move results of a different spec hash aside and start over",
     )
-    parser.add_argument("--retries", type=int, default=2, help="retries of a failed trial")
+    parser.add_argument(
+        "--retries", type=bounded_int(0, 100), default=2, help="retries of a failed trial"
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -111,10 +125,11 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from geql.experiments.report import write_index, write_report
+    from geql.experiments.report import check_index_path, write_index, write_report
     from geql.experiments.runner import make_plan
     from geql.experiments.specs import available_specs, load_spec
 
+    check_index_path(args.out)  # before any run: never replace a README geql did not write
     status = 0
     summaries = []
     backend = _backend(args)

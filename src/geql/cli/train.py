@@ -11,6 +11,7 @@ import gymnasium as gym
 import numpy as np
 
 from geql.atomic import check_output_path
+from geql.cli.types import non_negative_int, positive_int, seed_int
 from geql.errors import ConfigError, EnvironmentMismatchError
 from geql.evaluation import evaluate_greedy
 
@@ -28,15 +29,15 @@ def resolve_env_id(name: str) -> str:
     return env_id
 
 
-def positive_int(text: str) -> int:
-    """An argparse type: an integer >= 1, or argparse's one-line error (exit 2)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
+# make_agent's own arguments, which have options of their own rather than --set.
+NOT_SETTINGS = {
+    "preset": "--preset",
+    "seed": "--seed",
+    "featurizer": "--featurizer",
+    "approximator": "--approximator",
+    "exploration": "--exploration",
+    "visual_system": "--featurizer visual",
+}
 
 
 def parse_settings(pairs: list[str]) -> dict[str, Any]:
@@ -46,6 +47,8 @@ def parse_settings(pairs: list[str]) -> dict[str, Any]:
         key, sep, text = pair.partition("=")
         if not sep or not key:
             raise ConfigError(f"--set expects KEY=VALUE, got {pair!r}")
+        if key in NOT_SETTINGS:
+            raise ConfigError(f"--set {key}=... is not a hyperparameter; use {NOT_SETTINGS[key]}")
         try:
             settings[key] = ast.literal_eval(text)
         except (ValueError, SyntaxError):
@@ -131,7 +134,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "paper's constants); --set overrides single values",
     )
     train.add_argument("--episodes", "-n", type=positive_int, default=500)
-    train.add_argument("--seed", "-s", type=int, default=0)
+    train.add_argument("--seed", "-s", type=seed_int, default=0)
     train.add_argument(
         "--set",
         action="append",
@@ -148,7 +151,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     train.add_argument(
         "--eval",
-        type=int,
+        type=non_negative_int,
         default=0,
         metavar="N",
         help="afterwards, play N episodes with the greedy policy",
@@ -165,5 +168,5 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     evaluate.add_argument("model", help="the agent file (.npz)")
     evaluate.add_argument("env", help="the environment it acts in (short name or Gymnasium id)")
     evaluate.add_argument("--episodes", "-n", type=positive_int, default=1000)
-    evaluate.add_argument("--seed", "-s", type=int, default=0)
+    evaluate.add_argument("--seed", "-s", type=seed_int, default=0)
     evaluate.set_defaults(handler=_evaluate)

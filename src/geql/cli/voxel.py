@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 
 from geql.atomic import atomic_path, atomic_write_bytes, check_output_path
+from geql.cli.types import bounded_float, bounded_int, seed_int
 from geql.envs.voxel.render.mapview import IMAGE_EXTENSIONS
 from geql.errors import ConfigError, GeqlError
 
@@ -57,6 +58,9 @@ def _save_png(path: str | Path, rgb: np.ndarray) -> Path:
 
 
 MAX_FRAME_SIDE = 4096
+# A recording keeps every frame in memory until it is encoded: 100 episodes of 80 steps at
+# 320 x 240 are about 1.8 GB, so more than that is refused.
+MAX_RECORDED_EPISODES = 100
 
 
 def _check_frame_args(args: argparse.Namespace) -> None:
@@ -72,8 +76,6 @@ def _check_frame_args(args: argparse.Namespace) -> None:
 def _render(args: argparse.Namespace) -> int:
     from geql.envs.voxel.render.mapview import top_down_map
 
-    if args.steps < 0:
-        raise ConfigError(f"--steps must be >= 0, got {args.steps}")
     check_output_path(args.out, "--out", IMAGE_EXTENSIONS)
     _check_frame_args(args)
     env = make_voxel_env(args.env, args)
@@ -150,10 +152,6 @@ def _write_video(path: Path, frames: list[np.ndarray], fps: float) -> None:
 def _play(args: argparse.Namespace) -> int:
     from geql.envs.voxel.render.mapview import top_down_map
 
-    if args.episodes < 1:
-        raise ConfigError(f"--episodes must be >= 1, got {args.episodes}")
-    if args.fps <= 0:
-        raise ConfigError(f"--fps must be positive, got {args.fps}")
     record = check_output_path(args.record, "--record", VIDEO_EXTENSIONS)
     _check_frame_args(args)
     env = make_voxel_env(args.env, args)
@@ -206,8 +204,10 @@ def _play(args: argparse.Namespace) -> int:
 
 def _add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("env", help="visual-grid, hill-climbing, or a full env id")
-    parser.add_argument("--seed", type=int, default=0, help="reset seed (default 0)")
-    parser.add_argument("--world-seed", type=int, default=None, help="terrain seed (hill-climbing)")
+    parser.add_argument("--seed", type=seed_int, default=0, help="reset seed (default 0)")
+    parser.add_argument(
+        "--world-seed", type=seed_int, default=None, help="terrain seed (hill-climbing)"
+    )
     parser.add_argument("--width", type=int, default=None, help="frame width in pixels")
     parser.add_argument("--height", type=int, default=None, help="frame height in pixels")
     parser.add_argument("--map", default=None, help="also save a top-down map with the path (PNG)")
@@ -217,14 +217,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``render`` and ``play`` to the ``geql`` parser."""
     render = subparsers.add_parser("render", help="save what the agent sees in a voxel env")
     _add_common(render)
-    render.add_argument("--steps", type=int, default=0, help="random steps before the frame")
+    render.add_argument(
+        "--steps", type=bounded_int(0, 1_000_000), default=0, help="random steps before the frame"
+    )
     render.add_argument("--out", required=True, help="PNG file for the frame")
     render.set_defaults(handler=_render)
 
     play = subparsers.add_parser("play", help="record voxel-env episodes to a GIF or MP4")
     _add_common(play)
     play.add_argument("--agent", default="random", help="'random' or a saved agent file (.npz)")
-    play.add_argument("--episodes", type=int, default=1, help="episodes to record")
+    play.add_argument(
+        "--episodes",
+        type=bounded_int(1, MAX_RECORDED_EPISODES),
+        default=1,
+        help="episodes to record",
+    )
     play.add_argument("--record", required=True, help="output .gif or .mp4")
-    play.add_argument("--fps", type=float, default=4.0, help="frames per second of the recording")
+    play.add_argument(
+        "--fps",
+        type=bounded_float(0.1, 120.0),
+        default=4.0,
+        help="frames per second of the recording (0.1 to 120)",
+    )
     play.set_defaults(handler=_play)

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from geql.atomic import atomic_write_bytes
-from geql.errors import CorruptFileError, GeqlError
+from geql.errors import ConfigError, CorruptFileError, GeqlError
 from geql.experiments.claims import ClaimResult, evaluate_claims
 from geql.experiments.plots import plot_running_average, style_for
 from geql.experiments.specs import ExperimentSpec, spec_from_dict
@@ -56,6 +56,23 @@ class LoadedRun:
     failures: list[dict[str, Any]]
 
 
+def _check_manifest(path: Path, manifest: Any) -> None:
+    """A CorruptFileError unless the manifest has the shape the report reads."""
+    ok = (
+        isinstance(manifest, dict)
+        and isinstance(manifest.get("spec"), dict)
+        and isinstance(manifest.get("spec_hash"), str)
+        and all(
+            isinstance(manifest.get(k), int) and not isinstance(manifest.get(k), bool)
+            for k in ("trials", "episodes")
+        )
+        and 1 <= manifest["trials"] <= 1_000_000
+        and 1 <= manifest["episodes"] <= 100_000_000
+    )
+    if not ok:
+        raise CorruptFileError(f"{path} is not a valid geql manifest")
+
+
 def load_run(run_dir: str | Path) -> LoadedRun:
     """Read and verify every trial the manifest promises."""
     store = ResultStore(run_dir)
@@ -64,6 +81,7 @@ def load_run(run_dir: str | Path) -> LoadedRun:
     manifest = store.read_manifest()
     if manifest is None:
         raise CorruptFileError(f"{store.manifest_path} is missing: not a results folder")
+    _check_manifest(store.manifest_path, manifest)
     spec = spec_from_dict(manifest["spec"])
     episodes, spec_hash = manifest["episodes"], manifest["spec_hash"]
     results, missing, corrupt = {}, {}, []
@@ -253,11 +271,31 @@ def _render(
     return "\n".join(lines) + "\n"
 
 
+INDEX_TITLE = "# geql reproduction"
+
+
+def check_index_path(out_dir: str | Path) -> Path:
+    """Where the index goes; refuse (before any work) to replace a README geql did not write."""
+    path = Path(out_dir) / "README.md"
+    if path.is_dir():
+        raise ConfigError(f"{path} is a directory; the reproduction index is written there")
+    if path.exists():
+        try:
+            first = path.read_text(encoding="utf-8", errors="replace").split("\n", 1)[0]
+        except OSError as error:
+            raise ConfigError(f"cannot read {path}: {error}") from error
+        if first.strip() != INDEX_TITLE:
+            raise ConfigError(
+                f"{path} exists and is not a geql reproduction index; choose another --out"
+            )
+    return path
+
+
 def write_index(out_dir: str | Path, summaries: list[ReportSummary]) -> Path:
     """``README.md`` in ``out_dir`` linking every report with its claims' verdicts."""
     out_dir = Path(out_dir)
     lines = [
-        "# geql reproduction",
+        INDEX_TITLE,
         "",
         "| figure | scale | trials | claims holding | failures | report |",
         "|---|---|---:|---:|---:|---|",
@@ -278,6 +316,6 @@ def write_index(out_dir: str | Path, summaries: list[ReportSummary]) -> Path:
         lines += [f"## {s.title} ({s.scale})", ""]
         lines += [f"- {c.verdict}: {c.claim.text}" for c in s.claims] or ["- no claims"]
         lines.append("")
-    path = out_dir / "README.md"
+    path = check_index_path(out_dir)
     atomic_write_bytes(path, "\n".join(lines).encode())
     return path

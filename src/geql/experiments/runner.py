@@ -148,6 +148,14 @@ def check_runnable(spec: ExperimentSpec) -> None:
         raise ConfigError(f"{where}: cannot make env {spec.env_id!r}: {error}") from error
     try:
         _check_action_space(env)
+        if spec.featurizer == "visual" and not (
+            isinstance(env.observation_space, gym.spaces.Dict)
+            and "rgb" in env.observation_space.spaces
+        ):
+            raise ConfigError(
+                f"{where}: the visual featurizer needs frames ('rgb' in a Dict observation), "
+                f"but {spec.env_id} observes {env.observation_space}"
+            )
         for config in spec.configs:
             if choose(config.approximator, config.exploration, spec.featurizer).discrete_states:
                 try:

@@ -171,8 +171,30 @@ class ExperimentSpec:
         return data
 
 
+_FIELD_TYPES = {
+    "name": str,
+    "title": str,
+    "env_id": str,
+    "description": str,
+    "env_kwargs": dict,
+    "agent_kwargs": dict,
+    "ylabel": str,
+}
+LINESTYLES = ("-", "--", "-.", ":", "solid", "dashed", "dashdot", "dotted")
+
+
 def _validate(spec: ExperimentSpec) -> None:
     where = f"spec {spec.name!r}"
+    for name, kind in _FIELD_TYPES.items():
+        if not isinstance(getattr(spec, name), kind):
+            raise ConfigError(f"{where}: {name} must be a {kind.__name__}")
+    if spec.featurizer is not None and not isinstance(spec.featurizer, str):
+        raise ConfigError(f"{where}: featurizer must be a name")
+    for scale_name, scale in spec.scales.items():
+        for field_name in ("trials", "episodes"):
+            value = getattr(scale, field_name)
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ConfigError(f"{where}: scale {scale_name!r} {field_name} must be an integer")
     if not spec.name or not spec.name.replace("-", "").replace("_", "").isalnum():
         raise ConfigError(f"{where}: name must be letters, digits, '-' or '_'")
     if not spec.configs:
@@ -181,8 +203,11 @@ def _validate(spec: ExperimentSpec) -> None:
     if len(set(names)) != len(names):
         raise ConfigError(f"{where}: config names must be unique, got {names}")
     for c in spec.configs:
-        if not c.name or "/" in c.name or c.name.startswith("."):
+        if not isinstance(c.name, str) or not c.name or "/" in c.name or c.name.startswith("."):
             raise ConfigError(f"{where}: config name {c.name!r} is not a valid folder name")
+        if not isinstance(c.agent_kwargs, dict):
+            raise ConfigError(f"{where}: config {c.name!r}: agent_kwargs must be a table")
+        _validate_style(where, c)
         methods, explorations = registry.methods(), registry.names("explorer")
         if c.approximator not in methods:
             raise ConfigError(
@@ -213,6 +238,18 @@ def _validate(spec: ExperimentSpec) -> None:
     _validate_agent_options(spec)
     for claim in spec.claims:
         _validate_claim(spec, claim)
+
+
+def _validate_style(where: str, config: ConfigSpec) -> None:
+    """Plot styles are checked when the spec loads, not when the report draws them."""
+    from matplotlib.colors import is_color_like
+
+    if config.color is not None and not is_color_like(config.color):
+        raise ConfigError(f"{where}: config {config.name!r}: {config.color!r} is not a colour")
+    if config.linestyle is not None and config.linestyle not in LINESTYLES:
+        raise ConfigError(
+            f"{where}: config {config.name!r}: linestyle must be one of {list(LINESTYLES)}"
+        )
 
 
 def _validate_agent_options(spec: ExperimentSpec) -> None:
@@ -314,7 +351,9 @@ def spec_from_dict(data: dict[str, Any]) -> ExperimentSpec:
         if data.get("step_info") is not None:
             data["step_info"] = tuple(data["step_info"])
         return ExperimentSpec(configs=tuple(configs), claims=tuple(claims), scales=scales, **data)
-    except (TypeError, KeyError) as error:
+    except (TypeError, KeyError, AttributeError, ValueError) as error:
+        if isinstance(error, ConfigError):
+            raise
         raise ConfigError(f"spec {data.get('name')!r} is malformed: {error}") from error
 
 
@@ -328,7 +367,10 @@ def load_spec(name_or_path: str | Path) -> ExperimentSpec:
     """Load a shipped spec by name (``"blackjack"``) or any spec file by path."""
     path = Path(name_or_path)
     if path.suffix == ".toml" and path.is_file():
-        text = path.read_text()
+        try:
+            text = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError as error:
+            raise ConfigError(f"spec {str(name_or_path)!r} is not UTF-8 text ({error})") from error
     else:
         resource = resources.files("geql.experiments") / "specs" / f"{name_or_path}.toml"
         if not resource.is_file():

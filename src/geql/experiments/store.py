@@ -283,10 +283,16 @@ class ResultStore:
         path = self.run_dir / FAILURES
         if not path.exists():
             return []
+        unreadable = [{"config": "?", "trial": -1, "error": f"{path} is unreadable"}]
         try:
-            return json.loads(path.read_text())
+            failures = json.loads(path.read_text())
         except ValueError:
-            return [{"config": "?", "trial": -1, "error": f"{path} is unreadable"}]
+            return unreadable
+        if not isinstance(failures, list) or not all(
+            isinstance(f, dict) and "config" in f and "trial" in f for f in failures
+        ):
+            return unreadable
+        return failures
 
 
 def merge_manifests(old: dict[str, Any], new: dict[str, Any]) -> dict[str, Any]:
