@@ -61,6 +61,10 @@ CASES = {
         "at most 100",
     ),
     "absurd worker count": (["run", "nchain", "--workers", "1000000"], "at most 1,024"),
+    "no Ray cluster there": (
+        ["run", "nchain", "--backend", "ray", "--ray-address", "127.0.0.1:1"],
+        "no Ray cluster answers",
+    ),
     # output paths
     "save into a directory": (["train", "nchain", "-n", "1", "--save", "{tmp}"], "directory"),
     "save into a missing folder": (

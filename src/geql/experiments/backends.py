@@ -72,6 +72,20 @@ def _exit_with(pid: int) -> None:
         threading.Thread(target=watch, name="geql-parent-watch", daemon=True).start()
 
 
+def check_reachable(address: str, timeout: float = 3.0) -> None:
+    """A ConfigError at once if ``host:port`` accepts no connection (Ray would retry for long)."""
+    import socket
+
+    if address == "auto" or "://" in address or ":" not in address:
+        return
+    host, _, port = address.rpartition(":")
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout):
+            pass
+    except (OSError, ValueError) as error:
+        raise ConfigError(f"no Ray cluster answers at {address} ({error})") from error
+
+
 def default_workers() -> int:
     """All cores this process may use."""
     try:
@@ -170,7 +184,13 @@ class RayBackend:
         self._started = False
         if not ray.is_initialized():
             if address:
-                ray.init(address=address, log_to_driver=False)
+                check_reachable(address)
+                try:
+                    ray.init(address=address, log_to_driver=False)
+                except (ConnectionError, RuntimeError, ValueError) as error:
+                    raise ConfigError(
+                        f"cannot join the Ray cluster at {address}: {error}"
+                    ) from error
             else:
                 ray.init(
                     num_cpus=workers or default_workers(),
