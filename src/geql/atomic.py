@@ -59,6 +59,8 @@ def check_output_path(
     if path.is_dir():
         raise ConfigError(f"{what} {path} is a directory; give a file name")
     folder = path.resolve().parent
+    if folder.exists() and not folder.is_dir():
+        raise ConfigError(f"cannot write {what} {path}: {folder} is a file, not a folder")
     if not folder.is_dir():
         raise ConfigError(f"cannot write {what} {path}: its folder {folder} does not exist")
     if not os.access(folder, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):

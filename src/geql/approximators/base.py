@@ -90,6 +90,8 @@ def saved_array(
     value = np.array(arrays[key], dtype=np.float64)
     if value.shape != expected_shape:
         raise ConfigError(f"saved {what} has shape {value.shape}, expected {expected_shape}")
+    if not np.isfinite(value).all():
+        raise ConfigError(f"saved {what} holds NaN or infinite values")
     return value
 
 
