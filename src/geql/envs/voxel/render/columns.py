@@ -22,6 +22,8 @@ drawn afterwards against the depth buffer (``layers.py``).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit, prange
 
@@ -50,6 +52,141 @@ N_WATER = 512  # water-length buckets of the water opacity tables over [0, view_
 # Shaded faces: 0 top, 1 east/west side, 2 north/south side, 3 bottom; their texture faces.
 TEXTURE_FACE = (0, 1, 1, 2)
 _JIT = {"cache": True, "fastmath": FASTMATH, "boundscheck": False}
+
+
+class ColumnWorld(NamedTuple):
+    """The blocks and the per-frame tables the column walk reads (a numba record argument).
+
+    Attributes
+    ----------
+    blocks : np.ndarray
+        uint8 (sx, sy, sz) block ids ``blocks[x, y, z]``.
+    hm, hsolid : np.ndarray
+        int32 (sx, sy) heightmaps of :func:`column_heights`.
+    top : int
+        The maximum of ``hm``.
+    kind : np.ndarray
+        uint8 (256,): ``KIND_*`` of every block id.
+    tex_id : np.ndarray
+        uint8 (256,): the row of the texture tables drawn for every block id.
+    holes : np.ndarray
+        bool (n_tex, 3, 16, 16): the cut-out texels of every texture and texture face.
+    """
+
+    blocks: np.ndarray
+    hm: np.ndarray
+    hsolid: np.ndarray
+    top: int
+    kind: np.ndarray
+    tex_id: np.ndarray
+    holes: np.ndarray
+
+
+class LitTables(NamedTuple):
+    """Per-frame shading tables: lit texels, water, mip and fog (a numba record argument).
+
+    Attributes
+    ----------
+    texl : np.ndarray
+        float32 (n_tex, 4, 16, 16, 3): texels, lit and shaded, per shaded face (top, east/west,
+        north/south, bottom).
+    meanl : np.ndarray
+        float32 (n_tex, 4, 3): their mean colours.
+    wtex : np.ndarray
+        float32 (2, 16, 16, 3): the lit water surface, top and side.
+    wdark : np.ndarray
+        float64 (3,): the lit colour of the water's body, seen from inside.
+    mip, fog : np.ndarray
+        float64 (N_FOG,): fade to the mean colour and fog cover per distance bucket.
+    walpha : np.ndarray
+        float64 (2, N_WATER): water opacity per water-length bucket, seen from above (0) and
+        from inside (1).
+    """
+
+    texl: np.ndarray
+    meanl: np.ndarray
+    wtex: np.ndarray
+    wdark: np.ndarray
+    mip: np.ndarray
+    fog: np.ndarray
+    walpha: np.ndarray
+
+
+class ColumnRays(NamedTuple):
+    """The camera and the screen layout of a level view (a numba record argument).
+
+    Attributes
+    ----------
+    eye : np.ndarray
+        float64 (3,): the camera position.
+    yaw4 : np.ndarray
+        float64 (4,): forward x, forward y, right x, right y.
+    eye_wet : int
+        1 when the eye is inside water.
+    ucol, srow, inv_s : np.ndarray
+        float64: column tangents, row slopes and ``1 / srow`` (BIG where 0), see ``Screen``.
+    nrm, skyw : np.ndarray
+        float32 (width, height): length of each pixel's ray per unit of camera depth, and its
+        sky gradient weight.
+    """
+
+    eye: np.ndarray
+    yaw4: np.ndarray
+    eye_wet: int
+    ucol: np.ndarray
+    srow: np.ndarray
+    inv_s: np.ndarray
+    nrm: np.ndarray
+    skyw: np.ndarray
+
+
+class FrameBuffers(NamedTuple):
+    """The column-major frame the kernels draw into (a numba record argument).
+
+    Attributes
+    ----------
+    out : np.ndarray
+        uint8 (width, height, 3): the colours.
+    depth : np.ndarray
+        float32 (width, height): the camera depth of each pixel's hit (BIG for the sky).
+    """
+
+    out: np.ndarray
+    depth: np.ndarray
+
+
+class RowBuffers(NamedTuple):
+    """Per-row scratch buffers of one column walk (a numba record argument).
+
+    Attributes
+    ----------
+    filled, wet : np.ndarray
+        uint8 (height,): the row has its colour; the row's ray is in water.
+    wt : np.ndarray
+        float64 (height,): the camera depth of the row's water entry.
+    wcol : np.ndarray
+        float64 (height, 3): the colour of that water surface.
+    wkind : np.ndarray
+        int64 (height,): the row of ``walpha`` for that water (0 surface, 1 seen from inside).
+    """
+
+    filled: np.ndarray
+    wet: np.ndarray
+    wt: np.ndarray
+    wcol: np.ndarray
+    wkind: np.ndarray
+
+
+@njit(**_JIT)
+def row_buffers(height: int) -> RowBuffers:
+    """Fresh :class:`RowBuffers` for a column of ``height`` rows (also callable in a kernel)."""
+    return RowBuffers(
+        np.empty(height, dtype=np.uint8),
+        np.empty(height, dtype=np.uint8),
+        np.empty(height, dtype=np.float64),
+        np.empty((height, 3), dtype=np.float64),
+        np.empty(height, dtype=np.int64),
+    )
 
 
 @njit(**_JIT)
@@ -104,24 +241,29 @@ def _row_at(s, s0, inv_ds, n):
 
 
 @njit(**_JIT)
-def render_columns(
-    j0, j1, blocks, hm, hsolid, top, kind, tex_id, holes, texl, meanl, wtex, wdark, mip, fog,
-    walpha, eye, yaw4, ucol, srow, inv_s, nrm, skyw, cloud_mask, p, eye_wet,
-    out, depth, filled, wet, wt, wcol, wkind,
-):  # fmt: skip
-    """Render screen columns [j0, j1) of ``out`` (rows have slopes ``srow``, columns ``ucol``).
+def render_columns(j0, j1, world, lit, sky, rays, frame, rowbuf):
+    """Render screen columns [j0, j1) of ``frame`` (rows have slopes ``srow``, columns ``ucol``).
 
-    ``out`` (width, height, 3) and the per-pixel ``nrm``, ``skyw``, ``depth`` (width, height) are
-    column-major: a column is walked top to bottom, and row-major arrays cost a cache miss per
-    pixel there.
+    ``world`` is a :class:`ColumnWorld`, ``lit`` :class:`LitTables`, ``sky`` a ``skylight.Sky``,
+    ``rays`` :class:`ColumnRays`, ``frame`` :class:`FrameBuffers` and ``rowbuf``
+    :class:`RowBuffers`. ``frame.out`` (width, height, 3) and the per-pixel ``nrm``, ``skyw``,
+    ``depth`` (width, height) are column-major: a column is walked top to bottom, and row-major
+    arrays cost a cache miss per pixel there. ``depth`` receives the camera depth of every
+    pixel's hit (water surface included, BIG for the sky).
 
-    ``yaw4`` is (forward x, forward y, right x, right y); ``filled``, ``wet``, ``wt``, ``wcol`` and
-    ``wkind`` are per-row scratch buffers; ``depth`` receives the camera depth of every pixel's
-    hit (water surface included, BIG for the sky). The per-cell and per-pixel work is written out
-    in this one function on purpose: numba does not inline calls between its compiled functions,
-    and passing a dozen arrays per call (or ``inline="always"``, which adds reference counting)
-    cost more than the work itself.
+    The per-cell and per-pixel work is written out in this one function on purpose: numba does
+    not inline calls between its compiled functions, and passing a dozen arrays per call (or
+    ``inline="always"``, which adds reference counting) cost more than the work itself.
     """
+    blocks, hm, hsolid, top = world.blocks, world.hm, world.hsolid, world.top
+    kind, tex_id, holes = world.kind, world.tex_id, world.holes
+    texl, meanl, wtex, wdark = lit.texl, lit.meanl, lit.wtex, lit.wdark
+    mip, fog, walpha = lit.mip, lit.fog, lit.walpha
+    p, cloud_mask = sky.p, sky.cloud_mask
+    eye, yaw4, eye_wet = rays.eye, rays.yaw4, rays.eye_wet
+    ucol, srow, inv_s, nrm, skyw = rays.ucol, rays.srow, rays.inv_s, rays.nrm, rays.skyw
+    out, depth = frame.out, frame.depth
+    filled, wet, wt, wcol, wkind = rowbuf.filled, rowbuf.wet, rowbuf.wt, rowbuf.wcol, rowbuf.wkind
     n = srow.shape[0]
     sx, sy = blocks.shape[0], blocks.shape[1]
     ex, ey, ez = eye[0], eye[1], eye[2]
@@ -375,21 +517,10 @@ def render_columns(
 
 
 @njit(parallel=True, **_JIT)
-def render_columns_parallel(
-    blocks, hm, hsolid, top, kind, tex_id, holes, texl, meanl, wtex, wdark, mip, fog, walpha,
-    eye, yaw4, ucol, srow, inv_s, nrm, skyw, cloud_mask, p, eye_wet, out, depth,
-):  # fmt: skip
+def render_columns_parallel(world, lit, sky, rays, frame):
     """``render_columns`` on all cores: chunks of columns, each with its own row buffers."""
-    width, n = out.shape[0], out.shape[1]
+    width, n = frame.out.shape[0], frame.out.shape[1]
     n_chunks = 16
     for k in prange(n_chunks):
-        filled = np.empty(n, dtype=np.uint8)
-        wet = np.empty(n, dtype=np.uint8)
-        wt = np.empty(n, dtype=np.float64)
-        wcol = np.empty((n, 3), dtype=np.float64)
-        wkind = np.empty(n, dtype=np.int64)
-        render_columns(
-            k * width // n_chunks, (k + 1) * width // n_chunks, blocks, hm, hsolid, top, kind,
-            tex_id, holes, texl, meanl, wtex, wdark, mip, fog, walpha, eye, yaw4, ucol, srow, inv_s,
-            nrm, skyw, cloud_mask, p, eye_wet, out, depth, filled, wet, wt, wcol, wkind,
-        )  # fmt: skip
+        j0, j1 = k * width // n_chunks, (k + 1) * width // n_chunks
+        render_columns(j0, j1, world, lit, sky, rays, frame, row_buffers(n))

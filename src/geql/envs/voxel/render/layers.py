@@ -18,11 +18,16 @@ _JIT = {"cache": True, "fastmath": FASTMATH, "boundscheck": False}
 
 
 @njit(**_JIT)
-def draw_creatures(creatures, eye, yaw4, ucol, srow, nrm, p, fog, out, depth):
-    """Draw creature boxes over the frame where they are nearer than ``depth`` (camera depth).
+def draw_creatures(creatures, rays, sky, lit, frame):
+    """Draw creature boxes over the frame where they are nearer than its depth (camera depth).
 
-    Each box is ray-tested only inside the screen rectangle its corners project to.
+    ``creatures`` is (n, 9): min corner, max corner, RGB colour; ``rays`` the frame's
+    ``ColumnRays``, ``sky`` its ``Sky``, ``lit`` its ``LitTables`` (only the fog is read) and
+    ``frame`` its ``FrameBuffers``. Each box is ray-tested only inside the screen rectangle its
+    corners project to.
     """
+    eye, yaw4, ucol, srow, nrm = rays.eye, rays.yaw4, rays.ucol, rays.srow, rays.nrm
+    p, fog, out, depth = sky.p, lit.fog, frame.out, frame.depth
     n_cols, n_rows = out.shape[0], out.shape[1]
     ex, ey, ez = eye[0], eye[1], eye[2]
     fx, fy, rx, ry = yaw4[0], yaw4[1], yaw4[2], yaw4[3]

@@ -9,6 +9,8 @@ semi-transparent water, textured creature boxes, distance fog, sky, rain streaks
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit, prange
 
@@ -27,6 +29,7 @@ from geql.envs.voxel.render.raymarch import (
     S_TSURF,
     S_WFIRST,
     S_WLEN,
+    Plane,
     march_group,
     texel,
 )
@@ -50,6 +53,42 @@ SKIN = (205.0, 152.0, 112.0)
 S_TC = N_S  # extra per-ray slots used here: nearest creature distance, index, face axis
 I_C, I_CAXIS = N_I, N_I + 1
 _WATER = int(Block.WATER)
+
+
+class Rays(NamedTuple):
+    """The camera rays of a frame (a numba record argument).
+
+    Attributes
+    ----------
+    eye : np.ndarray
+        float64 (3,): the camera position.
+    dirs : np.ndarray
+        float64 (width, height, 3): the unit ray direction of every pixel, column-major.
+    """
+
+    eye: np.ndarray
+    dirs: np.ndarray
+
+
+class Surfaces(NamedTuple):
+    """What the rays can show besides the sky (a numba record argument).
+
+    Attributes
+    ----------
+    atlas : np.ndarray
+        float32 (256, 3, 16, 16, 3): the texels of every block id and texture face.
+    mean : np.ndarray
+        float32 (256, 3, 3): the mean colour of every block id and texture face.
+    creatures : np.ndarray
+        float64 (n, 9): creature boxes, min corner, max corner, RGB colour.
+    arm : np.ndarray
+        float32 (width, height, 2): the arm's coverage and brightness per pixel, column-major.
+    """
+
+    atlas: np.ndarray
+    mean: np.ndarray
+    creatures: np.ndarray
+    arm: np.ndarray
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -95,8 +134,11 @@ def creature_color(creatures, c, px, py, pz, axis, dz):
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
-def _shade(i, j, st, ist, atlas, mean, dirs, eye, p, creatures, cloud_mask, arm, out):
+def _shade(i, j, st, ist, rays, surfaces, sky, out):
     """Colour pixel (i, j) from its ray's walk record and write it to ``out``."""
+    eye, dirs = rays.eye, rays.dirs
+    atlas, mean, creatures, arm = surfaces.atlas, surfaces.mean, surfaces.creatures, surfaces.arm
+    p, cloud_mask = sky.p, sky.cloud_mask
     ox, oy, oz = eye[0], eye[1], eye[2]
     dx, dy, dz = dirs[j, i, 0], dirs[j, i, 1], dirs[j, i, 2]
     t = st[i, S_T]
@@ -168,33 +210,20 @@ def _shade(i, j, st, ist, atlas, mean, dirs, eye, p, creatures, cloud_mask, arm,
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def raycast_columns(
-    j0,
-    j1,
-    coherent,
-    blocks,
-    hm,
-    tile_hm,
-    top,
-    kind,
-    holes,
-    atlas,
-    mean,
-    dirs,
-    eye,
-    p,
-    creatures,
-    cloud_mask,
-    arm,
-    out,
-):
-    """Render screen columns [j0, j1): set up each ray, walk, shade."""
+def raycast_columns(j0, j1, coherent, world, rays, surfaces, sky, out):
+    """Render screen columns [j0, j1) of ``out`` (width, height, 3): set up each ray, walk, shade.
+
+    ``coherent`` walks the rays of a screen column together (only valid at pitch 0); ``world``
+    is a ``raymarch.World``, ``rays`` :class:`Rays`, ``surfaces`` :class:`Surfaces` and ``sky``
+    a ``skylight.Sky``.
+    """
     height = out.shape[1]
     st = np.empty((height, N_S + 1), dtype=np.float64)
     ist = np.empty((height, N_I + 2), dtype=np.int64)
     rows = np.arange(height)
+    eye, dirs, creatures = rays.eye, rays.dirs, surfaces.creatures
     ox, oy, oz = eye[0], eye[1], eye[2]
-    vd = p[P_VIEW_DISTANCE]
+    vd = sky.p[P_VIEW_DISTANCE]
     for j in range(j0, j1):
         for i in range(height):
             dx, dy, dz = dirs[j, i, 0], dirs[j, i, 1], dirs[j, i, 2]
@@ -206,73 +235,22 @@ def raycast_columns(
             st[i, S_M], st[i, S_IHL], st[i, S_SEND], st[i, S_TC] = dz / hl, 1.0 / hl, tc * hl, tc
             ist[i, I_C], ist[i, I_CAXIS] = c, caxis
             if not coherent:
-                march_group(
-                    blocks,
-                    hm,
-                    tile_hm,
-                    top,
-                    kind,
-                    holes,
-                    ox,
-                    oy,
-                    oz,
-                    dx / hl,
-                    dy / hl,
-                    rows[i : i + 1],
-                    st,
-                    ist,
-                )
+                plane = Plane(ox, oy, oz, dx / hl, dy / hl)
+                march_group(world, plane, rows[i : i + 1], st, ist)
         if coherent:
             mid = height // 2
             dx, dy = dirs[j, mid, 0], dirs[j, mid, 1]
             hl = max(np.sqrt(dx * dx + dy * dy), 1e-12)
-            march_group(
-                blocks, hm, tile_hm, top, kind, holes, ox, oy, oz, dx / hl, dy / hl, rows, st, ist
-            )
+            march_group(world, Plane(ox, oy, oz, dx / hl, dy / hl), rows, st, ist)
         for i in range(height):
-            _shade(i, j, st, ist, atlas, mean, dirs, eye, p, creatures, cloud_mask, arm, out)
+            _shade(i, j, st, ist, rays, surfaces, sky, out)
 
 
 @njit(cache=True, fastmath=FASTMATH, parallel=True)
-def raycast_parallel(
-    coherent,
-    blocks,
-    hm,
-    tile_hm,
-    top,
-    kind,
-    holes,
-    atlas,
-    mean,
-    dirs,
-    eye,
-    p,
-    creatures,
-    cloud_mask,
-    arm,
-    out,
-):
+def raycast_parallel(coherent, world, rays, surfaces, sky, out):
     """:func:`raycast_columns` over the whole frame, in 16 column chunks run in parallel."""
     width = out.shape[0]
     n_chunks = 16
     for k in prange(n_chunks):
-        raycast_columns(
-            k * width // n_chunks,
-            (k + 1) * width // n_chunks,
-            coherent,
-            blocks,
-            hm,
-            tile_hm,
-            top,
-            kind,
-            holes,
-            atlas,
-            mean,
-            dirs,
-            eye,
-            p,
-            creatures,
-            cloud_mask,
-            arm,
-            out,
-        )
+        j0, j1 = k * width // n_chunks, (k + 1) * width // n_chunks
+        raycast_columns(j0, j1, coherent, world, rays, surfaces, sky, out)

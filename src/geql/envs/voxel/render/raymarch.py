@@ -16,6 +16,8 @@ distance is ``t = s * ihl`` with ``ihl = 1 / |d_xy|``.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
@@ -30,6 +32,43 @@ S_M, S_IHL, S_SEND, S_WSTART, S_WFIRST, S_WLEN, S_TSURF, S_LAST, S_T = range(9)
 N_S = 9
 I_NEXT, I_WATER, I_SAXIS, I_HIT, I_BLOCK, I_AXIS = range(6)
 N_I = 6
+
+
+class World(NamedTuple):
+    """The blocks and the per-frame tables the ray walk reads (a numba record argument).
+
+    Attributes
+    ----------
+    blocks : np.ndarray
+        uint8 (sx, sy, sz) block ids ``blocks[x, y, z]``.
+    hm : np.ndarray
+        int32 (sx, sy): 1 + the highest non-air z of each column (0 if none).
+    tile_hm : np.ndarray
+        int32: the maximum of ``hm`` over each 8 x 8-column tile.
+    top : int
+        The maximum of ``hm``.
+    kind : np.ndarray
+        uint8 (256,): ``KIND_*`` of every block id.
+    holes : np.ndarray
+        bool (256, 3, 16, 16): the cut-out texels of every block id and texture face.
+    """
+
+    blocks: np.ndarray
+    hm: np.ndarray
+    tile_hm: np.ndarray
+    top: int
+    kind: np.ndarray
+    holes: np.ndarray
+
+
+class Plane(NamedTuple):
+    """The vertical plane a ray group walks: its origin and unit horizontal direction."""
+
+    ox: float
+    oy: float
+    oz: float
+    hx: float
+    hy: float
 
 
 @njit(cache=True)
@@ -81,8 +120,14 @@ def _close_water(st, ist, i, t):
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
-def _ray_column(blocks, kind, holes, ix, iy, h, ca, cb, caxis, ox, oy, oz, hx, hy, st, ist, i):
-    """Walk ray i through column (ix, iy) over s in [ca, cb]; return True when the ray is done."""
+def _ray_column(world, plane, ix, iy, h, ca, cb, caxis, st, ist, i):
+    """Walk ray i through column (ix, iy) over s in [ca, cb]; return True when the ray is done.
+
+    ``h`` is the column's ``hm`` and ``caxis`` the axis of the face the ray enters it by (-1 in
+    the eye's own column).
+    """
+    blocks, kind, holes = world.blocks, world.kind, world.holes
+    ox, oy, oz, hx, hy = plane.ox, plane.oy, plane.oz, plane.hx, plane.hy
     m, ihl, s_end = st[i, S_M], st[i, S_IHL], st[i, S_SEND]
     if ca >= s_end:
         _close_water(st, ist, i, st[i, S_LAST] * ihl)
@@ -167,18 +212,26 @@ def _ray_column(blocks, kind, holes, ix, iy, h, ca, cb, caxis, ox, oy, oz, hx, h
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def march_group(blocks, hm, tile_hm, top, kind, holes, ox, oy, oz, hx, hy, rows, st, ist):
-    """Walk the rays ``rows`` (slopes non-increasing) along unit horizontal direction (hx, hy).
+def march_group(world, plane, rows, st, ist):
+    """Walk the rays ``rows`` (slopes non-increasing) through ``world`` in the vertical ``plane``.
 
     The caller sets st[i, S_M], st[i, S_IHL] and st[i, S_SEND] for each ray; on return
     ist[i, I_HIT], st[i, S_T] (hit distance, or the ray's end), ist[i, I_BLOCK], ist[i, I_AXIS],
     and the water record (S_WFIRST < 0 if no water was crossed, S_WLEN, S_TSURF, I_SAXIS) are set.
     """
-    sx, sy, sz = blocks.shape
+    # The world's arrays are read through the record, not bound to locals here: a local array
+    # costs a reference count increment and decrement per call, and for a pitched view this
+    # runs once per pixel (about 10% of the ray caster's frame time, measured).
+    ox, oy, oz, hx, hy = plane.ox, plane.oy, plane.oz, plane.hx, plane.hy
+    sx, sy, sz = world.blocks.shape
+    top = world.top
     n = rows.shape[0]
     ex, ey, ez = int(np.floor(ox)), int(np.floor(oy)), int(np.floor(oz))
     eye_wet = (
-        0 <= ex < sx and 0 <= ey < sy and 0 <= ez < sz and kind[blocks[ex, ey, ez]] == KIND_LIQUID
+        0 <= ex < sx
+        and 0 <= ey < sy
+        and 0 <= ez < sz
+        and world.kind[world.blocks[ex, ey, ez]] == KIND_LIQUID
     )
     s_max = 0.0
     for g in range(n):
@@ -226,38 +279,20 @@ def march_group(blocks, hm, tile_hm, top, kind, holes, ox, oy, oz, hx, hy, rows,
         tny = _boundary(ty * tile + tile - 1 if stepy > 0 else ty * tile, stepy, oy, invy)
         tb = min(tnx, tny, s_out)
         mb = st[bottom, S_M]
-        if oz + min(ta * mb, tb * mb) < tile_hm[tx, ty]:
+        if oz + min(ta * mb, tb * mb) < world.tile_hm[tx, ty]:
             ca, caxis = ta, axis
             while bottom != -1:
                 cnx = _boundary(ix, stepx, ox, invx)
                 cny = _boundary(iy, stepy, oy, invy)
                 cb = min(cnx, cny, tb)
-                h = hm[ix, iy]
+                h = world.hm[ix, iy]
                 i, prev = bottom, -1
                 while i != -1:
                     m = st[i, S_M]
                     if oz + min(ca * m, cb * m) >= h:
                         break  # this ray and all steeper ones pass above the column
                     nxt = ist[i, I_NEXT]
-                    if _ray_column(
-                        blocks,
-                        kind,
-                        holes,
-                        ix,
-                        iy,
-                        h,
-                        ca,
-                        cb,
-                        caxis,
-                        ox,
-                        oy,
-                        oz,
-                        hx,
-                        hy,
-                        st,
-                        ist,
-                        i,
-                    ):
+                    if _ray_column(world, plane, ix, iy, h, ca, cb, caxis, st, ist, i):
                         if prev == -1:
                             bottom = nxt
                         else:

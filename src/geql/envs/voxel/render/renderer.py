@@ -21,13 +21,22 @@ import sys
 import numpy as np
 
 from geql.envs.voxel.render import columns, layers
-from geql.envs.voxel.render.raycast import FACE_SHADE, SKIN, raycast_columns, raycast_parallel
+from geql.envs.voxel.render.columns import ColumnRays, ColumnWorld, LitTables
+from geql.envs.voxel.render.raycast import (
+    FACE_SHADE,
+    SKIN,
+    Rays,
+    Surfaces,
+    raycast_columns,
+    raycast_parallel,
+)
 from geql.envs.voxel.render.raymarch import (
     KIND_AIR,
     KIND_CUTOUT,
     KIND_LIQUID,
     KIND_OPAQUE,
     TILE_SHIFT,
+    World,
 )
 from geql.envs.voxel.render.raymarch import heightmaps as tile_heightmaps
 from geql.envs.voxel.render.skylight import (
@@ -36,6 +45,7 @@ from geql.envs.voxel.render.skylight import (
     P_MIP_FAR,
     P_MIP_NEAR,
     P_RAIN,
+    Sky,
     SkyLight,
     make_cloud_mask,
     sky_params,
@@ -56,7 +66,10 @@ _N_IDS = 256  # every uint8 id gets a table entry, so unknown ids cannot index o
 
 
 class _FrameTables:
-    """Everything one sky state fixes: the parameter vector, lit texels, fog, rain lanes."""
+    """Everything one sky state fixes: the parameter vector, lit texels, fog, rain lanes.
+
+    ``sky`` and ``lit`` hold them as the column kernels' ``Sky`` and ``LitTables`` records.
+    """
 
     def __init__(
         self, renderer: Renderer, sky: SkyLight, previous: _FrameTables | None = None
@@ -85,18 +98,29 @@ class _FrameTables:
                 previous.lane_on,
                 previous.lane_phase,
             )
-            return
-        t = (np.arange(columns.N_FOG) + 0.5) * (vd / columns.N_FOG)
-        fog = np.clip((t - 0.66 * vd) / (0.34 * vd), 0.0, 1.0)
-        density = sky.fog + 0.3 * sky.rain
-        if density > 0.0:
-            fog = 1.0 - (1.0 - fog) * np.exp(-density * t / 24.0)
-        self.fog = fog
-        n_lanes = renderer.width + (renderer.height >> 2) + 1
-        self.lane_on = np.zeros(n_lanes, dtype=np.uint8)
-        self.lane_phase = np.zeros(n_lanes, dtype=np.int64)
-        if p[P_RAIN] > 0.0:
-            layers.rain_lanes(p[P_RAIN], p[P_CLOUD_OFFSET], self.lane_on, self.lane_phase)
+        else:
+            t = (np.arange(columns.N_FOG) + 0.5) * (vd / columns.N_FOG)
+            fog = np.clip((t - 0.66 * vd) / (0.34 * vd), 0.0, 1.0)
+            density = sky.fog + 0.3 * sky.rain
+            if density > 0.0:
+                fog = 1.0 - (1.0 - fog) * np.exp(-density * t / 24.0)
+            self.fog = fog
+            n_lanes = renderer.width + (renderer.height >> 2) + 1
+            self.lane_on = np.zeros(n_lanes, dtype=np.uint8)
+            self.lane_phase = np.zeros(n_lanes, dtype=np.int64)
+            if p[P_RAIN] > 0.0:
+                layers.rain_lanes(p[P_RAIN], p[P_CLOUD_OFFSET], self.lane_on, self.lane_phase)
+        # The records the column kernels take.
+        self.sky = Sky(p, renderer._cloud_mask)
+        self.lit = LitTables(
+            self.texl,
+            self.meanl,
+            self.wtex,
+            self.wdark,
+            renderer._mip_lut,
+            self.fog,
+            renderer._walpha,
+        )
 
 
 def _block_tables(atlas: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -333,22 +357,19 @@ class Renderer:
         x, y, z = (int(math.floor(e)) for e in eye)
         inside = all(0 <= a < n for a, n in zip((x, y, z), blocks.shape, strict=True))
         eye_wet = 1 if inside and self._kind[blocks[x, y, z]] == KIND_LIQUID else 0
-        target = screen.frame
-        args = (
-            blocks, hm, hsolid, top, self._kind, self._tex_id, self._holes_c, tables.texl,
-            tables.meanl, tables.wtex, tables.wdark, self._mip_lut, tables.fog, self._walpha, eye,
-            yaw4, screen.ucol, screen.srow, screen.inv_s, screen.nrm, screen.skyw, self._cloud_mask,
-            tables.p, eye_wet, target, screen.depth,
-        )  # fmt: skip
+        world = ColumnWorld(blocks, hm, hsolid, top, self._kind, self._tex_id, self._holes_c)
+        rays = ColumnRays(
+            eye, yaw4, eye_wet, screen.ucol, screen.srow, screen.inv_s, screen.nrm, screen.skyw
+        )
+        frame = screen.buffers
         if self.parallel:
-            columns.render_columns_parallel(*args)
+            columns.render_columns_parallel(world, tables.lit, tables.sky, rays, frame)
         else:
-            columns.render_columns(0, target.shape[0], *args, *screen.row_buffers)
+            n_cols, rowbuf = len(screen.ucol), screen.row_buffers
+            columns.render_columns(0, n_cols, world, tables.lit, tables.sky, rays, frame, rowbuf)
         if len(creatures):
-            layers.draw_creatures(
-                creatures, eye, yaw4, screen.ucol, screen.srow, screen.nrm, tables.p,
-                tables.fog, target, screen.depth,
-            )  # fmt: skip
+            layers.draw_creatures(creatures, rays, tables.sky, tables.lit, frame)
+        target = screen.frame
         if screen.rows is None:
             layers.transpose_into(target, out)
         else:
@@ -400,17 +421,18 @@ class Renderer:
         top = tile_heightmaps(blocks, hm, tile_hm)
         p = sky_params(sky, self.view_distance, self.cloud_height)
         p[P_MIP_NEAR], p[P_MIP_FAR] = self._mip
-        args = (
-            blocks, hm, tile_hm, top, self._kind, self._holes, self._texels, self._mean,
-            self.directions(yaw, pitch), eye, p, creatures, self._cloud_mask, self._arm,
-            self._frame_t,
-        )  # fmt: skip
+        world = World(blocks, hm, tile_hm, top, self._kind, self._holes)
+        rays = Rays(eye, self.directions(yaw, pitch))
+        surfaces = Surfaces(self._texels, self._mean, creatures, self._arm)
+        sky_record = Sky(p, self._cloud_mask)
         # At pitch 0 the rows of a screen column share one vertical plane: walk them together.
         coherent = self.column_walk and pitch == 0.0
         if self.parallel:
-            raycast_parallel(coherent, *args)
+            raycast_parallel(coherent, world, rays, surfaces, sky_record, self._frame_t)
         else:
-            raycast_columns(0, self.width, coherent, *args)
+            raycast_columns(
+                0, self.width, coherent, world, rays, surfaces, sky_record, self._frame_t
+            )
         out[...] = self._frame_t.transpose(1, 0, 2)
         return out
 

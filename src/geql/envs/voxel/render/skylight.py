@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -142,6 +143,22 @@ def make_cloud_mask(seed: int = 7) -> np.ndarray:
     blurred = sum(np.roll(np.roll(field, a, 0), b, 1) for a in (-2, 0, 2) for b in (-2, 0, 2))
     threshold = np.quantile(blurred, 0.67)
     return (blurred > threshold).astype(np.float32)
+
+
+class Sky(NamedTuple):
+    """The sky as the kernels read it (a numba record argument).
+
+    Attributes
+    ----------
+    p : np.ndarray
+        float64 (N_PARAMS,): the parameter vector of ``sky_params`` (indices ``P_*``).
+    cloud_mask : np.ndarray
+        float32 (CLOUD_MASK_SIZE, CLOUD_MASK_SIZE): cloud cover per cell, from
+        ``make_cloud_mask``.
+    """
+
+    p: np.ndarray
+    cloud_mask: np.ndarray
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from geql.envs.voxel.render.columns import FrameBuffers, row_buffers
 from geql.envs.voxel.render.raymarch import BIG
 
 # A pitched view may cost at most this many output frames of pixels, else the ray caster draws it.
@@ -23,7 +24,8 @@ class Screen:
     Column ``j`` looks along ``forward + ucol[j] * right``, row ``i`` has slope ``srow[i]`` (height
     gained per unit of camera depth); both are evenly spaced. A pitched view is rendered level on
     a larger screen and resampled through ``rows`` and ``cols`` (None for a level view). The
-    frame is drawn column-major into ``frame`` and then copied into the caller's array.
+    frame is drawn column-major into ``frame`` (with its ``depth``; both in ``buffers``) and then
+    copied into the caller's array; ``row_buffers`` is the single-threaded walk's scratch.
     """
 
     def __init__(
@@ -45,13 +47,8 @@ class Screen:
         self.rows, self.cols = rows, cols
         self.frame = np.empty((w, n, 3), dtype=np.uint8)
         self.depth = np.empty((w, n), dtype=np.float32)
-        self.row_buffers = (
-            np.empty(n, dtype=np.uint8),  # filled
-            np.empty(n, dtype=np.uint8),  # wet
-            np.empty(n, dtype=np.float64),  # depth of the water entry
-            np.empty((n, 3), dtype=np.float64),  # water surface colour
-            np.empty(n, dtype=np.int64),  # water opacity table: 0 surface, 1 seen from inside
-        )
+        self.buffers = FrameBuffers(self.frame, self.depth)
+        self.row_buffers = row_buffers(n)
 
 
 def level_screen(width: int, height: int, half: float) -> Screen:
