@@ -190,3 +190,23 @@ def test_cli_user_errors_exit_2(tmp_path, capsys):
         == 2
     )
     assert "geql: error:" in capsys.readouterr().err
+
+
+def test_a_midnight_frame_keeps_a_third_of_the_noon_key_points() -> None:
+    # The paper's pipeline must still see at night: Minecraft's night is dim but readable.
+    from geql.featurizers import VisualParams
+    from geql.vision import KeypointDetector
+
+    params = VisualParams()
+    detector = KeypointDetector(params.vision_detector, params.vision_max_keypoints)
+    for world_seed in (None, 1, 2):
+        kwargs = {} if world_seed is None else {"world_seed": world_seed}
+        env = gym.make("geql/VisualHillClimbing-v0", **kwargs)
+        counts = {}
+        for time_of_day in (0.25, 0.75):  # noon, midnight: the same view
+            env.reset(seed=0)
+            env.unwrapped.world.sky.time_of_day = time_of_day
+            frame = env.unwrapped.camera.frame(env.unwrapped.world)
+            counts[time_of_day] = len(detector.detect(frame)[0])
+        assert counts[0.25] > 50 and counts[0.75] >= counts[0.25] / 3, (world_seed, counts)
+        env.close()

@@ -45,7 +45,10 @@ _NIGHT_ZENITH = np.array([4.0, 6.0, 18.0])
 _NIGHT_HORIZON = np.array([18.0, 24.0, 52.0])
 _DUSK_HORIZON = np.array([250.0, 150.0, 84.0])
 _DAY_LIGHT = np.array([1.0, 1.0, 1.0])
-_NIGHT_LIGHT = np.array([0.16, 0.19, 0.34])
+# Night is moonlit, dim but readable as in Minecraft: the ambient light keeps about half the
+# day's, bluish, so a midnight frame keeps at least a third of the key points the detector finds
+# at noon (tested); darker nights left SIFT with almost nothing (4 of 200 key points).
+_NIGHT_LIGHT = np.array([0.46, 0.50, 0.60])
 _DUSK_LIGHT = np.array([1.0, 0.72, 0.5])
 _RAIN_GREY = np.array([128.0, 132.0, 140.0])
 
