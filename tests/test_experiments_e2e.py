@@ -287,7 +287,9 @@ def test_declared_per_step_values_are_stored_and_read_back(tmp_path):
     text = spec.read_text().replace(
         'env_id = "geql/NChain-v0"', 'env_id = "fixture_envs:Counting-v0"'
     )
-    counting.write_text(text.replace("[env_kwargs]\nmax_episode_steps = 50\n", ""))
+    text = text.replace("[env_kwargs]\nmax_episode_steps = 50\n", "")
+    profile = '[profile]\nkey = "state"\nconfigs = ["rmax", "tabular-iauu"]\nblocks = 3\n\n'
+    counting.write_text(text.replace("[scales.paper]", profile + "[scales.paper]"))
     out = tmp_path / "results"
     args = ["run", str(counting), "--scale", "quick", "--trials", "2", "--episodes", "3"]
     assert main([*args, "--workers", "1", "--no-progress", "--out", str(out)]) == 0
@@ -311,3 +313,7 @@ def test_declared_per_step_values_are_stored_and_read_back(tmp_path):
     again = run_trial(job)["step_state"]
     assert all(np.array_equal(a, b) for a, b in zip(again, states, strict=True))
     assert main(["report", str(run_dir)]) == 0
+    # The spec's profile figure: the state relative to the start, per step, per third of the run.
+    figure = run_dir / "state-profile.png"
+    assert figure.stat().st_size > 1000
+    assert "![state profile](state-profile.png)" in (run_dir / "report.md").read_text()

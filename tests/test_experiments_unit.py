@@ -285,3 +285,17 @@ def test_styles_follow_the_paper_legend_and_plot_writes_a_png(tmp_path):
         "Toy",
     )
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_step_profile_averages_values_relative_to_the_start_per_block():
+    from geql.experiments.stats import step_profile
+
+    # 2 trials x 4 episodes: episode e climbs e units per step, starting from 10.
+    per_step = np.empty((2, 4), dtype=object)
+    for trial in range(2):
+        for episode in range(4):
+            per_step[trial, episode] = 10.0 + episode * np.arange(3 + episode)
+    blocks = step_profile(per_step, 2)
+    assert [(first, last) for first, last, _ in blocks] == [(1, 2), (3, 4)]
+    np.testing.assert_allclose(blocks[0][2], [0.0, 0.5, 1.0, 3.0])  # step 3: episode 2 only
+    np.testing.assert_allclose(blocks[1][2], [0.0, 2.5, 5.0, 7.5, 10.0, 15.0])

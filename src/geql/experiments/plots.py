@@ -104,3 +104,48 @@ def plot_running_average(
     finally:
         plt.close(fig)
     return path
+
+
+def plot_step_profile(
+    profiles: dict[str, list[tuple[int, int, np.ndarray]]],
+    styles: dict[str, CurveStyle],
+    path: str | Path,
+    title: str,
+    ylabel: str,
+) -> Path:
+    """One panel per block of episodes, one line per config: a per-step value over an episode."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    from matplotlib import pyplot as plt
+
+    n_panels = max(len(blocks) for blocks in profiles.values())
+    fig, axes = plt.subplots(
+        1, n_panels, figsize=(3.2 * n_panels, 3.4), dpi=120, sharey=True, squeeze=False
+    )
+    try:
+        for name, blocks in profiles.items():
+            style = styles[name]
+            for ax, (first, last, profile) in zip(axes[0], blocks, strict=False):
+                ax.plot(
+                    np.arange(len(profile)),
+                    profile,
+                    color=style.color,
+                    linestyle=style.linestyle,
+                    linewidth=1.5,
+                    label=style.label,
+                )
+                ax.set_title(f"episodes {first}-{last}", fontsize=9)
+                ax.set_xlabel("step")
+                ax.grid(alpha=0.3)
+        axes[0][0].set_ylabel(ylabel)
+        axes[0][0].legend(fontsize=7, loc="best")
+        fig.suptitle(title, fontsize=10)
+        fig.tight_layout()
+        path = Path(path)
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png")
+        atomic_write_bytes(path, buffer.getvalue())
+    finally:
+        plt.close(fig)
+    return path

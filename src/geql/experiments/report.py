@@ -18,13 +18,14 @@ import numpy as np
 from geql.atomic import atomic_write_bytes
 from geql.errors import ConfigError, CorruptFileError, GeqlError
 from geql.experiments.claims import ClaimResult, evaluate_claims
-from geql.experiments.plots import plot_running_average, style_for
+from geql.experiments.plots import plot_running_average, plot_step_profile, style_for
 from geql.experiments.specs import ExperimentSpec, spec_from_dict
 from geql.experiments.stats import (
     TrialMetrics,
     mean_and_stderr,
     pairwise_tests,
     running_average,
+    step_profile,
     trial_metrics,
     welch_test,
 )
@@ -123,6 +124,27 @@ class ReportSummary:
     failures: int
 
 
+def _profile_figure(run: LoadedRun, present: dict[str, Any], run_dir: Path) -> Path | None:
+    """The spec's per-step profile figure, when the trials hold the per-step values."""
+    profile = run.spec.profile
+    if profile is None:
+        return None
+    column = f"step_{profile.key}"
+    profiles = {
+        name: step_profile(present[name].extras[column], profile.blocks)
+        for name in profile.configs
+        if name in present and column in present[name].extras
+    }
+    if not profiles:
+        return None
+    styles = {c.name: style_for(c) for c in run.spec.configs}
+    ylabel = profile.ylabel or f"{profile.key} relative to the start"
+    title = f"{run.spec.title}: {profile.key} over an episode"
+    return plot_step_profile(
+        profiles, styles, run_dir / f"{profile.key}-profile.png", title, ylabel
+    )
+
+
 def write_report(run_dir: str | Path) -> ReportSummary:
     """Write ``report.md`` and the running-average PNG into ``run_dir``."""
     run = load_run(run_dir)
@@ -136,7 +158,15 @@ def write_report(run_dir: str | Path) -> ReportSummary:
         styles = {c.name: style_for(c) for c in spec.configs}
         figure = plot_running_average(curves, styles, run_dir / FIGURE, spec.title, spec.ylabel)
     claims = evaluate_claims(spec.claims, metrics)
+    profile_figure = _profile_figure(run, present, run_dir)
     text = _render(run, metrics, claims, figure)
+    if profile_figure is not None:
+        profile = spec.profile
+        text += (
+            f"\n## {profile.key.capitalize()} profile\n\n{profile.key} relative to the start of "
+            f"the episode at every step, averaged over trials and over each of {profile.blocks} "
+            f"parts of the run.\n\n![{profile.key} profile]({profile_figure.name})\n"
+        )
     atomic_write_bytes(run_dir / REPORT, text.encode())
     expected = manifest["trials"] * len(spec.configs)
     loaded = sum(len(r.trials) for r in run.results.values())

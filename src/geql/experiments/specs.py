@@ -82,6 +82,21 @@ class ClaimSpec:
 
 
 @dataclass(frozen=True)
+class ProfileSpec:
+    """A per-step figure of one ``info`` value over an episode (the paper's elevation profile).
+
+    ``info[key]`` relative to its start value at every step of an episode, averaged over the
+    trials and the episodes of each of ``blocks`` equal parts of the run: one panel per part, one
+    line per config.
+    """
+
+    key: str
+    configs: tuple[str, ...]
+    blocks: int = 4
+    ylabel: str = ""
+
+
+@dataclass(frozen=True)
 class ExperimentSpec:
     """A figure of the paper as data; see the module docstring."""
 
@@ -99,6 +114,7 @@ class ExperimentSpec:
     last_k: int = 50
     ylabel: str = "Running average per-episode return"
     step_info: tuple[str, ...] | None = None
+    profile: ProfileSpec | None = None
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -167,6 +183,7 @@ class ExperimentSpec:
         data = asdict(self)
         data["configs"] = [asdict(c) for c in self.configs]
         data["claims"] = [asdict(c) for c in self.claims]
+        data["profile"] = asdict(self.profile) if self.profile is not None else None
         data["scales"] = {k: asdict(v) for k, v in self.scales.items()}
         return data
 
@@ -238,6 +255,21 @@ def _validate(spec: ExperimentSpec) -> None:
     _validate_agent_options(spec)
     for claim in spec.claims:
         _validate_claim(spec, claim)
+    if spec.profile is not None:
+        _validate_profile(spec, spec.profile)
+
+
+def _validate_profile(spec: ExperimentSpec, profile: ProfileSpec) -> None:
+    where = f"spec {spec.name!r}, profile"
+    if not isinstance(profile.key, str) or not profile.key.isidentifier():
+        raise ConfigError(f"{where}: key must be an info key name, got {profile.key!r}")
+    unknown = sorted(set(profile.configs) - {c.name for c in spec.configs})
+    if not profile.configs or unknown:
+        raise ConfigError(f"{where}: configs must name configs of the spec (unknown: {unknown})")
+    if isinstance(profile.blocks, bool) or not isinstance(profile.blocks, int):
+        raise ConfigError(f"{where}: blocks must be an integer")
+    if not 1 <= profile.blocks <= 20:
+        raise ConfigError(f"{where}: blocks must be from 1 to 20, got {profile.blocks}")
 
 
 def _validate_style(where: str, config: ConfigSpec) -> None:
@@ -350,6 +382,10 @@ def spec_from_dict(data: dict[str, Any]) -> ExperimentSpec:
         scales = {k: Scale(**v) for k, v in data.pop("scales", {}).items()}
         if data.get("step_info") is not None:
             data["step_info"] = tuple(data["step_info"])
+        if data.get("profile") is not None:
+            raw = dict(data["profile"])
+            raw["configs"] = tuple(raw.get("configs", ()))
+            data["profile"] = ProfileSpec(**raw)
         return ExperimentSpec(configs=tuple(configs), claims=tuple(claims), scales=scales, **data)
     except (TypeError, KeyError, AttributeError, ValueError) as error:
         if isinstance(error, ConfigError):

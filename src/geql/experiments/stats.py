@@ -135,3 +135,27 @@ def pairwise_tests(samples: dict[str, np.ndarray]) -> list[Comparison]:
         welch_test(samples[a], samples[b], a, b)
         for a, b in itertools.combinations(list(samples), 2)
     ]
+
+
+def step_profile(per_step: np.ndarray, blocks: int) -> list[tuple[int, int, np.ndarray]]:
+    """Mean value relative to the episode's start, per step, for each block of episodes.
+
+    ``per_step`` is a (trials, episodes) object array of per-step value arrays (reset first). The
+    episodes split into ``blocks`` equal parts; for each it returns ``(first, last, profile)``
+    with 1-based episode numbers and ``profile[t]`` the mean of ``v[t] - v[0]`` over the trials
+    and the part's episodes that last at least ``t`` steps.
+    """
+    n_episodes = per_step.shape[1]
+    edges = np.linspace(0, n_episodes, blocks + 1).round().astype(int)
+    out = []
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        if hi <= lo:
+            continue
+        series = [np.asarray(v, dtype=np.float64) for v in per_step[:, lo:hi].ravel()]
+        series = [v - v[0] for v in series if len(v)]
+        longest = max(len(v) for v in series)
+        padded = np.full((len(series), longest), np.nan)
+        for row, values in enumerate(series):
+            padded[row, : len(values)] = values
+        out.append((int(lo) + 1, int(hi), np.nanmean(padded, axis=0)))
+    return out
