@@ -148,8 +148,8 @@ def test_blackjack_reproduce_writes_reports_and_index(tmp_path):
     )
     assert code == 0
     index = (out / "README.md").read_text()
-    assert "Blackjack" in index and "n-Chain" in index
-    for name in ("blackjack-quick", "nchain-quick"):
+    assert "Blackjack" in index and "n-Chain" in index and "Visual Grid World" in index
+    for name in ("blackjack-quick", "nchain-quick", "visual-grid-quick"):
         assert (out / name / "report.md").exists() and (out / name / "running-average.png").exists()
     returns = returns_in(out / "blackjack-quick", "blackjack", 2, 12)
     assert len(returns) == 20 and all(
