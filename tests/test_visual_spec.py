@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
 
 from geql.cli import main
@@ -13,6 +14,10 @@ env_id = "geql/VisualGridWorld-v0"
 featurizer = "visual"
 seed = 5
 last_k = 1
+greedy_episodes = 1
+
+[paper_greedy]
+booster-iauu = -34.22
 
 [env_kwargs]
 width = 96
@@ -61,6 +66,11 @@ def test_a_visual_spec_runs_and_reports_without_runner_changes(tmp_path) -> None
     assert (trial["length"] >= 1).all()
     assert main(["report", str(run_dir)]) == 0
     assert (run_dir / "report.md").exists() and (run_dir / "running-average.png").exists()
+    # The greedy policy after the run: in the last row of its column, and in the report.
+    greedy = trial["greedy_return"].to_numpy()
+    assert np.isnan(greedy[:-1]).all() and -1000 < greedy[-1] <= 0
+    report = (run_dir / "report.md").read_text()
+    assert "## The greedy policy after the run" in report and "| -34.22 |" in report
 
 
 def test_the_visual_system_is_fit_once_per_run_and_shared_by_every_trial(

@@ -124,6 +124,40 @@ class ReportSummary:
     failures: int
 
 
+def _greedy_section(spec: ExperimentSpec, present: dict[str, Any]) -> str:
+    """The greedy policies after the run, beside the paper's numbers.
+
+    Mean +- standard error over trials; empty unless the spec evaluates them (``greedy_episodes``).
+    """
+    from geql.experiments.trials import GREEDY_COLUMN
+
+    if not spec.greedy_episodes:
+        return ""
+    lines = [
+        "",
+        "## The greedy policy after the run",
+        "",
+        f"Each trial's greedy policy (argmax Q, no exploration) played {spec.greedy_episodes} "
+        "fresh episode(s) after its last training episode; mean +- one standard error over "
+        "trials.",
+        "",
+        "| config | trials | greedy return | the paper |",
+        "|---|---:|---:|---:|",
+    ]
+    for config in spec.configs:
+        result = present.get(config.name)
+        if result is None or GREEDY_COLUMN not in result.extras:
+            continue
+        values = np.asarray(result.extras[GREEDY_COLUMN], dtype=np.float64)[:, -1]
+        mean, stderr = mean_and_stderr(values[:, None])
+        paper = spec.paper_greedy.get(config.name)
+        paper_text = f"{paper:g}" if paper is not None else ""
+        lines.append(
+            f"| {config.name} | {len(values)} | {mean[0]:.2f} +- {stderr[0]:.2f} | {paper_text} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def _profile_figure(run: LoadedRun, present: dict[str, Any], run_dir: Path) -> Path | None:
     """The spec's per-step profile figure, when the trials hold the per-step values."""
     profile = run.spec.profile
@@ -159,7 +193,7 @@ def write_report(run_dir: str | Path) -> ReportSummary:
         figure = plot_running_average(curves, styles, run_dir / FIGURE, spec.title, spec.ylabel)
     claims = evaluate_claims(spec.claims, metrics)
     profile_figure = _profile_figure(run, present, run_dir)
-    text = _render(run, metrics, claims, figure)
+    text = _render(run, metrics, claims, figure) + _greedy_section(run.spec, present)
     if profile_figure is not None:
         profile = spec.profile
         text += (

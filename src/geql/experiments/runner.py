@@ -62,6 +62,7 @@ class RunPlan:
                 agent_kwargs=self.spec.agent_options(config),
                 episodes=self.episodes,
                 step_info=self.spec.step_info,
+                greedy_episodes=self.spec.greedy_episodes,
             )
             for trial in range(self.trials)
             for index, config in enumerate(self.spec.configs)

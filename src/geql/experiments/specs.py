@@ -115,6 +115,8 @@ class ExperimentSpec:
     ylabel: str = "Running average per-episode return"
     step_info: tuple[str, ...] | None = None
     profile: ProfileSpec | None = None
+    greedy_episodes: int | None = None
+    paper_greedy: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -161,6 +163,7 @@ class ExperimentSpec:
             "seed": self.seed,
             "episodes": episodes,
             **({"step_info": list(self.step_info)} if self.step_info is not None else {}),
+            **({"greedy_episodes": self.greedy_episodes} if self.greedy_episodes else {}),
             "configs": [
                 {
                     "name": c.name,
@@ -257,6 +260,19 @@ def _validate(spec: ExperimentSpec) -> None:
         _validate_claim(spec, claim)
     if spec.profile is not None:
         _validate_profile(spec, spec.profile)
+    if spec.greedy_episodes is not None and (
+        isinstance(spec.greedy_episodes, bool)
+        or not isinstance(spec.greedy_episodes, int)
+        or not 1 <= spec.greedy_episodes <= 100_000
+    ):
+        raise ConfigError(f"{where}: greedy_episodes must be an integer from 1 to 100000")
+    unknown = sorted(set(spec.paper_greedy) - {c.name for c in spec.configs})
+    if unknown or not all(
+        isinstance(v, int | float) and not isinstance(v, bool) for v in spec.paper_greedy.values()
+    ):
+        raise ConfigError(
+            f"{where}: paper_greedy maps config names to numbers (unknown: {unknown})"
+        )
 
 
 def _validate_profile(spec: ExperimentSpec, profile: ProfileSpec) -> None:

@@ -40,6 +40,7 @@ class TrialJob:
     step_info: tuple[str, ...] | None = None  # None: what the env declares
     visual_system: str | None = None  # the run's shared visual system (path), if any
     visual_system_sha256: str | None = None
+    greedy_episodes: int | None = None  # evaluate the greedy policy this often after learning
 
     def with_shared(self, run_dir: Path, shared: dict[str, str]) -> TrialJob:
         """The job, told where the run's shared artefacts are (see geql.experiments.shared)."""
@@ -101,9 +102,35 @@ def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
             agent.record_step_info(job.step_info)
         agent.learn(episodes=job.episodes, progress_bar=False)
         # learn returns the returns; the agent's history_ holds every per-episode column.
-        return agent.history_.to_dict()
+        columns = agent.history_.to_dict()
+        if job.greedy_episodes:
+            columns[GREEDY_COLUMN] = _greedy_column(agent, job)
+        return columns
     finally:
         env.close()
+
+
+# The greedy policy's mean return over ``greedy_episodes`` fresh episodes after the run, kept in
+# the last row of this column (NaN elsewhere), so the store's per-episode layout is unchanged.
+GREEDY_COLUMN = "greedy_return"
+
+
+def _greedy_column(agent: Any, job: TrialJob) -> np.ndarray:
+    """The column holding the greedy evaluation (fresh env, its own seed from the trial's)."""
+    import gymnasium as gym
+
+    from geql.evaluation import evaluate_greedy
+
+    env = gym.make(job.env_id, **job.env_kwargs)
+    try:
+        stream = np.random.SeedSequence(job.root_seed, spawn_key=(*job.spawn_key, 1 << 16))
+        seed = int(stream.generate_state(1)[0])
+        returns = evaluate_greedy(agent, env, job.greedy_episodes, seed)
+    finally:
+        env.close()
+    column = np.full(job.episodes, np.nan)
+    column[-1] = float(returns.mean())
+    return column
 
 
 @functools.lru_cache(maxsize=4)
