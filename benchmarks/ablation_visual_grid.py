@@ -1,64 +1,97 @@
-"""What limits GEQL on Visual Grid World: the features or the step size?
+"""Why Algorithm 1 fails Visual Grid World and what geql's defaults change: one setting at a time.
 
-Runs booster + IAUU for 100 episodes per seed with (a) the paper's visual features (keypoint
-grid distances + occupancy) and (b) an oracle featurizer that reads the agent's cell (x, y), each
-at the paper's alpha_0 = 0.15 and at a larger alpha_0 (the ``paper`` preset otherwise), side by
-side in one run. Prints the mean
-return over the run and over the last 10 episodes, and the return of the greedy policy it ends
-with (the optimal return is -32.39).
+Every variant learns Visual Grid World with the booster and IAUU for ``--episodes`` episodes per
+seed, on the paper's visual features from one shared visual system per seed (fit as the paper
+did: every 20th of 600 random-play frames for the codebook and the collapser). Each row is the
+``paper`` or the ``geql`` preset with one setting changed; the codebook rows change the visual
+system instead. Printed per variant, as means over seeds with standard errors: the mean training
+return, the mean of the last 10 episodes, and the return of the greedy policy after the run (one
+episode, as the paper evaluated it; the optimum is -32.39). Measured side by side in one run.
 
-    python benchmarks/ablation_visual_grid.py [--seeds 3] [--episodes 100]
+    python benchmarks/ablation_visual_grid.py [--seeds 3] [--episodes 100] [--variants ...]
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
+import time
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 import geql
+from geql.cli.types import positive_int
 from geql.evaluation import evaluate_greedy
-from geql.featurizers import Featurizer
+from geql.visual_system import fit_visual_system
+
+# name -> (make_agent settings, visual system options)
+VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
+    "paper": ({"preset": "paper"}, {}),
+    "paper with alpha0 0.5": ({"preset": "paper", "alpha0": 0.5}, {}),
+    "paper with a constant step 0.1": ({"preset": "paper", "alpha0": 0.1, "alpha_decay": 0.0}, {}),
+    "paper with the latest 30000 transitions": (
+        {"preset": "paper", "min_transitions": 30_000},
+        {},
+    ),
+    "paper with a round per 50 steps": ({"preset": "paper", "steps_per_tree": 50}, {}),
+    "geql": ({"preset": "geql"}, {}),
+    "geql with alpha 0.15/(1+0.04t)": ({"alpha0": 0.15, "alpha_decay": 0.04}, {}),
+    "geql with last episode only": ({"min_transitions": 0}, {}),
+    "geql with one round per episode": ({"steps_per_tree": 0}, {}),
+    "geql with per-action trees only": ({"action_encoding": "per_action"}, {}),
+    "geql with gamma 0.95": ({"gamma": 0.95}, {}),
+    "geql with codebook k = 5": ({}, {"n_keypoint_clusters": 5}),
+    "geql with codebook k = 20": ({}, {"n_keypoint_clusters": 20}),
+    "geql with ORB key points": ({}, {"detector": "orb"}),
+}
 
 
-def cell_featurizer(env: gym.Env) -> Featurizer:
-    """The agent's grid cell as two features: what perfect vision would report."""
-    return Featurizer(lambda obs: np.array(env.unwrapped.cell, dtype=np.float64), 2, name="cell")
+def _mean_se(values: list[float]) -> str:
+    array = np.asarray(values, dtype=np.float64)
+    se = array.std(ddof=1) / np.sqrt(len(array)) if len(array) > 1 else 0.0
+    return f"{array.mean():7.1f} ± {se:5.1f}"
 
 
-def main() -> None:
+def run_variant(name: str, seeds: int, episodes: int) -> str:
+    settings, vision = VARIANTS[name]
+    began = time.perf_counter()
+    means, lasts, greedies = [], [], []
+    for seed in range(seeds):
+        env = gym.make("geql/VisualGridWorld-v0")
+        system = fit_visual_system(env, np.random.SeedSequence(seed, spawn_key=(1,)), **vision)
+        agent = geql.make_agent(env, "booster", "iauu", seed=seed, visual_system=system, **settings)
+        returns = agent.learn(episodes)
+        means.append(returns.mean())
+        lasts.append(returns[-10:].mean())
+        greedies.append(evaluate_greedy(agent, gym.make("geql/VisualGridWorld-v0"), 1, seed)[0])
+    seconds = time.perf_counter() - began
+    return (
+        f"| {name} | {_mean_se(means)} | {_mean_se(lasts)} | {_mean_se(greedies)} "
+        f"| {seconds:.0f} s |"
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--episodes", type=int, default=100)
-    args = parser.parse_args()
+    parser.add_argument("--seeds", type=positive_int, default=3)
+    parser.add_argument("--episodes", type=positive_int, default=100)
+    parser.add_argument(
+        "--variants", default=",".join(VARIANTS), help="comma-separated names (default: all)"
+    )
+    args = parser.parse_args(argv)
+    chosen = [v.strip() for v in args.variants.split(",") if v.strip()]
+    unknown = sorted(set(chosen) - set(VARIANTS))
+    if unknown:
+        parser.error(f"unknown variants {unknown}; known: {list(VARIANTS)}")
     print(f"Visual Grid World, booster + IAUU, {args.seeds} seeds x {args.episodes} episodes")
-    print(f"{'features':<10} {'alpha0':>7} {'mean return':>12} {'last 10':>9} {'greedy':>9}")
-    for features in ("visual", "cell"):
-        for alpha0 in (0.15, 0.5):
-            rows = []
-            for seed in range(args.seeds):
-                env = gym.make("geql/VisualGridWorld-v0")
-                featurizer = "visual" if features == "visual" else cell_featurizer(env)
-                agent = geql.make_agent(
-                    env,
-                    "booster",
-                    "iauu",
-                    seed=seed,
-                    featurizer=featurizer,
-                    preset="paper",
-                    alpha0=alpha0,
-                    collapser_samples=500,
-                )
-                returns = agent.learn(args.episodes)
-                greedy = evaluate_greedy(agent, env, 1, seed=seed)[0]
-                rows.append((returns.mean(), returns[-10:].mean(), greedy))
-            mean, last, greedy = np.mean(rows, axis=0)
-            print(
-                f"{features:<10} {alpha0:>7.2f} {mean:>12.1f} {last:>9.1f} {greedy:>9.1f}",
-                flush=True,
-            )
+    print("| variant | mean return | last 10 episodes | greedy after the run | time |")
+    print("|---|---:|---:|---:|---:|")
+    for name in chosen:
+        print(run_variant(name, args.seeds, args.episodes), flush=True)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

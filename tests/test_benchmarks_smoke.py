@@ -47,3 +47,11 @@ def test_ablation_runs_one_variant() -> None:
     )
     assert done.returncode == 0, done.stderr
     assert "| paper |" in done.stdout
+
+
+def test_visual_grid_ablation_runs_one_variant() -> None:
+    done = _run("ablation_visual_grid.py", "--seeds", "1", "--episodes", "2", "--variants", "geql")
+    assert done.returncode == 0, done.stderr
+    assert "| geql |" in done.stdout
+    done = _run("ablation_visual_grid.py", "--variants", "nope")
+    assert done.returncode == 2 and "unknown variants ['nope']" in done.stderr
