@@ -141,6 +141,10 @@ def test_shared_parameters_mean_the_same_everywhere() -> None:
 def test_a_key_the_chosen_components_do_not_take_is_an_error() -> None:
     with pytest.raises(ConfigError, match=r"unknown hyperparameter\(s\) \['max_depth'\]"):
         geql.make_agent("geql/Blackjack-v0", "linear", max_depth=7)
+    with pytest.raises(
+        ConfigError, match=r"\['gama'\] for booster with uniform \(did you mean 'gamma'\?\)"
+    ):
+        geql.make_agent("geql/Blackjack-v0", "booster", "uniform", gama=0.9)
     with pytest.raises(ConfigError, match="rho"):
         geql.make_agent("geql/Blackjack-v0", "booster", "uniform", rho=0.5)
     with pytest.raises(ConfigError, match="unknown approximator 'nope'"):

@@ -7,6 +7,7 @@ a :mod:`geql.registry` entry with a parameter dataclass and a builder.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import os
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -122,8 +123,10 @@ def resolve_parameters(
     accepted = choice.accepted()
     unknown = sorted(set(overrides) - accepted)
     if unknown:
+        close = [m for k in unknown for m in difflib.get_close_matches(k, accepted, n=1)]
+        hint = f" (did you mean {', '.join(repr(m) for m in close)}?)" if close else ""
         raise ConfigError(
-            f"{where}: unknown hyperparameter(s) {unknown} for {choice.describe()}; "
+            f"{where}: unknown hyperparameter(s) {unknown} for {choice.describe()}{hint}; "
             f"it takes {sorted(accepted)}"
         )
     values = {k: v for k, v in bundle.items() if k in accepted} | overrides
