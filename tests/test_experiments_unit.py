@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ from geql.errors import ConfigError, CorruptFileError
 from geql.experiments.claims import evaluate_claim
 from geql.experiments.plots import plot_running_average, style_for
 from geql.experiments.specs import (
+    _validate_claim,
     ClaimSpec,
     ConfigSpec,
     available_specs,
@@ -268,6 +270,17 @@ def test_claim_kinds_decide_correctly_on_clear_data():
     after = ClaimSpec("b", "batch learns", "learns", configs=("batch",), from_episode=50)
     assert evaluate_claim(after, {"batch": trial_metrics(batch, 50)}).holds is False
     assert evaluate_claim(after, {"batch": trial_metrics(batch[:, :120], 50)}).holds is None
+    # "Reaching positive reward": a one-sample test of the last block's mean against 0.
+    positive = ClaimSpec("p", "positive", "positive", configs=("good",), metric="last_mean")
+    assert evaluate_claim(positive, metrics).holds is True
+    assert evaluate_claim(positive, {"good": metrics["bad"]}).holds is False
+    barely = metrics_for({"good": 0.02}, trials=5)  # positive, but not significantly
+    assert evaluate_claim(positive, barely).holds is False
+    with pytest.raises(ConfigError, match="'positive' takes 'configs'"):
+        _validate_claim(
+            SimpleNamespace(name="x", configs=[SimpleNamespace(name="good")]),
+            ClaimSpec("p", "positive", "positive", pairs=(("good", "bad"),)),
+        )
 
 
 def test_styles_follow_the_paper_legend_and_plot_writes_a_png(tmp_path):

@@ -121,6 +121,9 @@ def test_min_transitions_and_rounds_per_steps() -> None:
         {"max_trees": 40, "min_transitions": 50, "steps_per_tree": 5},
         {"action_encoding": "feature", "min_transitions": 30},
         {"action_encoding": "shared", "min_transitions": 30, "max_trees": 60},
+        {"action_encoding": "shared", "min_transitions": 30, "max_bins": 16},
+        {"action_encoding": "feature", "min_transitions": 30, "max_bins": 8},
+        {"max_bins": 256, "batch_size": 20, "min_transitions": 60, "steps_per_tree": 4},
     ],
 )
 def test_cached_values_match_the_model(settings: dict) -> None:
@@ -162,6 +165,10 @@ def test_bad_booster_settings_are_config_errors() -> None:
         BoostedQ(2, 1, max_trees=3)
     with pytest.raises(ConfigError, match="n_step"):
         BoostedQ(2, 1, n_step=0)
+    with pytest.raises(ConfigError, match="max_bins"):
+        geql.make_agent("geql/Blackjack-v0", max_bins=1)
+    with pytest.raises(ConfigError, match="max_bins"):
+        geql.make_agent("geql/Blackjack-v0", max_bins=4097)
     with pytest.raises(ConfigError, match="steps_per_tree must be an integer"):
         geql.make_agent("geql/Blackjack-v0", steps_per_tree=2.5)
     with pytest.raises(ConfigError, match="epsilon_min .* must not exceed epsilon0"):
@@ -216,13 +223,20 @@ def test_cli_train_with_preset() -> None:
 
 
 @pytest.mark.parametrize("env_id,episodes", [("CartPole-v1", 60), ("geql/Blackjack-v0", 300)])
-def test_default_booster_is_invariant_to_the_reward_scale(env_id: str, episodes: int) -> None:
+@pytest.mark.parametrize("max_bins", [None, 0])
+def test_default_booster_is_invariant_to_the_reward_scale(
+    env_id: str, episodes: int, max_bins: int | None
+) -> None:
     """A constant step and least-squares trees: scaling rewards by 8 (a power of two, so the
-    arithmetic is exact) scales every tree and changes no decision."""
+    arithmetic is exact) scales every tree and changes no decision, with histogram splits (the
+    default) or exact ones."""
     from gymnasium.wrappers import TransformReward
 
-    plain = geql.make_agent(gym.make(env_id), seed=3)
-    scaled = geql.make_agent(TransformReward(gym.make(env_id), lambda r: 8.0 * r), seed=3)
+    settings = {} if max_bins is None else {"max_bins": max_bins}
+    plain = geql.make_agent(gym.make(env_id), seed=3, **settings)
+    scaled = geql.make_agent(
+        TransformReward(gym.make(env_id), lambda r: 8.0 * r), seed=3, **settings
+    )
     returns = plain.learn(episodes)
     assert np.array_equal(8.0 * returns, scaled.learn(episodes))
     assert plain.history_.lengths == scaled.history_.lengths

@@ -10,6 +10,7 @@ from sklearn.tree import DecisionTreeRegressor
 from geql.errors import ConfigError, CorruptFileError
 from geql.trees import TreeEnsemble, gradient_boosting, random_forest
 from geql.trees import _kernels as tree_fit
+from geql.trees._histogram import FeatureBins
 
 
 def leaf_indices(ensemble: TreeEnsemble, index: int, X: np.ndarray) -> np.ndarray:
@@ -366,3 +367,76 @@ def test_random_forest_is_reproducible_and_as_good_as_sklearn() -> None:
         random_forest(X_train, y_train, 5, rng=5)
     with pytest.raises(ConfigError, match="max_features"):
         random_forest(X_train, y_train, 5, rng=np.random.default_rng(), max_features=0.0)
+
+
+# -- histogram split search --------------------------------------------------------------------
+
+
+def binned_fit(X: np.ndarray, y: np.ndarray, depth: int, max_bins: int = 256, rows=None):
+    bins = FeatureBins(X.shape[1], max_bins).fit(X)
+    codes = bins.codes(X)
+    rows = np.arange(len(X)) if rows is None else rows
+    ensemble = TreeEnsemble(X.shape[1], 1, depth)
+    pred = np.empty(len(rows))
+    error = ensemble.fit_tree_binned(bins, codes, rows, y[rows], weight=1.0, pred=pred)
+    return ensemble, error, pred
+
+
+@pytest.mark.parametrize("depth", [1, 2, 3])
+def test_histogram_tree_equals_the_exact_tree_when_features_have_few_values(depth: int) -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(60):
+        n, n_features = int(rng.integers(2, 300)), int(rng.integers(1, 5))
+        X = rng.integers(0, int(rng.integers(2, 40)), (n, n_features)).astype(float)
+        y = rng.normal(size=n) + X[:, 0]
+        exact = TreeEnsemble(n_features, 1, depth)
+        exact_error = exact.fit_tree(X, y)
+        binned, error, pred = binned_fit(X, y, depth)
+        assert error == pytest.approx(exact_error, rel=1e-9, abs=1e-9)
+        np.testing.assert_allclose(binned.predict(X), exact.predict(X), atol=1e-9)
+        np.testing.assert_allclose(pred, binned.predict(X)[:, 0], atol=1e-12)
+        assert_valid_tree(binned, X, y)
+
+
+def test_histogram_tree_on_continuous_data_is_close_to_exact_and_consistent() -> None:
+    rng = np.random.default_rng(4)
+    X = rng.normal(size=(5000, 4))
+    y = np.sin(2 * X[:, 0]) + X[:, 1] + rng.normal(size=5000) * 0.1
+    exact = TreeEnsemble(4, 1, 2)
+    exact_error = exact.fit_tree(X, y)
+    binned, error, pred = binned_fit(X, y, 2)
+    assert exact_error <= error <= 1.01 * exact_error
+    # The thresholds are the bin edges: the raw-feature tree puts every row where its codes did.
+    np.testing.assert_array_equal(pred, binned.predict(X)[:, 0])
+    assert_valid_tree(binned, X, y)
+    coarse = FeatureBins(4, 8).fit(X)
+    assert coarse.n_edges.max() <= 7 and coarse.codes(X).max() <= 7
+
+
+def test_histogram_tree_fits_a_subset_of_rows_and_constant_targets_make_one_leaf() -> None:
+    rng = np.random.default_rng(5)
+    X = rng.normal(size=(400, 3))
+    y = X[:, 2] * 3.0
+    rows = np.flatnonzero(X[:, 0] > 0)
+    binned, _, pred = binned_fit(X, y, 2, rows=rows)
+    exact = TreeEnsemble(3, 1, 2)
+    exact.fit_tree(X[rows], y[rows])
+    assert sse(pred, y[rows]) <= 1.05 * sse(exact.predict(X[rows])[:, 0], y[rows])
+    flat, error, pred = binned_fit(X, np.full(400, 2.5), 2)
+    assert error == 0.0 and np.all(flat.predict(X) == 2.5)
+
+
+def test_histogram_inputs_are_checked() -> None:
+    X = np.arange(10.0).reshape(5, 2)
+    bins = FeatureBins(2).fit(X)
+    with pytest.raises(ValueError, match="NaN"):
+        bins.codes(np.array([[np.nan, 1.0]]))
+    ensemble = TreeEnsemble(2, 1, 2)
+    codes, rows = bins.codes(X), np.arange(5)
+    with pytest.raises(ValueError, match="NaN"):
+        ensemble.fit_tree_binned(bins, codes, rows, np.array([1, 2, np.inf, 4, 5.0]))
+    with pytest.raises(ValueError, match="0 rows"):
+        ensemble.fit_tree_binned(bins, codes, rows[:0], np.empty(0))
+    with pytest.raises(ValueError, match="max_bins"):
+        FeatureBins(2, 1)
+    assert ensemble.n_trees == 0

@@ -56,6 +56,7 @@ from geql.registry import BuildContext
 from geql.schedules import HarmonicSchedule, StepSizeParams
 from geql.transitions import Transitions
 from geql.trees import TreeEnsemble, gradient_boosting
+from geql.trees._histogram import MAX_BINS, FeatureBins
 from geql.trees._kernels import presort
 
 ACTION_ENCODINGS = ("per_action", "shared", "feature")
@@ -95,10 +96,18 @@ class BoosterParams(StepSizeParams):
     huber_quantile: float = hyper(
         0.0, "clip residuals at this quantile (0: least squares)", interval=Interval(0, 1, "left")
     )
+    max_bins: int = hyper(
+        0,
+        "histogram split search over at most this many bins per feature (0: exact splits)",
+        interval=Interval(0, MAX_BINS),
+        kind=int,
+    )
 
     def check(self, where: str) -> None:
-        """Cross-field rules (the schedule's, Double-Q's need of a target)."""
+        """Cross-field rules (the schedule's, Double-Q's need of a target, the bins)."""
         super().check(where)
+        if self.max_bins == 1:
+            raise ConfigError(f"{where}: max_bins must be 0 (exact splits) or >= 2, got 1")
         if self.double_q and not self.target_every:
             raise ConfigError(f"{where}: double_q needs a frozen target: set target_every >= 1")
 
@@ -163,6 +172,7 @@ class BoostedQ(QFunction):
         max_trees: int = 0,
         n_step: int = 1,
         huber_quantile: float = 0.0,
+        max_bins: int = 0,
         reservoir_size: int = 5000,
         seed: int | np.random.SeedSequence | None = None,
     ) -> None:
@@ -181,6 +191,7 @@ class BoostedQ(QFunction):
             ("max_trees", max_trees, 0),
             ("n_step", n_step, 1),
             ("reservoir_size", reservoir_size, 1),
+            ("max_bins", max_bins, 0),
         ):
             if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
                 raise ConfigError(f"{name} must be an integer >= {low}, got {value!r}")
@@ -208,10 +219,16 @@ class BoostedQ(QFunction):
         if not 0.0 <= huber_quantile < 1.0:
             raise ConfigError(f"huber_quantile must be in [0, 1), got {huber_quantile}")
         self.huber_quantile = float(huber_quantile)
+        if max_bins == 1 or max_bins > MAX_BINS:
+            raise ConfigError(f"max_bins must be 0 or in [2, {MAX_BINS}], got {max_bins}")
+        self.max_bins = int(max_bins)
+        self._bins: FeatureBins | None = None
+        self._binned_at = 0  # transitions seen when the cuts were last placed
         self.reservoir_size = int(reservoir_size)
         self._rng = np.random.default_rng(seed)
         self._recent = EpisodeWindow(window, min_transitions)
         self._rounds = 0
+        self._seen_transitions = 0
         self.trees_fitted_ = 0  # every small tree ever fit, distilled or not
         self._target_trees = 0
         self._cache: dict[str, np.ndarray] | None = None
@@ -243,6 +260,7 @@ class BoostedQ(QFunction):
             params.max_trees,
             params.n_step,
             params.huber_quantile,
+            params.max_bins,
             seed=context.seed_sequence(5),
         )
 
@@ -311,6 +329,8 @@ class BoostedQ(QFunction):
             "Q2": self.values(batch.X2),
             "T2": self._values_of(batch.X2, 0, self._target_trees, True),
         }
+        if self._bins is not None:
+            new["codes"] = self._bins.codes(self._split_features(batch))
         kept = len(data) - len(batch)
         if previous is None or kept == 0:
             cached = new
@@ -321,15 +341,48 @@ class BoostedQ(QFunction):
             }
         self._cache = cached | {"n_trees": np.array(n_trees)}
         self._data = data
+        self._seen_transitions += len(batch)
+        since = self._seen_transitions - self._binned_at
+        if self.max_bins and (self._bins is None or since >= min(self._binned_at, len(data))):
+            self._place_cuts()
+
+    def _split_features(self, data: Transitions) -> np.ndarray:
+        """The features a tree splits on: ``x``, or ``[x, onehot(a)]`` for ``"feature"``."""
+        if self.action_encoding == "feature":
+            return np.hstack([data.X, self._eye[data.A]])
+        return data.X
+
+    def _place_cuts(self) -> None:
+        """Place the histogram cuts on the buffered rows and recode them all.
+
+        Called when the transitions seen since the last placement reach the smaller of those
+        seen before it and the buffer's size: the cuts follow the growing buffer closely early
+        on and are re-placed once per turnover of the buffer later, so recoding costs O(1) per
+        transition.
+        """
+        X = self._split_features(self._data)
+        self._bins = FeatureBins(X.shape[1], self.max_bins).fit(X)
+        self._cache["codes"] = self._bins.codes(X)
+        self._binned_at = self._seen_transitions
 
     def _row_groups(self, rows: np.ndarray) -> list[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
         """(output, buffer rows, their X, its presort) for each tree a round fits on ``rows``.
 
         Output -1 is the shared tree (every row, added to every action); ``"feature"`` has one
-        group over ``[x, onehot(a)]``, output 0.
+        group over ``[x, onehot(a)]``, output 0. With histogram splits nothing is sorted: X and
+        the presort are None and the fit reads the buffer's bin codes.
         """
         data = self._data
-        X_rows, A = data.X[rows], data.A[rows]
+        A = data.A[rows]
+        if self._bins is not None:
+            outputs = [0] if self.action_encoding == "feature" else []
+            if self.action_encoding == "shared":
+                outputs.append(-1)
+            groups = [(output, rows, None, None) for output in outputs]
+            if self.action_encoding != "feature":
+                groups += [(int(a), rows[A == a], None, None) for a in np.unique(A)]
+            return groups
+        X_rows = data.X[rows]
         if self.action_encoding == "feature":
             X_sa = np.ascontiguousarray(np.hstack([X_rows, self._eye[A]]))
             return [(0, rows, X_sa, presort(X_sa))]
@@ -374,7 +427,11 @@ class BoostedQ(QFunction):
         for output, members, X, order in groups:
             if output < 0:
                 residuals[members] -= alpha_t * self._fit_shared_tree(
-                    X, residuals[members], alpha_t, order
+                    X, members, residuals[members], alpha_t, order
+                )
+            elif X is None:
+                self.ensemble_.fit_tree_binned(
+                    self._bins, cache["codes"], members, residuals[members], alpha_t, output
                 )
             else:
                 self.ensemble_.fit_tree(
@@ -404,16 +461,27 @@ class BoostedQ(QFunction):
             cache["T2"] = cache["Q2"].copy()
 
     def _fit_shared_tree(
-        self, X: np.ndarray, residuals: np.ndarray, alpha_t: float, order: np.ndarray
+        self,
+        X: np.ndarray | None,
+        members: np.ndarray,
+        residuals: np.ndarray,
+        alpha_t: float,
+        order: np.ndarray | None,
     ) -> np.ndarray:
         """Fit one tree to every row's residual and add it to every action; return its fit."""
         ensemble = self.ensemble_
-        ensemble.fit_tree(X, residuals, weight=alpha_t, output=0, presorted=order)
-        index = ensemble.n_trees - 1
-        feature, threshold, leaf, _ = ensemble.tree(index)
+        fit = np.empty(len(members))
+        if X is None:
+            codes = self._cache["codes"]
+            ensemble.fit_tree_binned(self._bins, codes, members, residuals, alpha_t, 0, fit)
+        else:
+            ensemble.fit_tree(X, residuals, weight=alpha_t, output=0, presorted=order)
+            fit = ensemble.predict_range(X, ensemble.n_trees - 1, ensemble.n_trees, False)[:, 0]
+            fit /= alpha_t
+        feature, threshold, leaf, _ = ensemble.tree(ensemble.n_trees - 1)
         for action in range(1, self.n_actions):
             ensemble.add_tree(feature, threshold, leaf, output=action)
-        return ensemble.predict_range(X, index, index + 1, False)[:, 0] / alpha_t
+        return fit
 
     # -- a bounded model in long runs ---------------------------------------------------------
     def _remember_states(self, X: np.ndarray) -> None:
@@ -483,3 +551,4 @@ class BoostedQ(QFunction):
             self.base_ = TreeEnsemble.from_arrays(arrays, f"{prefix}base_")
         self._target_trees = ensemble.n_trees
         self._cache = None
+        self._bins = None

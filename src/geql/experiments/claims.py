@@ -5,7 +5,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from geql.experiments.specs import ClaimSpec
+import numpy as np
+
+from geql.experiments.specs import CONFIG_CLAIMS, ClaimSpec
 from geql.experiments.stats import Comparison, TrialMetrics, paired_test, welch_test
 
 
@@ -29,7 +31,7 @@ def _fmt(value: float) -> str:
 
 def evaluate_claim(claim: ClaimSpec, metrics: dict[str, TrialMetrics]) -> ClaimResult:
     """Test one claim; every pair (or config) it names must pass for it to hold."""
-    names = claim.configs if claim.kind == "learns" else {n for p in claim.pairs for n in p}
+    names = claim.configs if claim.kind in CONFIG_CLAIMS else {n for p in claim.pairs for n in p}
     missing = sorted(n for n in names if n not in metrics or len(metrics[n].run_mean) < 2)
     if missing:
         return ClaimResult(claim, None, f"needs at least 2 trials of {', '.join(missing)}")
@@ -51,6 +53,13 @@ def evaluate_claim(claim: ClaimSpec, metrics: dict[str, TrialMetrics]) -> ClaimR
                 f"{name}: last-{m.k} {_fmt(test.mean_a)} vs {first} {_fmt(test.mean_b)} "
                 f"(p={_fmt(test.p)})"
             )
+    elif claim.kind == "positive":
+        for name in claim.configs:
+            values = metrics[name].metric(claim.metric)
+            test = paired_test(values, np.zeros_like(values), name)  # one-sample, against 0
+            comparisons.append(test)
+            passes.append(test.mean_a > 0 and test.p < claim.alpha)
+            parts.append(f"{name}: {claim.metric} {_fmt(test.mean_a)} (p={_fmt(test.p)})")
     else:
         for a, b in claim.pairs:
             test = welch_test(

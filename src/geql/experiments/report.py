@@ -312,6 +312,7 @@ def _render(
                 if c.from_episode
                 else f"last-k > first-k, paired p < {c.alpha}"
             ),
+            "positive": f"mean > 0, one-sample t-test p < {c.alpha} ({c.metric})",
         }[c.kind]
         lines.append(f"| {c.text} | {test} | {result.measured} | **{result.verdict}** |")
     lines += ["", "## Completeness", ""]

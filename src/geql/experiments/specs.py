@@ -25,7 +25,9 @@ from typing import Any
 from geql import registry
 from geql.errors import ConfigError
 
-CLAIM_KINDS = ("greater", "no_difference", "learns")
+CLAIM_KINDS = ("greater", "no_difference", "learns", "positive")
+# The kinds that name configs, not pairs.
+CONFIG_CLAIMS = ("learns", "positive")
 CLAIM_METRICS = ("run_mean", "last_mean")
 SCALES = ("quick", "paper")
 # Bumped whenever the meaning of stored results changes, so old folders are refused, not misread.
@@ -69,6 +71,8 @@ class ClaimSpec:
     of the ``last_k`` episodes from episode ``from_episode`` on, with paired t-test p <
     ``alpha``. ``from_episode`` skips what is learning-free by construction: a batch learner is
     Q = 0 (a random-tie policy) until its first retrain, so its first block cannot be compared.
+    ``positive``: for every config, the per-trial ``metric`` has a positive mean, one-sample
+    t-test p < ``alpha`` (e.g. Hill Climbing's "reaching positive reward").
     """
 
     id: str
@@ -336,9 +340,9 @@ def _validate_claim(spec: ExperimentSpec, claim: ClaimSpec) -> None:
         raise ConfigError(f"{where}: from_episode must be an integer, got {claim.from_episode!r}")
     if claim.from_episode < 0 or (claim.from_episode and claim.kind != "learns"):
         raise ConfigError(f"{where}: from_episode must be >= 0 and only on 'learns' claims")
-    if claim.kind == "learns":
+    if claim.kind in CONFIG_CLAIMS:
         if not claim.configs or claim.pairs:
-            raise ConfigError(f"{where}: kind 'learns' takes 'configs' and no 'pairs'")
+            raise ConfigError(f"{where}: kind {claim.kind!r} takes 'configs' and no 'pairs'")
         used = set(claim.configs)
     else:
         if not claim.pairs or claim.configs:

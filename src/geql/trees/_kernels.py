@@ -106,6 +106,28 @@ def _best_split(xt, w, r, order, start, end, feature_order, node, max_features):
 
 
 @njit(cache=True)
+def mirror_empty_subtrees(split, feature_out, threshold_out, leaf_out) -> None:
+    """Make the empty subtree right of every node that does not split a copy of its left one."""
+    n_internal = feature_out.shape[0]
+    n_nodes = n_internal + leaf_out.shape[0]
+    source = np.arange(n_nodes)
+    for node in range(1, n_nodes):
+        parent = (node - 1) // 2
+        is_right = node == 2 * parent + 2
+        if source[parent] != parent:
+            source[node] = 2 * source[parent] + 1 + is_right
+        elif is_right and not split[parent]:
+            source[node] = node - 1
+        src = source[node]
+        if src != node:
+            if node < n_internal:
+                feature_out[node] = feature_out[src]
+                threshold_out[node] = threshold_out[src]
+            else:
+                leaf_out[node - n_internal] = leaf_out[src - n_internal]
+
+
+@njit(cache=True)
 def fit_tree_kernel(
     X: np.ndarray,
     y: np.ndarray,
@@ -280,22 +302,7 @@ def fit_tree_kernel(
             sse += w[s] * (y[s] - mean) ** 2
         leaf_out[j] = mean
 
-    # An empty subtree (right of a node that does not split) mirrors its left sibling.
-    source = np.arange(n_nodes)
-    for node in range(1, n_nodes):
-        parent = (node - 1) // 2
-        is_right = node == 2 * parent + 2
-        if source[parent] != parent:
-            source[node] = 2 * source[parent] + 1 + is_right
-        elif is_right and not split[parent]:
-            source[node] = node - 1
-        src = source[node]
-        if src != node:
-            if node < n_internal:
-                feature_out[node] = feature_out[src]
-                threshold_out[node] = threshold_out[src]
-            else:
-                leaf_out[node - n_internal] = leaf_out[src - n_internal]
+    mirror_empty_subtrees(split, feature_out, threshold_out, leaf_out)
 
     for i in range(pred_out.shape[0]):
         node = 0

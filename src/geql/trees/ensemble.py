@@ -22,6 +22,7 @@ import numpy as np
 
 from geql.atomic import atomic_savez
 from geql.errors import ConfigError, CorruptFileError
+from geql.trees._histogram import FeatureBins, fit_histogram_tree_kernel
 from geql.trees._kernels import (
     NONFINITE_X,
     NONFINITE_Y,
@@ -174,6 +175,42 @@ class TreeEnsemble:
         )  # fmt: skip
         if sse == NONFINITE_X:
             raise ValueError("X contains NaN or infinity")
+        if sse == NONFINITE_Y:
+            raise ValueError("y contains NaN or infinity")
+        self._output[t] = output
+        self._n_trees = t + 1
+        return sse
+
+    def fit_tree_binned(
+        self,
+        bins: FeatureBins,
+        codes: np.ndarray,
+        rows: np.ndarray,
+        y: np.ndarray,
+        weight: float = 1.0,
+        output: int = 0,
+        pred: np.ndarray | None = None,
+    ) -> float:
+        """Fit one tree by histogram split search and append it times ``weight``.
+
+        ``codes`` are ``bins.codes(X)`` for some rows ``X``; the tree is fit to ``y[i]`` at row
+        ``rows[i]`` (see :mod:`geql.trees._histogram`). ``pred`` (if given, one slot per row of
+        ``rows``) receives the unscaled fit. Returns the training SSE.
+        """
+        if bins.n_features != self.n_features or codes.shape[1:] != (self.n_features,):
+            raise ValueError(f"codes must have {self.n_features} features")
+        if codes.dtype != bins.dtype or rows.dtype != np.int64 or len(rows) != len(y):
+            raise ValueError("codes must be bins.codes(X), rows int64 and one target per row")
+        if len(rows) == 0:
+            raise ValueError("cannot fit a tree to 0 rows")
+        if not math.isfinite(weight):
+            raise ValueError(f"weight must be finite, got {weight}")
+        t = self._next_slot(output)
+        sse = fit_histogram_tree_kernel(
+            codes, bins.edges, bins.n_edges, rows, np.ascontiguousarray(y, dtype=np.float64),
+            self.max_depth, float(weight), self._feature, self._threshold, self._leaf, t,
+            self._none_float if pred is None else pred,
+        )  # fmt: skip
         if sse == NONFINITE_Y:
             raise ValueError("y contains NaN or infinity")
         self._output[t] = output
