@@ -288,7 +288,10 @@ def test_declared_per_step_values_are_stored_and_read_back(tmp_path):
         'env_id = "geql/NChain-v0"', 'env_id = "fixture_envs:Counting-v0"'
     )
     text = text.replace("[env_kwargs]\nmax_episode_steps = 50\n", "")
-    profile = '[profile]\nkey = "state"\nconfigs = ["rmax", "tabular-iauu"]\nblocks = 3\n\n'
+    profile = (
+        '[profile]\nkey = "state"\nconfigs = ["rmax", "tabular-iauu"]\nblocks = 3\n'
+        'colors = { rmax = "black" }\n\n'
+    )
     counting.write_text(text.replace("[scales.paper]", profile + "[scales.paper]"))
     out = tmp_path / "results"
     args = ["run", str(counting), "--scale", "quick", "--trials", "2", "--episodes", "3"]

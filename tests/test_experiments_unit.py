@@ -13,9 +13,9 @@ from geql.errors import ConfigError, CorruptFileError
 from geql.experiments.claims import evaluate_claim
 from geql.experiments.plots import plot_running_average, style_for
 from geql.experiments.specs import (
-    _validate_claim,
     ClaimSpec,
     ConfigSpec,
+    _validate_claim,
     available_specs,
     load_spec,
     spec_from_dict,
@@ -115,6 +115,14 @@ def test_hash_covers_results_but_not_trials_claims_or_prose():
         ({"scales": {"quick": {"trials": 0, "episodes": 4}}}, "trials >= 1"),
         ({"colour": "red"}, "unknown keys"),
         ({"seed": -1}, "seed"),
+        (
+            {"profile": {"key": "x", "configs": ["rmax"], "colors": {"rmax": "not-a-colour"}}},
+            "not a colour",
+        ),
+        (
+            {"profile": {"key": "x", "configs": ["rmax"], "colors": {"tabular-iauu": "red"}}},
+            "does not draw",
+        ),
     ],
 )
 def test_invalid_specs_are_refused_with_a_clear_message(changes, message):

@@ -17,6 +17,7 @@ from geql.errors import ConfigError
 from geql.presets import GEQL, PAPER, PRESETS, preset
 from geql.schedules import HarmonicSchedule
 from geql.transitions import Transitions
+from geql.trees._kernels import presort
 
 
 def _batch(x, a, r, x2, done) -> Transitions:
@@ -138,8 +139,25 @@ def test_cached_values_match_the_model(settings: dict) -> None:
         q.update(batch, t)
         np.testing.assert_allclose(q._cache["Q"], q.values(q._data.X), atol=1e-9)
         np.testing.assert_allclose(q._cache["Q2"], q.values(q._data.X2), atol=1e-9)
+        if q._order is not None:  # the slid sort is the buffer's sort, and so are the groups'
+            np.testing.assert_array_equal(q._order, presort(q._data.X))
+            for _, _rows, X, order in q._row_groups(np.arange(len(q._data))):
+                np.testing.assert_array_equal(order, presort(X))
     if settings.get("max_trees"):
         assert q.base_ is not None and q.n_trees < settings["max_trees"]
+
+
+def test_slid_sort_equals_a_fresh_stable_sort_with_many_ties() -> None:
+    rng = np.random.default_rng(8)
+    q = BoostedQ(3, 2, alpha=HarmonicSchedule(0.3, 0.0), min_transitions=40, seed=2)
+    for t in range(60):
+        n = int(rng.integers(1, 15))
+        X = rng.integers(0, 4, size=(n + 1, 2)).astype(float)  # four values: ties everywhere
+        X[rng.random(n + 1) < 0.2] = -0.0  # and -0.0, which sorts equal to 0.0
+        done = np.zeros(n, bool)
+        batch = Transitions(X[:-1], rng.integers(0, 3, n), rng.normal(size=n), X[1:], done)
+        q.update(batch, t)
+        np.testing.assert_array_equal(q._order, presort(q._data.X))
 
 
 def test_capped_ensemble_stays_bounded_and_saves(tmp_path) -> None:

@@ -103,6 +103,12 @@ class BoosterParams(StepSizeParams):
         kind=int,
     )
 
+    action_gap: float = hyper(
+        0.0,
+        "advantage learning: lower non-greedy targets by this share of their gap (0: off)",
+        interval=Interval(0, 1, "left"),
+    )
+
     def check(self, where: str) -> None:
         """Cross-field rules (the schedule's, Double-Q's need of a target, the bins)."""
         super().check(where)
@@ -173,6 +179,7 @@ class BoostedQ(QFunction):
         n_step: int = 1,
         huber_quantile: float = 0.0,
         max_bins: int = 0,
+        action_gap: float = 0.0,
         reservoir_size: int = 5000,
         seed: int | np.random.SeedSequence | None = None,
     ) -> None:
@@ -222,6 +229,9 @@ class BoostedQ(QFunction):
         if max_bins == 1 or max_bins > MAX_BINS:
             raise ConfigError(f"max_bins must be 0 or in [2, {MAX_BINS}], got {max_bins}")
         self.max_bins = int(max_bins)
+        if not 0.0 <= action_gap < 1.0:
+            raise ConfigError(f"action_gap must be in [0, 1), got {action_gap}")
+        self.action_gap = float(action_gap)
         self._bins: FeatureBins | None = None
         self._binned_at = 0  # transitions seen when the cuts were last placed
         self.reservoir_size = int(reservoir_size)
@@ -232,6 +242,7 @@ class BoostedQ(QFunction):
         self.trees_fitted_ = 0  # every small tree ever fit, distilled or not
         self._target_trees = 0
         self._cache: dict[str, np.ndarray] | None = None
+        self._order: np.ndarray | None = None  # the buffer's presort (exact splits)
         self._reservoir = np.empty((0, n_features))
         self._seen = 0
         self.base_: TreeEnsemble | None = None  # the distilled oldest trees (with max_trees)
@@ -261,6 +272,7 @@ class BoostedQ(QFunction):
             params.n_step,
             params.huber_quantile,
             params.max_bins,
+            params.action_gap,
             seed=context.seed_sequence(5),
         )
 
@@ -341,10 +353,35 @@ class BoostedQ(QFunction):
             }
         self._cache = cached | {"n_trees": np.array(n_trees)}
         self._data = data
+        if not self.max_bins and self.action_encoding != "feature":
+            self._slide_order(batch, kept)
         self._seen_transitions += len(batch)
         since = self._seen_transitions - self._binned_at
         if self.max_bins and (self._bins is None or since >= min(self._binned_at, len(data))):
             self._place_cuts()
+
+    def _slide_order(self, batch: Transitions, kept: int) -> None:
+        """Keep ``self._order``, the stable sort of every column of the buffer, up to date.
+
+        The rows that left the window are dropped from each column's order, the rest shift
+        down, and the new episode's rows (sorted alone) are merged in after any equal value:
+        what ``presort`` of the whole buffer gives (a stable sort: equal values in row order),
+        bit for bit, for O(n) per column instead of a sort of all n rows after every episode.
+        """
+        X = self._data.X
+        if self._order is None or kept == 0:
+            self._order = presort(np.ascontiguousarray(X))
+            return
+        dropped = self._order.shape[1] - kept
+        fresh = presort(np.ascontiguousarray(batch.X)) + kept
+        order = np.empty((X.shape[1], len(X)), np.int64)
+        for f in range(X.shape[1]):
+            old = self._order[f]
+            old = old[old >= dropped] - dropped
+            column = X[:, f]
+            places = np.searchsorted(column[old], column[fresh[f]], side="right")
+            order[f] = np.insert(old, places, fresh[f])
+        self._order = order
 
     def _split_features(self, data: Transitions) -> np.ndarray:
         """The features a tree splits on: ``x``, or ``[x, onehot(a)]`` for ``"feature"``."""
@@ -383,6 +420,8 @@ class BoostedQ(QFunction):
                 groups += [(int(a), rows[A == a], None, None) for a in np.unique(A)]
             return groups
         X_rows = data.X[rows]
+        if self._order is not None and len(rows) == len(data):
+            return self._groups_from_order(X_rows, A)
         if self.action_encoding == "feature":
             X_sa = np.ascontiguousarray(np.hstack([X_rows, self._eye[A]]))
             return [(0, rows, X_sa, presort(X_sa))]
@@ -394,6 +433,24 @@ class BoostedQ(QFunction):
             mine = rows[A == action]
             X = np.ascontiguousarray(data.X[mine])
             groups.append((int(action), mine, X, presort(X)))
+        return groups
+
+    def _groups_from_order(self, X: np.ndarray, A: np.ndarray) -> list:
+        """``_row_groups`` of the whole buffer, each group's sort read off the buffer's.
+
+        Filtering a stable sort to one action's rows keeps it stable, so each group's order is
+        ``presort`` of its rows exactly.
+        """
+        order, rows = self._order, np.arange(len(X))
+        groups = []
+        if self.action_encoding == "shared":
+            groups.append((-1, rows, np.ascontiguousarray(X), order))
+        for action in np.unique(A):
+            member = A == action
+            mine = rows[member]
+            position = np.cumsum(member) - 1
+            sub = position[order[member[order]].reshape(len(order), len(mine))]
+            groups.append((int(action), mine, np.ascontiguousarray(X[mine]), sub))
         return groups
 
     def _next_values(self) -> np.ndarray:
@@ -417,7 +474,12 @@ class BoostedQ(QFunction):
             targets = n_step_targets(
                 data, cache["left"], greedy_next, self._next_values(), self.gamma, self.n_step
             )
-        residuals = targets - cache["Q"][rows, data.A]
+        taken = cache["Q"][rows, data.A]
+        if self.action_gap:
+            # Advantage learning (Baird 1999; Bellemare et al. 2016): lower a non-greedy action's
+            # target by a share of its gap to the greedy one, which widens the action gap.
+            targets = targets - self.action_gap * (cache["Q"].max(axis=1) - taken)
+        residuals = targets - taken
         groups = self._groups
         if groups is None:  # a fresh subsample this round
             rows = np.sort(self._rng.choice(len(data), self.batch_size, replace=False))
@@ -552,3 +614,4 @@ class BoostedQ(QFunction):
         self._target_trees = ensemble.n_trees
         self._cache = None
         self._bins = None
+        self._order = None

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -172,6 +172,8 @@ def _profile_figure(run: LoadedRun, present: dict[str, Any], run_dir: Path) -> P
     if not profiles:
         return None
     styles = {c.name: style_for(c) for c in run.spec.configs}
+    for name, color in profile.colors.items():
+        styles[name] = replace(styles[name], color=color)
     ylabel = profile.ylabel or f"{profile.key} relative to the start"
     title = f"{run.spec.title}: {profile.key} over an episode"
     return plot_step_profile(

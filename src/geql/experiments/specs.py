@@ -91,13 +91,15 @@ class ProfileSpec:
 
     ``info[key]`` relative to its start value at every step of an episode, averaged over the
     trials and the episodes of each of ``blocks`` equal parts of the run: one panel per part, one
-    line per config.
+    line per config, in the config's colour unless ``colors`` gives this figure its own (the
+    paper draws the forest blue in the running averages and black in the elevation profile).
     """
 
     key: str
     configs: tuple[str, ...]
     blocks: int = 4
     ylabel: str = ""
+    colors: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -290,6 +292,15 @@ def _validate_profile(spec: ExperimentSpec, profile: ProfileSpec) -> None:
         raise ConfigError(f"{where}: blocks must be an integer")
     if not 1 <= profile.blocks <= 20:
         raise ConfigError(f"{where}: blocks must be from 1 to 20, got {profile.blocks}")
+    from matplotlib.colors import is_color_like
+
+    if not isinstance(profile.colors, dict):
+        raise ConfigError(f"{where}: colors must be a table of config = colour")
+    for name, color in profile.colors.items():
+        if name not in profile.configs:
+            raise ConfigError(f"{where}: colors names {name!r}, which the profile does not draw")
+        if not isinstance(color, str) or not is_color_like(color):
+            raise ConfigError(f"{where}: colors: {color!r} is not a colour")
 
 
 def _validate_style(where: str, config: ConfigSpec) -> None:
