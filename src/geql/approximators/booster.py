@@ -103,12 +103,6 @@ class BoosterParams(StepSizeParams):
         kind=int,
     )
 
-    action_gap: float = hyper(
-        0.0,
-        "advantage learning: lower non-greedy targets by this share of their gap (0: off)",
-        interval=Interval(0, 1, "left"),
-    )
-
     def check(self, where: str) -> None:
         """Cross-field rules (the schedule's, Double-Q's need of a target, the bins)."""
         super().check(where)
@@ -179,7 +173,6 @@ class BoostedQ(QFunction):
         n_step: int = 1,
         huber_quantile: float = 0.0,
         max_bins: int = 0,
-        action_gap: float = 0.0,
         reservoir_size: int = 5000,
         seed: int | np.random.SeedSequence | None = None,
     ) -> None:
@@ -229,9 +222,6 @@ class BoostedQ(QFunction):
         if max_bins == 1 or max_bins > MAX_BINS:
             raise ConfigError(f"max_bins must be 0 or in [2, {MAX_BINS}], got {max_bins}")
         self.max_bins = int(max_bins)
-        if not 0.0 <= action_gap < 1.0:
-            raise ConfigError(f"action_gap must be in [0, 1), got {action_gap}")
-        self.action_gap = float(action_gap)
         self._bins: FeatureBins | None = None
         self._binned_at = 0  # transitions seen when the cuts were last placed
         self.reservoir_size = int(reservoir_size)
@@ -272,7 +262,6 @@ class BoostedQ(QFunction):
             params.n_step,
             params.huber_quantile,
             params.max_bins,
-            params.action_gap,
             seed=context.seed_sequence(5),
         )
 
@@ -474,12 +463,7 @@ class BoostedQ(QFunction):
             targets = n_step_targets(
                 data, cache["left"], greedy_next, self._next_values(), self.gamma, self.n_step
             )
-        taken = cache["Q"][rows, data.A]
-        if self.action_gap:
-            # Advantage learning (Baird 1999; Bellemare et al. 2016): lower a non-greedy action's
-            # target by a share of its gap to the greedy one, which widens the action gap.
-            targets = targets - self.action_gap * (cache["Q"].max(axis=1) - taken)
-        residuals = targets - taken
+        residuals = targets - cache["Q"][rows, data.A]
         groups = self._groups
         if groups is None:  # a fresh subsample this round
             rows = np.sort(self._rng.choice(len(data), self.batch_size, replace=False))
