@@ -43,6 +43,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "geql with Huber (0.9 quantile)": {"huber_quantile": 0.9},
     "geql with Double-Q target every 20": {"target_every": 20, "double_q": True},
     "geql with subsamples of 2000": {"batch_size": 2000},
+    "geql with 256-bin histograms": {"max_bins": 256},
+    "geql with 1024-bin histograms": {"max_bins": 1024},
 }
 
 

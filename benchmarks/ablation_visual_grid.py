@@ -7,6 +7,9 @@ did: every 20th of 600 random-play frames for the codebook and the collapser). E
 system instead. Printed per variant, as means over seeds with standard errors: the mean training
 return, the mean of the last 10 episodes, and the return of the greedy policy after the run (one
 episode, as the paper evaluated it; the optimum is -32.39). Measured side by side in one run.
+The reward-scale rows learn from rewards times 0.01 and report the returns unscaled; feature
+scaling needs no row: a tree splits on thresholds, so any increasing rescaling of a feature
+leaves every tree's partition unchanged, and IAUU's collapser standardizes its features.
 
     python benchmarks/ablation_visual_grid.py [--seeds 3] [--episodes 100] [--variants ...]
 """
@@ -45,7 +48,12 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "geql with codebook k = 5": ({}, {"n_keypoint_clusters": 5}),
     "geql with codebook k = 20": ({}, {"n_keypoint_clusters": 20}),
     "geql with ORB key points": ({}, {"detector": "orb"}),
+    "geql with the action as a one-hot feature": ({"action_encoding": "feature"}, {}),
+    "paper with rewards x 0.01": ({"preset": "paper"}, {}),
+    "geql with rewards x 0.01": ({"preset": "geql"}, {}),
 }
+# Variants that learn from scaled rewards (the returns are reported unscaled).
+REWARD_SCALES = {"paper with rewards x 0.01": 0.01, "geql with rewards x 0.01": 0.01}
 
 
 def _mean_se(values: list[float]) -> str:
@@ -58,11 +66,14 @@ def run_variant(name: str, seeds: int, episodes: int) -> str:
     settings, vision = VARIANTS[name]
     began = time.perf_counter()
     means, lasts, greedies = [], [], []
+    scale = REWARD_SCALES.get(name, 1.0)
     for seed in range(seeds):
         env = gym.make("geql/VisualGridWorld-v0")
         system = fit_visual_system(env, np.random.SeedSequence(seed, spawn_key=(1,)), **vision)
+        if scale != 1.0:
+            env = gym.wrappers.TransformReward(env, lambda r: scale * r)
         agent = geql.make_agent(env, "booster", "iauu", seed=seed, visual_system=system, **settings)
-        returns = agent.learn(episodes)
+        returns = agent.learn(episodes) / scale
         means.append(returns.mean())
         lasts.append(returns[-10:].mean())
         greedies.append(evaluate_greedy(agent, gym.make("geql/VisualGridWorld-v0"), 1, seed)[0])

@@ -148,9 +148,11 @@ def test_blackjack_reproduce_writes_reports_and_index(tmp_path):
     )
     assert code == 0
     index = (out / "README.md").read_text()
-    assert "Blackjack" in index and "n-Chain" in index and "Visual Grid World" in index
-    for name in ("blackjack-quick", "nchain-quick", "visual-grid-quick"):
+    for title in ("Blackjack", "n-Chain", "Visual Grid World", "Visual Hill Climbing"):
+        assert title in index
+    for name in ("blackjack-quick", "nchain-quick", "visual-grid-quick", "hill-climbing-quick"):
         assert (out / name / "report.md").exists() and (out / name / "running-average.png").exists()
+    assert (out / "hill-climbing-quick" / "elevation-profile.png").exists()
     returns = returns_in(out / "blackjack-quick", "blackjack", 2, 12)
     assert len(returns) == 20 and all(
         np.all(np.isin(r, [-1.0, 0.0, 1.0, 1.5])) for r in returns.values()
