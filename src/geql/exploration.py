@@ -63,6 +63,10 @@ class Explorer(ABC):
         """What the explorer learned (nothing by default)."""
         return {}
 
+    def scalars(self, t: int) -> dict[str, float]:
+        """What to log about exploration in episode ``t`` (none by default)."""
+        return {}
+
     def load_arrays(self, arrays: dict[str, np.ndarray], prefix: str = "") -> None:  # noqa: B027 - a hook, a no-op unless overridden
         """Restore what :meth:`to_arrays` wrote (nothing by default)."""
 
@@ -169,6 +173,10 @@ class EpsilonUniform(Explorer):
         """The registry's builder."""
         return cls(context.n_actions, params.epsilon())
 
+    def scalars(self, t: int) -> dict[str, float]:
+        """The exploration rate of episode ``t``."""
+        return {"epsilon": self.epsilon(t)}
+
     def choose(self, x: np.ndarray, q_row: np.ndarray, t: int, rng: np.random.Generator) -> int:
         if rng.random() < self.epsilon(t):
             return int(rng.integers(self.n_actions))
@@ -260,6 +268,10 @@ class IAUU(Explorer):
         if self.uniform_mix:
             p = (1.0 - self.uniform_mix) * p + self.uniform_mix / self.n_actions
         return p
+
+    def scalars(self, t: int) -> dict[str, float]:
+        """The exploration rate of episode ``t``."""
+        return {"epsilon": self.epsilon(t)}
 
     def choose(self, x: np.ndarray, q_row: np.ndarray, t: int, rng: np.random.Generator) -> int:
         # Counting happens here rather than in a separate observe() since phi(s) is already known.

@@ -29,6 +29,7 @@ from geql.atomic import atomic_savez
 from geql.envs.capabilities import episode_info_keys, step_info_keys
 from geql.errors import CorruptFileError, EnvironmentMismatchError
 from geql.featurizers import Featurizer
+from geql.tensorboard_log import TensorBoardLog, check_log_root, fresh_folder
 
 # 2: the env's id and spaces are recorded; fitted state lives in the arrays, not the config.
 FORMAT_VERSION = 2
@@ -103,6 +104,10 @@ class Agent(ABC):
             return self.env.reset(seed=self._env_seed)
         return self.env.reset()
 
+    def training_scalars(self, t: int) -> dict[str, float]:
+        """What TensorBoard shows about learning after episode ``t`` (none by default)."""
+        return {}
+
     @abstractmethod
     def _run_episode(self, t: int) -> tuple[float, int, dict[str, Any]]:
         """Play and learn from episode ``t``; return (return, length, final info)."""
@@ -115,14 +120,26 @@ class Agent(ABC):
         episodes: int,
         progress_bar: bool = False,
         callback: Callback | None = None,
+        tensorboard_log: str | os.PathLike[str] | TensorBoardLog | None = None,
+        tb_log_name: str | None = None,
     ) -> np.ndarray:
         """Run ``episodes`` episodes of learning; return their per-episode returns.
 
         The full per-episode record (returns, lengths, wall times, extras) accumulates in
         ``self.history_``. Calling ``learn`` again continues where the last call stopped.
+        With ``tensorboard_log`` (a folder), every episode's return, length and the agent's
+        ``training_scalars`` go to TensorBoard, in a new run folder ``<tb_log_name>_<k>``
+        (default name: the agent's, e.g. ``booster-iauu``); see :mod:`geql.tensorboard_log`.
         """
         if episodes < 0:
             raise ValueError(f"episodes must be >= 0, got {episodes}")
+        board = None
+        if isinstance(tensorboard_log, TensorBoardLog):
+            board = tensorboard_log
+        elif tensorboard_log is not None:
+            check_log_root(tensorboard_log, "tensorboard_log")
+            board = TensorBoardLog(fresh_folder(tensorboard_log, tb_log_name or self.name))
+            board.steps = int(np.sum(self.history_.lengths))  # a later learn() continues the axis
         self._plan(self.episodes_done_ + episodes)
         start = len(self.history_)
         bar = None
@@ -145,6 +162,9 @@ class Agent(ABC):
                 )
                 self.episodes_done_ += 1
                 self.history_.append(record)
+                if board is not None:
+                    scalars = self.training_scalars(record.index)
+                    board.episode(record.return_, record.length, scalars)
                 if bar is not None:
                     bar.update(1)
                     recent = self.history_.returns[-100:]
@@ -154,6 +174,8 @@ class Agent(ABC):
         finally:
             if bar is not None:
                 bar.close()
+            if board is not None and board is not tensorboard_log:
+                board.close()
         return np.asarray(self.history_.returns[start:], dtype=np.float64)
 
     # -- acting -------------------------------------------------------------------------------

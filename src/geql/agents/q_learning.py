@@ -64,6 +64,10 @@ class QLearningAgent(Agent):
     def _plan(self, episodes: int) -> None:
         self.q_function.plan(episodes)
 
+    def training_scalars(self, t: int) -> dict[str, float]:
+        """The explorer's rate and the approximator's step size and size in episode ``t``."""
+        return self.explorer.scalars(t) | self.q_function.scalars(t)
+
     def _run_episode(self, t: int) -> tuple[float, int, dict[str, Any]]:
         Q, featurize, rng = self.q_function, self.featurizer, self.rng
         X, A, R, X2, terminals = [], [], [], [], []

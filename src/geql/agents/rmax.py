@@ -140,6 +140,10 @@ class RMaxAgent(Agent):
         transitions = self.next_counts_ / n[:, :, None]
         self.q_ = value_iteration(rewards, transitions, known, self.gamma, self.v_max)
 
+    def training_scalars(self, t: int) -> dict[str, float]:
+        """The share of state-action pairs known so far."""
+        return {"known_pairs": float(np.mean(self.counts_ >= self.m))}
+
     def _run_episode(self, t: int) -> tuple[float, int, dict[str, Any]]:
         obs, info = self._reset_env()
         s = int(self.featurizer(obs)[0])

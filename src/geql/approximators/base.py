@@ -54,6 +54,10 @@ class QFunction(ABC):
     def plan(self, episodes: int) -> None:  # noqa: B027 - a hook, a no-op unless overridden
         """Hook: the run will have ``episodes`` episodes in total (no-op by default)."""
 
+    def scalars(self, t: int) -> dict[str, float]:
+        """What to log about the model after episode ``t`` (step size, size; none by default)."""
+        return {}
+
     @abstractmethod
     def to_arrays(self, prefix: str = "") -> dict[str, np.ndarray]:
         """What was learned, as named arrays (saved without pickle)."""

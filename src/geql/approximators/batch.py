@@ -117,6 +117,10 @@ class BatchTreeQ(QFunction):
     def values_row(self, x: np.ndarray) -> np.ndarray:
         return self.ensemble_.predict_row(x)
 
+    def scalars(self, t: int) -> dict[str, float]:
+        """How many trees the current batch model holds (0 before its first retrain)."""
+        return {"trees": float(self.ensemble_.n_trees)}
+
     def update(self, batch: Transitions, t: int) -> None:
         self._window.append(batch)
         self.episodes_seen_ += 1

@@ -299,6 +299,10 @@ class BoostedQ(QFunction):
             return self.ensemble_.predict_row(x)
         return self.ensemble_.predict_row(x) + self.base_.predict_row(x)
 
+    def scalars(self, t: int) -> dict[str, float]:
+        """The step size of episode ``t``'s trees and how many small trees the model reads."""
+        return {"step_size": self.alpha(t), "trees": float(self.ensemble_.n_trees)}
+
     # -- learning -----------------------------------------------------------------------------
     def update(self, batch: Transitions, t: int) -> None:
         """Fit ``h`` to the TD residuals of the recent data (Eq. 2) and add it with ``alpha_t``."""

@@ -88,6 +88,10 @@ class LinearQ(QFunction):
     def values_row(self, x: np.ndarray) -> np.ndarray:
         return self.weights_[:, :-1] @ x + self.weights_[:, -1]
 
+    def scalars(self, t: int) -> dict[str, float]:
+        """The step size of episode ``t``."""
+        return {"step_size": self.alpha(t)}
+
     def update(self, batch: Transitions, t: int) -> None:
         batch = self._recent.add(batch)
         if len(batch) == 0:

@@ -82,6 +82,10 @@ class TabularQ(QFunction):
             self.gamma,
         )
 
+    def scalars(self, t: int) -> dict[str, float]:
+        """The step size of episode ``t``."""
+        return {"step_size": self.alpha(t)}
+
     def update(self, batch: Transitions, t: int) -> None:
         """The table already learned online; the episode's batch adds nothing."""
 

@@ -62,6 +62,11 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
         "--retries", type=bounded_int(0, 100), default=2, help="retries of a failed trial"
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--tensorboard",
+        metavar="DIR",
+        help="log every trial's episodes to TensorBoard under DIR/<run>/<config>/trial-<n>",
+    )
 
 
 def _run_one(spec_name: str, args: argparse.Namespace, backend) -> int:
@@ -77,6 +82,7 @@ def _run_one(spec_name: str, args: argparse.Namespace, backend) -> int:
         retries=args.retries,
         progress=not args.no_progress,
         force=args.force,
+        tensorboard=args.tensorboard,
     )
     if summary.backup is not None:
         print(f"moved the old results aside to {summary.backup}")

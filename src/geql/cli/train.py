@@ -65,6 +65,10 @@ def _train(args: argparse.Namespace) -> int:
     env_id = resolve_env_id(args.env)
     if args.save:
         check_output_path(args.save, "--save")  # fail before training, not after it
+    if args.tensorboard:
+        from geql.tensorboard_log import check_log_root
+
+        check_log_root(args.tensorboard)
     env = gym.make(env_id)
     agent = geql.make_agent(
         env,
@@ -76,7 +80,9 @@ def _train(args: argparse.Namespace) -> int:
         **parse_settings(args.set),
     )
     began = time.perf_counter()
-    returns = agent.learn(episodes=args.episodes, progress_bar=args.progress)
+    returns = agent.learn(
+        episodes=args.episodes, progress_bar=args.progress, tensorboard_log=args.tensorboard
+    )
     seconds = time.perf_counter() - began
     tail = max(1, len(returns) // 10)
     print(f"env {env_id}  agent {agent.name}  preset {args.preset}  seed {args.seed}")
@@ -158,6 +164,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     train.add_argument("--save", metavar="PATH", help="save the trained agent (.npz)")
     train.add_argument("--progress", action="store_true", help="show a progress bar")
+    train.add_argument(
+        "--tensorboard",
+        metavar="DIR",
+        help="log every episode to TensorBoard, in a new run folder under DIR",
+    )
     train.set_defaults(handler=_train)
 
     evaluate = subparsers.add_parser(

@@ -11,6 +11,7 @@ a few hundred task round trips, while second-long Blackjack trials go out one by
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections import deque
@@ -214,11 +215,13 @@ def run_experiment(
     force: bool = False,
     trial_fn: TrialFn = run_trial,
     target_task_seconds: float = 2.0,
+    tensorboard: str | Path | None = None,
 ) -> RunSummary:
     """Run every trial of ``plan`` that ``run_dir`` does not hold yet; see the module docstring.
 
     Finished trials are skipped, corrupt files are moved aside and recomputed, failed trials are
-    retried up to ``retries`` times and then listed in the summary and ``failures.json``.
+    retried up to ``retries`` times and then listed in the summary and ``failures.json``. With
+    ``tensorboard``, every trial run logs its episodes under ``tensorboard/<run folder>``.
     """
     from geql.errors import ConfigError
 
@@ -226,12 +229,20 @@ def run_experiment(
         raise ConfigError(f"--retries must be >= 0, got {retries}")
     start = time.perf_counter()
     check_runnable(plan.spec)
+    board_root = None
+    if tensorboard is not None:
+        from geql.tensorboard_log import check_log_root
+
+        board_root = str(check_log_root(tensorboard).resolve() / Path(run_dir).name)
     store = ResultStore(run_dir)
     with store.lock():
         backup = store.prepare(plan.manifest(), force=force)
         store.remove_temp_files()
         shared = prepare_shared(plan.spec, store)
-        jobs = [job.with_shared(Path(run_dir), shared) for job in plan.jobs()]
+        jobs = [
+            dataclasses.replace(job.with_shared(Path(run_dir), shared), tensorboard_dir=board_root)
+            for job in plan.jobs()
+        ]
         pending: deque[TrialJob] = deque()
         corrupt = 0
         for job in jobs:

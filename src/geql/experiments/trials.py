@@ -41,6 +41,7 @@ class TrialJob:
     visual_system: str | None = None  # the run's shared visual system (path), if any
     visual_system_sha256: str | None = None
     greedy_episodes: int | None = None  # evaluate the greedy policy this often after learning
+    tensorboard_dir: str | None = None  # log the episodes to TensorBoard under this folder
 
     def with_shared(self, run_dir: Path, shared: dict[str, str]) -> TrialJob:
         """The job, told where the run's shared artefacts are (see geql.experiments.shared)."""
@@ -100,7 +101,18 @@ def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
         )
         if job.step_info is not None:
             agent.record_step_info(job.step_info)
-        agent.learn(episodes=job.episodes, progress_bar=False)
+        board = None
+        if job.tensorboard_dir is not None:
+            from geql.tensorboard_log import TensorBoardLog, fresh_folder
+
+            # A trial recomputed after an interrupted attempt gets a folder of its own.
+            folder = Path(job.tensorboard_dir) / job.config
+            board = TensorBoardLog(fresh_folder(folder, f"trial-{job.trial}", first=None))
+        try:
+            agent.learn(episodes=job.episodes, progress_bar=False, tensorboard_log=board)
+        finally:
+            if board is not None:
+                board.close()
         # learn returns the returns; the agent's history_ holds every per-episode column.
         columns = agent.history_.to_dict()
         if job.greedy_episodes:
