@@ -320,3 +320,24 @@ def test_step_profile_averages_values_relative_to_the_start_per_block():
     assert [(first, last) for first, last, _ in blocks] == [(1, 2), (3, 4)]
     np.testing.assert_allclose(blocks[0][2], [0.0, 0.5, 1.0, 3.0])  # step 3: episode 2 only
     np.testing.assert_allclose(blocks[1][2], [0.0, 2.5, 5.0, 7.5, 10.0, 15.0])
+
+
+def test_robust_statistics_come_from_rliable_and_are_reproducible():
+    from scipy.stats import trim_mean
+
+    from geql.experiments.robust import robust_stats
+
+    metrics = metrics_for({"good": 1.0, "bad": 0.0}, trials=40)
+    stats = robust_stats(metrics, [("good", "bad"), ("bad", "good")], seed=7)
+    good = stats.iqm_run["good"]
+    assert good.value == pytest.approx(trim_mean(metrics["good"].run_mean, 0.25))
+    assert good.low < good.value < good.high
+    assert stats.iqm_run["bad"].high < good.low  # clearly separated data, separated intervals
+    assert stats.improvement[("good", "bad")].value > 0.95
+    assert stats.improvement[("bad", "good")].value < 0.05
+    fraction, ci = stats.profiles["good"]
+    assert np.all(np.diff(fraction) <= 0) and fraction[0] == 1.0 and fraction[-1] == 0.0
+    assert ci.shape == (2, len(stats.taus))
+    again = robust_stats(metrics, [("good", "bad"), ("bad", "good")], seed=7)
+    assert again.iqm_run == stats.iqm_run and again.improvement == stats.improvement
+    assert robust_stats(metrics_for({"one": 0.0}, trials=1), [], seed=7) is None

@@ -149,3 +149,44 @@ def plot_step_profile(
     finally:
         plt.close(fig)
     return path
+
+
+def plot_performance_profile(
+    taus: np.ndarray,
+    profiles: dict[str, tuple[np.ndarray, np.ndarray]],
+    styles: dict[str, CurveStyle],
+    path: str | Path,
+    title: str,
+    xlabel: str,
+) -> Path:
+    """Share of trials scoring above each threshold, one line per config.
+
+    95% bootstrap bands where the config's style has bands (the IAUU configs, as in the running
+    averages).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    from matplotlib import pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=120)
+    try:
+        for name, (fraction, ci) in profiles.items():
+            style = styles[name]
+            ax.plot(taus, fraction, color=style.color, linestyle=style.linestyle, label=style.label)
+            if style.band:
+                ax.fill_between(taus, ci[0], ci[1], color=style.color, alpha=0.15, linewidth=0)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("fraction of trials with score > tau")
+        ax.set_ylim(-0.02, 1.02)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+        ax.set_title(f"{title}: performance profile", fontsize=10)
+        fig.tight_layout()
+        path = Path(path)
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png")
+        atomic_write_bytes(path, buffer.getvalue())
+    finally:
+        plt.close(fig)
+    return path

@@ -18,7 +18,12 @@ import numpy as np
 from geql.atomic import atomic_write_bytes
 from geql.errors import ConfigError, CorruptFileError, GeqlError
 from geql.experiments.claims import ClaimResult, evaluate_claims
-from geql.experiments.plots import plot_running_average, plot_step_profile, style_for
+from geql.experiments.plots import (
+    plot_performance_profile,
+    plot_running_average,
+    plot_step_profile,
+    style_for,
+)
 from geql.experiments.specs import ExperimentSpec, spec_from_dict
 from geql.experiments.stats import (
     TrialMetrics,
@@ -32,6 +37,7 @@ from geql.experiments.stats import (
 from geql.experiments.store import ResultStore
 
 FIGURE = "running-average.png"
+PROFILE_FIGURE = "performance-profile.png"
 REPORT = "report.md"
 
 
@@ -203,6 +209,7 @@ def write_report(run_dir: str | Path) -> ReportSummary:
             f"the episode at every step, averaged over trials and over each of {profile.blocks} "
             f"parts of the run.\n\n![{profile.key} profile]({profile_figure.name})\n"
         )
+    text += _robust_section(spec, metrics, claims, run_dir)
     atomic_write_bytes(run_dir / REPORT, text.encode())
     expected = manifest["trials"] * len(spec.configs)
     loaded = sum(len(r.trials) for r in run.results.values())
@@ -217,6 +224,75 @@ def write_report(run_dir: str | Path) -> ReportSummary:
         claims,
         len(run.failures),
     )
+
+
+def _robust_section(
+    spec: ExperimentSpec, metrics: dict[str, TrialMetrics], claims: list, run_dir: Path
+) -> str:
+    """IQMs, probabilities of improvement and the performance profile (rliable)."""
+    from geql.experiments.robust import robust_stats
+
+    pairs = []
+    for result in claims:
+        for pair in result.claim.pairs:
+            if tuple(pair) not in pairs:
+                pairs.append(tuple(pair))
+    stats = robust_stats(metrics, pairs, spec.seed)
+    if stats is None:
+        return ""
+    k = spec.last_k
+    lines = [
+        "",
+        "## Robust aggregate statistics",
+        "",
+        "Computed with rliable (Agarwal et al. 2021; see docs/experiments.md): the interquartile "
+        "mean (IQM) of the per-trial scores with its 95% stratified bootstrap confidence "
+        f"interval, over the whole run and over the last {k} episodes.",
+        "",
+        f"| config | IQM (whole run) | 95% CI | IQM (last {k}) | 95% CI |",
+        "|---|---:|---|---:|---|",
+    ]
+    for config in spec.configs:
+        run, last = stats.iqm_run.get(config.name), stats.iqm_last.get(config.name)
+        if run is None or last is None:
+            continue
+        lines.append(
+            f"| {config.name} | {_f(run.value)} | [{_f(run.low)}, {_f(run.high)}] "
+            f"| {_f(last.value)} | [{_f(last.low)}, {_f(last.high)}] |"
+        )
+    if stats.improvement:
+        lines += [
+            "",
+            "Probability of improvement P(A > B): the chance that a random trial of A scores "
+            "higher than a random trial of B over the whole run (ties count half), for the "
+            "pairs the claims compare, with 95% bootstrap intervals.",
+            "",
+            "| A | B | P(A > B) | 95% CI |",
+            "|---|---|---:|---|",
+        ]
+        for (a, b), value in stats.improvement.items():
+            lines.append(
+                f"| {a} | {b} | {_f(value.value, 2)} | [{_f(value.low, 2)}, {_f(value.high, 2)}] |"
+            )
+    styles = {c.name: style_for(c) for c in spec.configs}
+    figure = plot_performance_profile(
+        stats.taus,
+        stats.profiles,
+        styles,
+        run_dir / PROFILE_FIGURE,
+        spec.title,
+        "tau (a trial's mean return over the run)",
+    )
+    lines += [
+        "",
+        "Performance profile: the fraction of trials whose mean return over the run exceeds "
+        "each threshold tau, with 95% bootstrap bands; a curve above another is better at every "
+        "threshold.",
+        "",
+        f"![performance profile]({figure.name})",
+        "",
+    ]
+    return "\n".join(lines)
 
 
 def _f(value: float, digits: int = 3) -> str:
