@@ -1,4 +1,4 @@
-"""Stable-Baselines3's env checker passes on every geql env (skipped without the `compare` extra)."""
+"""SB3's env checker passes on every geql env (skipped without the `compare` extra)."""
 
 from __future__ import annotations
 
