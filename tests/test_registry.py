@@ -21,12 +21,18 @@ from geql.experiments.specs import load_spec, spec_from_dict
 SMALL = {"retrain_every": 5, "batch_window": 5, "collapser_samples": 200}
 
 
-def _agents() -> list[tuple[str, str | None]]:
-    """Every way make_agent can combine the registered components."""
-    pairs: list[tuple[str, str | None]] = []
+def _agents() -> list:
+    """Every way make_agent can combine the registered components (an agent whose optional
+    packages are missing is skipped, saying which extra it needs)."""
+    pairs: list = []
     for method in registry.methods():
-        if registry.standalone_agent(method) is not None:
-            pairs.append((method, None))
+        standalone = registry.standalone_agent(method)
+        if standalone is not None:
+            try:
+                standalone.check_requirements()
+                pairs.append((method, None))
+            except ConfigError as error:
+                pairs.append(pytest.param(method, None, marks=pytest.mark.skip(reason=str(error))))
         else:
             pairs += [(method, explorer) for explorer in registry.names("explorer")]
     return pairs
@@ -244,3 +250,22 @@ def test_a_read_only_install_points_numba_at_a_writable_cache(tmp_path) -> None:
     assert ensure_cache_dir({"NUMBA_CACHE_DIR": "/mine"}, Path("/ro/pkg"), lambda p: False) is None
     assert ensure_cache_dir({"HOME": "/ro/home"}, Path("/ok"), lambda p: "/ok" in str(p)) is None
     assert ensure_cache_dir({"HOME": "/h"}, Path("/ro/pkg"), lambda p: p not in read_only) is None
+
+
+def test_a_missing_optional_package_is_one_clear_error_before_any_work(monkeypatch) -> None:
+    import importlib.util
+
+    from geql.experiments.runner import check_runnable
+    from geql.experiments.specs import load_spec
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util,
+        "find_spec",
+        lambda name, *a: None if name == "stable_baselines3" else real(name, *a),
+    )
+    missing = r"needs stable_baselines3: pip install 'geql\[compare\]'"
+    with pytest.raises(ConfigError, match=missing):
+        geql.make_agent("CartPole-v1", "sb3-dqn", policy_input="features")
+    with pytest.raises(ConfigError, match=r"config 'dqn-pixels'.*geql\[compare\]"):
+        check_runnable(load_spec("visual-grid-deep"))

@@ -246,8 +246,8 @@ def make_agent(
     keypoint featurizer and IAUU's state collapser, fit once per task, instead of fitting them
     for this agent. The same seed gives the same agent and the same learning run, bit for bit.
     """
-    if approximator == "rmax":
-        exploration = None
+    if registry.standalone_agent(approximator) is not None:
+        exploration = None  # rmax and the SB3 agents explore their own way
     shared_collapser = None
     if visual_system is not None:
         if featurizer is not None and featurizer != "visual":
@@ -255,6 +255,7 @@ def make_agent(
         featurizer, shared_collapser = visual_system.featurizer, visual_system.collapser
     choice = choose(approximator, exploration, featurizer)
     params = resolve_parameters(choice, preset, hyperparameters)
+    choice.agent.check_requirements()  # a missing optional package, before any work
     env = _resolve_env(env)
     seed_seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     config = {

@@ -15,6 +15,7 @@ parameter dataclass its ``Params`` attribute.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -41,6 +42,15 @@ class Component:
     params_entry_point: str | None = None
     color: str | None = None
     label: str | None = None
+    requires: tuple[str, ...] = ()  # importable modules it needs beyond geql's own
+    extra: str | None = None  # the pip extra that installs them
+
+    def check_requirements(self) -> None:
+        """A one-line ConfigError if a module the component needs is not installed."""
+        missing = [m for m in self.requires if importlib.util.find_spec(m) is None]
+        if missing:
+            hint = f": pip install 'geql[{self.extra}]'" if self.extra else ""
+            raise ConfigError(f"{self.kind} {self.name!r} needs {', '.join(missing)}{hint}")
 
     def load(self) -> Any:
         """The object the entry point names (imported now)."""
@@ -117,6 +127,8 @@ def register(
     params: str | None = None,
     color: str | None = None,
     label: str | None = None,
+    requires: tuple[str, ...] = (),
+    extra: str | None = None,
 ) -> Component:
     """Add a component; a name already taken within its kind is an error."""
     if kind not in KINDS:
@@ -124,7 +136,16 @@ def register(
     if name in _REGISTRY[kind]:
         raise ConfigError(f"a {kind} called {name!r} is already registered")
     component = Component(
-        kind, name, entry_point, summary, frozenset(needs), params, color, label or name
+        kind,
+        name,
+        entry_point,
+        summary,
+        frozenset(needs),
+        params,
+        color,
+        label or name,
+        tuple(requires),
+        extra,
     )
     _REGISTRY[kind][name] = component
     return component
@@ -232,6 +253,26 @@ register(
     needs=("discrete_states",),
     color="orange",
     label="RMax",
+)
+register(
+    "agent",
+    "sb3-dqn",
+    "geql.agents.sb3:SB3DQNAgent",
+    "Stable-Baselines3 DQN on pixels or features (a deep-RL baseline)",
+    color="tab:brown",
+    label="SB3 DQN",
+    requires=("stable_baselines3", "torch"),
+    extra="compare",
+)
+register(
+    "agent",
+    "sb3-ppo",
+    "geql.agents.sb3:SB3PPOAgent",
+    "Stable-Baselines3 PPO on pixels or features (a deep-RL baseline)",
+    color="tab:pink",
+    label="SB3 PPO",
+    requires=("stable_baselines3", "torch"),
+    extra="compare",
 )
 register(
     "featurizer",

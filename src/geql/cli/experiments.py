@@ -141,6 +141,10 @@ def _reproduce(args: argparse.Namespace) -> int:
     backend = _backend(args)
     try:
         for name in available_specs():
+            skip = _reproduce_skip(load_spec(name), args.scale)
+            if skip:
+                print(f"{name}: skipped ({skip})")
+                continue
             status = max(status, _run_one(name, args, backend))
             plan = make_plan(load_spec(name), args.scale, args.trials, args.episodes)
             summaries.append(write_report(Path(args.out) / plan.folder_name))
@@ -152,6 +156,23 @@ def _reproduce(args: argparse.Namespace) -> int:
         print(f"{s.report_path}: {held}/{len(s.claims)} claims hold")
     print(f"index: {index}")
     return status
+
+
+def _reproduce_skip(spec, scale: str) -> str:
+    """Why ``reproduce`` leaves ``spec`` out at ``scale`` ("" if it runs it)."""
+    from geql.api import choose
+    from geql.errors import ConfigError
+
+    if scale not in spec.scales:
+        return f"it has no {scale} scale; it runs at {', '.join(sorted(spec.scales))} scale"
+    for config in spec.configs:
+        try:
+            choose(
+                config.approximator, config.exploration, spec.featurizer
+            ).agent.check_requirements()
+        except ConfigError as error:
+            return str(error)
+    return ""
 
 
 def _list(args: argparse.Namespace) -> int:

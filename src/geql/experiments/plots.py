@@ -62,8 +62,13 @@ def plot_running_average(
     title: str,
     ylabel: str = "Running average per-episode return",
     band_sigmas: float = 2.0,
+    x: dict[str, np.ndarray] | None = None,
+    xlabel: str = "Episode",
 ) -> Path:
-    """Draw ``curves`` (config -> (mean, standard error) per episode) and save a PNG."""
+    """Draw ``curves`` (config -> (mean, standard error) per episode) and save a PNG.
+
+    The x axis is the episode, or ``x[config]`` (e.g. mean wall-clock seconds) when given.
+    """
     import matplotlib
 
     matplotlib.use("Agg", force=True)
@@ -73,7 +78,7 @@ def plot_running_average(
     try:
         for name, (mean, stderr) in curves.items():
             style = styles[name]
-            episodes = np.arange(1, len(mean) + 1)
+            episodes = np.arange(1, len(mean) + 1) if x is None else x[name]
             ax.plot(
                 episodes,
                 mean,
@@ -91,7 +96,7 @@ def plot_running_average(
                     alpha=0.15,
                     linewidth=0,
                 )
-        ax.set_xlabel("Episode")
+        ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
         ax.set_title(f"{title} (bands: +-{band_sigmas:g} standard errors)")
         ax.grid(alpha=0.3)

@@ -38,6 +38,7 @@ from geql.experiments.store import ResultStore
 
 FIGURE = "running-average.png"
 PROFILE_FIGURE = "performance-profile.png"
+WALLCLOCK_FIGURE = "running-average-wallclock.png"
 REPORT = "report.md"
 
 
@@ -107,7 +108,7 @@ def load_run(run_dir: str | Path) -> LoadedRun:
             trials.append(trial)
             rows.append(columns["return"])
             for name, values in columns.items():
-                if name not in ("return", "length", "wall_time"):
+                if name != "return":  # length and wall_time feed the compute table
                     extras.setdefault(name, []).append(values)
         returns = np.stack(rows) if rows else np.zeros((0, episodes))
         stacked = {k: np.stack(v) for k, v in extras.items() if len(v) == len(rows)}
@@ -164,6 +165,63 @@ def _greedy_section(spec: ExperimentSpec, present: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _compute_section(spec: ExperimentSpec, present: dict[str, Any], run_dir: Path) -> str:
+    """Wall time per trial and env steps per second for every config.
+
+    With the spec's ``compute``, also the saved model's size and the returns against wall-clock
+    time.
+    """
+    from geql.experiments.trials import MODEL_BYTES_COLUMN
+
+    if not present:
+        return ""
+    lines = [
+        "",
+        "## Compute",
+        "",
+        "Training wall time per trial (each trial on one core, one thread), env steps per second "
+        "over all its episodes"
+        + (", and the size of its saved model" if spec.compute else "")
+        + "; mean +- one standard error over trials.",
+        "",
+        "| config | trials | seconds per trial | env steps/s |"
+        + (" model on disk |" if spec.compute else ""),
+        "|---|---:|---:|---:|" + ("---:|" if spec.compute else ""),
+    ]
+    clocks = {}
+    for config in spec.configs:
+        result = present.get(config.name)
+        if result is None:
+            continue
+        wall = np.asarray(result.extras["wall_time"], dtype=np.float64)
+        lengths = np.asarray(result.extras["length"], dtype=np.float64)
+        seconds, seconds_se = mean_and_stderr(wall.sum(axis=1, keepdims=True))
+        rate = lengths.sum() / max(wall.sum(), 1e-12)
+        clocks[config.name] = wall.cumsum(axis=1).mean(axis=0)
+        row = f"| {config.name} | {len(wall)} | {seconds[0]:.1f} +- {seconds_se[0]:.1f} "
+        row += f"| {rate:,.0f} |"
+        if spec.compute and MODEL_BYTES_COLUMN in result.extras:
+            size = np.asarray(result.extras[MODEL_BYTES_COLUMN], dtype=np.float64)[:, -1]
+            row += f" {size.mean() / 1e6:.2f} MB |"
+        elif spec.compute:
+            row += " n/a |"
+        lines.append(row)
+    if spec.compute:
+        curves = {n: mean_and_stderr(running_average(r.returns)) for n, r in present.items()}
+        styles = {c.name: style_for(c) for c in spec.configs}
+        figure = plot_running_average(
+            curves, styles, run_dir / WALLCLOCK_FIGURE, spec.title, spec.ylabel,
+            x=clocks, xlabel="Training wall-clock seconds (mean over trials)",
+        )  # fmt: skip
+        lines += [
+            "",
+            "The running average against the mean training wall-clock time instead of episodes:",
+            "",
+            f"![{spec.title} against wall-clock time]({figure.name})",
+        ]
+    return "\n".join(lines) + "\n"
+
+
 def _profile_figure(run: LoadedRun, present: dict[str, Any], run_dir: Path) -> Path | None:
     """The spec's per-step profile figure, when the trials hold the per-step values."""
     profile = run.spec.profile
@@ -202,6 +260,7 @@ def write_report(run_dir: str | Path) -> ReportSummary:
     claims = evaluate_claims(spec.claims, metrics)
     profile_figure = _profile_figure(run, present, run_dir)
     text = _render(run, metrics, claims, figure) + _greedy_section(run.spec, present)
+    text += _compute_section(spec, present, run_dir)
     if profile_figure is not None:
         profile = spec.profile
         text += (

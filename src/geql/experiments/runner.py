@@ -64,6 +64,7 @@ class RunPlan:
                 episodes=self.episodes,
                 step_info=self.spec.step_info,
                 greedy_episodes=self.spec.greedy_episodes,
+                model_size=self.spec.compute,
             )
             for trial in range(self.trials)
             for index, config in enumerate(self.spec.configs)
@@ -159,7 +160,12 @@ def check_runnable(spec: ExperimentSpec) -> None:
                 f"but {spec.env_id} observes {env.observation_space}"
             )
         for config in spec.configs:
-            if choose(config.approximator, config.exploration, spec.featurizer).discrete_states:
+            choice = choose(config.approximator, config.exploration, spec.featurizer)
+            try:
+                choice.agent.check_requirements()
+            except ConfigError as error:
+                raise ConfigError(f"{where}, config {config.name!r}: {error}") from error
+            if choice.discrete_states:
                 try:
                     default_featurizer(env.observation_space, tabular=True)
                 except EnvironmentMismatchError as error:

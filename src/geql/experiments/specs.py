@@ -123,6 +123,8 @@ class ExperimentSpec:
     profile: ProfileSpec | None = None
     greedy_episodes: int | None = None
     paper_greedy: dict[str, float] = field(default_factory=dict)
+    # Record each trial's saved model size and draw the returns against wall-clock time too.
+    compute: bool = False
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -170,6 +172,7 @@ class ExperimentSpec:
             "episodes": episodes,
             **({"step_info": list(self.step_info)} if self.step_info is not None else {}),
             **({"greedy_episodes": self.greedy_episodes} if self.greedy_episodes else {}),
+            **({"compute": True} if self.compute else {}),
             "configs": [
                 {
                     "name": c.name,
@@ -272,6 +275,8 @@ def _validate(spec: ExperimentSpec) -> None:
         or not 1 <= spec.greedy_episodes <= 100_000
     ):
         raise ConfigError(f"{where}: greedy_episodes must be an integer from 1 to 100000")
+    if not isinstance(spec.compute, bool):
+        raise ConfigError(f"{where}: compute must be true or false")
     unknown = sorted(set(spec.paper_greedy) - {c.name for c in spec.configs})
     if unknown or not all(
         isinstance(v, int | float) and not isinstance(v, bool) for v in spec.paper_greedy.values()

@@ -42,6 +42,7 @@ class TrialJob:
     visual_system_sha256: str | None = None
     greedy_episodes: int | None = None  # evaluate the greedy policy this often after learning
     tensorboard_dir: str | None = None  # log the episodes to TensorBoard under this folder
+    model_size: bool = False  # record the saved model's size (bytes) after the run
 
     def with_shared(self, run_dir: Path, shared: dict[str, str]) -> TrialJob:
         """The job, told where the run's shared artefacts are (see geql.experiments.shared)."""
@@ -117,6 +118,8 @@ def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
         columns = agent.history_.to_dict()
         if job.greedy_episodes:
             columns[GREEDY_COLUMN] = _greedy_column(agent, job)
+        if job.model_size:
+            columns[MODEL_BYTES_COLUMN] = _model_bytes_column(agent, job)
         return columns
     finally:
         env.close()
@@ -125,6 +128,22 @@ def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
 # The greedy policy's mean return over ``greedy_episodes`` fresh episodes after the run, kept in
 # the last row of this column (NaN elsewhere), so the store's per-episode layout is unchanged.
 GREEDY_COLUMN = "greedy_return"
+
+
+# The size in bytes of the trial's saved model (``agent.save``), in the last row of this column.
+MODEL_BYTES_COLUMN = "model_bytes"
+
+
+def _model_bytes_column(agent: Any, job: TrialJob) -> np.ndarray:
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "model.npz"
+        agent.save(path)
+        size = path.stat().st_size
+    column = np.full(job.episodes, np.nan)
+    column[-1] = float(size)
+    return column
 
 
 def _greedy_column(agent: Any, job: TrialJob) -> np.ndarray:

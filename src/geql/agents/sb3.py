@@ -1,0 +1,361 @@
+"""Stable-Baselines3 DQN and PPO as geql agents: deep-RL baselines in geql's specs and reports.
+
+``make_agent(env, "sb3-dqn")`` or ``"sb3-ppo"`` builds an agent with geql's interface (``learn``
+by episodes, ``predict``, ``save``/``load``, ``history_``, TensorBoard) around an SB3 model, so a
+spec runs, resumes and reports deep RL next to GEQL. What the network sees (``policy_input``):
+
+- ``"pixels"``: the RGB frame downsampled to ``frame_size`` x ``frame_size`` (area averaging, as
+  SB3 users do with Atari's 84 x 84) and, if the observation has one, the occupancy grid, through
+  SB3's ``MultiInputPolicy`` (its NatureCNN on the frame, concatenated with the grid);
+- ``"features"``: the agent's featurizer (the paper's 127 visual features on the visual tasks, the
+  default featurizer elsewhere) through ``MlpPolicy``.
+
+The defaults are RL Zoo's hyperparameters for its closest tasks, adapted to budgets of a few
+thousand steps (the paper's 100 episodes of at most 80 steps): DQN from the Zoo's CartPole-v1
+settings (its small-budget task), with ``learning_starts`` cut to 500 steps and the exploration
+schedule over the first 16% of the run; PPO from the Zoo's MiniGrid settings (frames, one env:
+128 steps per rollout, 10 epochs, minibatches of 64). Every value is a parameter
+(``geql.DEFAULTS``); the discount follows the preset like every agent's (0.99 under geql's, the
+Zoo's value). Torch runs on the CPU with ``threads`` threads (1: workers share the cores).
+
+SB3 and torch come from ``pip install 'geql[compare]'``; without them ``make_agent`` and
+``geql run`` stop with a one-line error before any work. The model is saved inside geql's
+``.npz`` (SB3's own zip, as bytes), so ``geql.load`` restores it.
+"""
+
+from __future__ import annotations
+
+import io
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from geql.agents.base import Agent
+from geql.agents.history import EpisodeRecord, episode_extras
+from geql.config import Interval, hyper
+from geql.errors import ConfigError
+from geql.featurizers import Featurizer
+from geql.registry import BuildContext
+
+POLICY_INPUTS = ("pixels", "features")
+MODEL_KEY = "sb3_model"
+STEPS_PER_EPISODE_FALLBACK = 1000  # the schedule's budget when the env has no time limit
+
+POSITIVE = Interval(0, 1e6, "right")
+COUNT = Interval(1, 10**8)
+
+
+@dataclass(frozen=True)
+class SB3Params:
+    """What both SB3 agents take."""
+
+    policy_input: str = hyper("features", "what the network sees", options=POLICY_INPUTS, kind=str)
+    frame_size: int = hyper(
+        84, "side of the downsampled frame (pixels input)", interval=Interval(36, 1024), kind=int
+    )
+    gamma: float = hyper(0.95, "discount", interval=Interval(0, 1, "left"))
+    minibatch: int = hyper(64, "minibatch size (SB3's batch_size)", interval=COUNT, kind=int)
+    threads: int = hyper(1, "torch threads", interval=Interval(1, 256), kind=int)
+    hidden: int = hyper(
+        256, "width of the two hidden layers after the inputs", interval=Interval(1, 4096),
+        kind=int,
+    )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class DQNParams(SB3Params):
+    """SB3 DQN's settings (RL Zoo's CartPole-v1, with learning starting after 500 steps)."""
+
+    dqn_learning_rate: float = hyper(2.3e-3, "DQN's Adam step size", interval=POSITIVE)
+    buffer_size: int = hyper(100_000, "replay buffer size", interval=COUNT, kind=int)
+    learning_starts: int = hyper(
+        500, "steps before learning", interval=Interval(0, 10**8), kind=int
+    )
+    target_update_interval: int = hyper(10, "steps between target syncs", interval=COUNT, kind=int)
+    train_freq: int = hyper(256, "steps between training phases", interval=COUNT, kind=int)
+    gradient_steps: int = hyper(
+        128, "gradient steps per phase (-1: as many as steps)", interval=Interval(-1, 10**6),
+        kind=int,
+    )  # fmt: skip
+    exploration_fraction: float = hyper(
+        0.16, "share of the run over which epsilon falls", interval=Interval(0, 1)
+    )
+    exploration_final_eps: float = hyper(0.04, "final epsilon", interval=Interval(0, 1))
+
+
+@dataclass(frozen=True)
+class PPOParams(SB3Params):
+    """SB3 PPO's settings (RL Zoo's MiniGrid, one env)."""
+
+    ppo_learning_rate: float = hyper(2.5e-4, "PPO's Adam step size", interval=POSITIVE)
+    n_steps: int = hyper(128, "steps per rollout", interval=Interval(2, 10**7), kind=int)
+    n_epochs: int = hyper(10, "epochs per rollout", interval=Interval(1, 1000), kind=int)
+    gae_lambda: float = hyper(0.95, "GAE lambda", interval=Interval(0, 1))
+    clip_range: float = hyper(0.2, "PPO clip range", interval=Interval(0, 10, "right"))
+    ent_coef: float = hyper(0.0, "entropy bonus", interval=Interval(0, 10))
+
+
+def _check_sb3() -> None:
+    from geql import registry
+
+    registry.get("agent", "sb3-dqn").check_requirements()
+
+
+class PolicyObservation(gym.ObservationWrapper):
+    """The env's observations as the SB3 policy reads them (see the module docstring)."""
+
+    def __init__(self, env: gym.Env, policy_input: str, featurizer: Featurizer, size: int) -> None:
+        super().__init__(env)
+        self.policy_input = policy_input
+        self.featurizer = featurizer
+        self.size = size
+        space = env.observation_space
+        if policy_input == "features":
+            n = featurizer.n_features
+            self.observation_space = spaces.Box(-np.inf, np.inf, (n,), np.float32)
+            return
+        if not (isinstance(space, spaces.Dict) and "rgb" in space.spaces):
+            raise ConfigError(
+                f"policy_input 'pixels' needs frames ('rgb' in a Dict observation), "
+                f"but the env observes {space}"
+            )
+        parts = {"rgb": spaces.Box(0, 255, (size, size, 3), np.uint8)}
+        if "occupancy" in space.spaces:
+            n = int(np.prod(space.spaces["occupancy"].shape))
+            parts["occupancy"] = spaces.Box(0.0, 1.0, (n,), np.float32)
+        self.observation_space = spaces.Dict(parts)
+
+    def observation(self, observation: Any) -> Any:
+        if self.policy_input == "features":
+            return np.asarray(self.featurizer(observation), dtype=np.float32)
+        import cv2
+
+        frame = cv2.resize(observation["rgb"], (self.size, self.size), interpolation=cv2.INTER_AREA)
+        out = {"rgb": frame}
+        if "occupancy" in self.observation_space.spaces:
+            out["occupancy"] = np.asarray(observation["occupancy"], np.float32).reshape(-1)
+        return out
+
+
+class SB3Agent(Agent):
+    """An SB3 model behind geql's agent interface; ``ALGORITHM`` names the SB3 class."""
+
+    ALGORITHM = ""
+    Params: type = SB3Params
+
+    def __init__(
+        self,
+        env: gym.Env,
+        featurizer: Featurizer,
+        config: dict[str, Any],
+        seed: int | np.random.SeedSequence | None,
+        params: SB3Params,
+    ) -> None:
+        _check_sb3()
+        super().__init__(env, featurizer, config, seed)
+        self.record_step_info(())  # SB3 resets its env itself: no per-step values
+        self.params = params
+        self.policy_env = PolicyObservation(
+            self.env, params.policy_input, featurizer, params.frame_size
+        )
+        self._model_seed = int(self.rng.integers(2**31 - 1))
+        self.model_: Any = None
+
+    @classmethod
+    def from_params(cls, params: SB3Params, context: BuildContext) -> SB3Agent:
+        """The registry's builder."""
+        return cls(context.env, context.featurizer, context.config, context.seed, params)
+
+    # -- the SB3 model ------------------------------------------------------------------------
+    def _algorithm(self) -> Any:
+        import stable_baselines3
+
+        return getattr(stable_baselines3, self.ALGORITHM)
+
+    def _model_kwargs(self) -> dict[str, Any]:
+        """The SB3 constructor's keyword arguments from the parameters."""
+        raise NotImplementedError
+
+    def _make_model(self) -> Any:
+        import torch
+
+        torch.set_num_threads(self.params.threads)
+        policy = "MultiInputPolicy" if self.params.policy_input == "pixels" else "MlpPolicy"
+        return self._algorithm()(
+            policy,
+            self.policy_env,
+            seed=self._model_seed,
+            device="cpu",
+            verbose=0,
+            policy_kwargs={"net_arch": [self.params.hidden, self.params.hidden]},
+            **self._model_kwargs(),
+        )
+
+    # -- learning -----------------------------------------------------------------------------
+    def learn(
+        self,
+        episodes: int,
+        progress_bar: bool = False,
+        callback: Any = None,
+        tensorboard_log: Any = None,
+        tb_log_name: str | None = None,
+    ) -> np.ndarray:
+        """Train the SB3 model for ``episodes`` more episodes (see :meth:`Agent.learn`)."""
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        from geql.tensorboard_log import TensorBoardLog, check_log_root, fresh_folder
+
+        if episodes < 0:
+            raise ValueError(f"episodes must be >= 0, got {episodes}")
+        board = tensorboard_log if isinstance(tensorboard_log, TensorBoardLog) else None
+        if tensorboard_log is not None and board is None:
+            check_log_root(tensorboard_log, "tensorboard_log")
+            board = TensorBoardLog(fresh_folder(tensorboard_log, tb_log_name or self.name))
+            board.steps = int(np.sum(self.history_.lengths))
+        start = len(self.history_)
+        if episodes == 0:
+            return np.empty(0)
+        if self.model_ is None:
+            self.model_ = self._make_model()
+        agent = self
+        bar = None
+        if progress_bar:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=episodes, desc=self.name, unit="ep")
+
+        class EpisodeCallback(BaseCallback):
+            def _on_training_start(self) -> None:
+                self.total, self.length, self.done, self.began = 0.0, 0, 0, time.perf_counter()
+
+            def _on_step(self) -> bool:
+                self.total += float(self.locals["rewards"][0])
+                self.length += 1
+                if not self.locals["dones"][0]:
+                    return True
+                info = dict(self.locals["infos"][0])
+                record = EpisodeRecord(
+                    index=agent.episodes_done_,
+                    return_=self.total,
+                    length=self.length,
+                    wall_time=time.perf_counter() - self.began,
+                    info=info,
+                    extra=episode_extras(info, agent._episode_info),
+                    steps={},
+                )
+                agent.episodes_done_ += 1
+                agent.history_.append(record)
+                if board is not None:
+                    board.episode(record.return_, record.length, agent.training_scalars(0))
+                if bar is not None:
+                    bar.update(1)
+                self.total, self.length, self.began = 0.0, 0, time.perf_counter()
+                self.done += 1
+                stop = callback is not None and callback(record) is False
+                return self.done < episodes and not stop
+
+        limit = getattr(self.env.spec, "max_episode_steps", None) or STEPS_PER_EPISODE_FALLBACK
+        try:
+            self.model_.learn(
+                total_timesteps=episodes * int(limit),
+                callback=EpisodeCallback(),
+                reset_num_timesteps=False,
+            )
+        finally:
+            if bar is not None:
+                bar.close()
+            if board is not None and board is not tensorboard_log:
+                board.close()
+        return np.asarray(self.history_.returns[start:], dtype=np.float64)
+
+    def _run_episode(self, t: int) -> tuple[float, int, dict[str, Any]]:
+        raise NotImplementedError("SB3 agents learn through learn(), which SB3's loop drives")
+
+    def training_scalars(self, t: int) -> dict[str, float]:
+        """DQN's current exploration rate (PPO reports none)."""
+        rate = getattr(self.model_, "exploration_rate", None)
+        return {} if rate is None else {"epsilon": float(rate)}
+
+    # -- acting -------------------------------------------------------------------------------
+    def _model_for_acting(self) -> Any:
+        if self.model_ is None:
+            self.model_ = self._make_model()
+        return self.model_
+
+    def action_values(self, obs: Any) -> np.ndarray:
+        """DQN: the Q-values; PPO: the policy's action probabilities."""
+        import torch
+
+        model = self._model_for_acting()
+        tensor, _ = model.policy.obs_to_tensor(self.policy_env.observation(obs))
+        with torch.no_grad():
+            if self.ALGORITHM == "DQN":
+                values = model.q_net(tensor)
+            else:
+                values = model.policy.get_distribution(tensor).distribution.probs
+        return values.cpu().numpy()[0].astype(np.float64)
+
+    def predict(self, obs: Any) -> int:
+        """The deterministic action of the SB3 policy."""
+        model = self._model_for_acting()
+        action, _ = model.predict(self.policy_env.observation(obs), deterministic=True)
+        return int(np.asarray(action).reshape(-1)[0])
+
+    # -- persistence --------------------------------------------------------------------------
+    def _state_arrays(self) -> dict[str, np.ndarray]:
+        buffer = io.BytesIO()
+        self._model_for_acting().save(buffer)
+        return {MODEL_KEY: np.frombuffer(buffer.getvalue(), dtype=np.uint8)}
+
+    def _load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        import torch
+
+        torch.set_num_threads(self.params.threads)
+        data = io.BytesIO(np.asarray(arrays[MODEL_KEY], dtype=np.uint8).tobytes())
+        self.model_ = self._algorithm().load(data, env=self.policy_env, device="cpu")
+
+
+class SB3DQNAgent(SB3Agent):
+    """Stable-Baselines3 DQN (Mnih et al. 2015)."""
+
+    ALGORITHM = "DQN"
+    Params = DQNParams
+
+    def _model_kwargs(self) -> dict[str, Any]:
+        p = self.params
+        return {
+            "learning_rate": p.dqn_learning_rate,
+            "batch_size": p.minibatch,
+            "buffer_size": p.buffer_size,
+            "learning_starts": p.learning_starts,
+            "gamma": p.gamma,
+            "target_update_interval": p.target_update_interval,
+            "train_freq": p.train_freq,
+            "gradient_steps": p.gradient_steps,
+            "exploration_fraction": p.exploration_fraction,
+            "exploration_final_eps": p.exploration_final_eps,
+        }
+
+
+class SB3PPOAgent(SB3Agent):
+    """Stable-Baselines3 PPO (Schulman et al. 2017)."""
+
+    ALGORITHM = "PPO"
+    Params = PPOParams
+
+    def _model_kwargs(self) -> dict[str, Any]:
+        p = self.params
+        return {
+            "learning_rate": p.ppo_learning_rate,
+            "batch_size": p.minibatch,
+            "gamma": p.gamma,
+            "n_steps": p.n_steps,
+            "n_epochs": p.n_epochs,
+            "gae_lambda": p.gae_lambda,
+            "clip_range": p.clip_range,
+            "ent_coef": p.ent_coef,
+        }
