@@ -183,6 +183,6 @@ def _list(args: argparse.Namespace) -> int:
         scales = ", ".join(
             f"{k}: {v.trials} trials x {v.episodes} episodes" for k, v in spec.scales.items()
         )
-        print(f"{name:<12} {spec.title} [{spec.env_id}] ({scales})")
-        print(f"{'':<12} configs: {', '.join(c.name for c in spec.configs)}")
+        print(f"{name:<20} {spec.title} [{spec.env_id}] ({scales})")
+        print(f"{'':<20} configs: {', '.join(c.name for c in spec.configs)}")
     return 0
