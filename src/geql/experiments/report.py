@@ -198,7 +198,7 @@ def _compute_section(spec: ExperimentSpec, present: dict[str, Any], run_dir: Pat
         seconds, seconds_se = mean_and_stderr(wall.sum(axis=1, keepdims=True))
         rate = lengths.sum() / max(wall.sum(), 1e-12)
         clocks[config.name] = wall.cumsum(axis=1).mean(axis=0)
-        row = f"| {config.name} | {len(wall)} | {seconds[0]:.1f} +- {seconds_se[0]:.1f} "
+        row = f"| {config.name} | {len(wall)} | {seconds[0]:.3g} +- {seconds_se[0]:.2g} "
         row += f"| {rate:,.0f} |"
         if spec.compute and MODEL_BYTES_COLUMN in result.extras:
             size = np.asarray(result.extras[MODEL_BYTES_COLUMN], dtype=np.float64)[:, -1]
