@@ -134,3 +134,10 @@ def test_play_records_a_saved_visual_agent(tmp_path) -> None:
     ]
     assert main(args) == 0
     assert gif.stat().st_size > 0
+    # The agent sees its 96 x 72 frames; only the recording is shrunk.
+    small = tmp_path / "small.gif"
+    assert main([*args[:-5], str(small), *args[-4:], "--video-scale", "0.5"]) == 0
+    import imageio.v3 as iio
+
+    full, half = iio.imread(gif, index=0), iio.imread(small, index=0)
+    assert half.shape[:2] == (full.shape[0] // 2, full.shape[1] // 2)

@@ -5,7 +5,8 @@
 For each visual task it trains GEQL (booster, IAUU, geql's default preset) on the paper's visual
 features for ``--episodes`` episodes (Visual Hill Climbing with ORB key points, as its spec),
 saves the agent to a temporary file, and records one episode of its greedy policy and one of a
-uniformly random policy with ``geql play`` (same reset seed), each with its top-down map:
+uniformly random policy with ``geql play`` (same reset seed; recorded at half size), each with
+its top-down map:
 ``docs/images/gallery/<task>_{learned,random}.gif`` and ``..._map.png``.
 """
 
@@ -43,7 +44,7 @@ def record(task: str, short: str, agent: str, name: str) -> None:
     code = geql_main(
         [
             "play", short, "--agent", agent, "--episodes", "1", "--seed", str(SEED),
-            "--record", str(OUT / f"{task}_{name}.gif"), "--fps", "8",
+            "--record", str(OUT / f"{task}_{name}.gif"), "--fps", "8", "--video-scale", "0.5",
             "--map", str(OUT / f"{task}_{name}_map.png"),
         ]
     )  # fmt: skip

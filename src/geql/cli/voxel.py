@@ -192,6 +192,13 @@ def _play(args: argparse.Namespace) -> int:
             f"episode {episode + 1}: {step} steps, return {total:.3f}, "
             f"final elevation {info['elevation']}"
         )
+    if args.video_scale != 1.0:  # the agent saw full frames; only the recording shrinks
+        frames = [
+            cv2.resize(
+                f, None, fx=args.video_scale, fy=args.video_scale, interpolation=cv2.INTER_AREA
+            )
+            for f in frames
+        ]
     _write_video(record, frames, args.fps)
     print(f"recorded {len(frames)} frames to {record}")
     if args.map:
@@ -238,5 +245,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         type=bounded_float(0.1, 120.0),
         default=4.0,
         help="frames per second of the recording (0.1 to 120)",
+    )
+    play.add_argument(
+        "--video-scale",
+        type=bounded_float(0.1, 1.0),
+        default=1.0,
+        help="shrink the recorded frames by this factor (the agent still sees full frames)",
     )
     play.set_defaults(handler=_play)
