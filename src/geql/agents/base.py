@@ -104,6 +104,17 @@ class Agent(ABC):
             return self.env.reset(seed=self._env_seed)
         return self.env.reset()
 
+    def _open_board(
+        self, tensorboard_log: str | os.PathLike[str] | TensorBoardLog | None, name: str | None
+    ) -> TensorBoardLog | None:
+        """The TensorBoard log ``learn`` writes to: the one given, or a new run folder."""
+        if tensorboard_log is None or isinstance(tensorboard_log, TensorBoardLog):
+            return tensorboard_log
+        check_log_root(tensorboard_log, "tensorboard_log")
+        board = TensorBoardLog(fresh_folder(tensorboard_log, name or self.name))
+        board.steps = int(np.sum(self.history_.lengths))  # a later learn() continues the axis
+        return board
+
     def training_scalars(self, t: int) -> dict[str, float]:
         """What TensorBoard shows about learning after episode ``t`` (none by default)."""
         return {}
@@ -133,13 +144,7 @@ class Agent(ABC):
         """
         if episodes < 0:
             raise ValueError(f"episodes must be >= 0, got {episodes}")
-        board = None
-        if isinstance(tensorboard_log, TensorBoardLog):
-            board = tensorboard_log
-        elif tensorboard_log is not None:
-            check_log_root(tensorboard_log, "tensorboard_log")
-            board = TensorBoardLog(fresh_folder(tensorboard_log, tb_log_name or self.name))
-            board.steps = int(np.sum(self.history_.lengths))  # a later learn() continues the axis
+        board = self._open_board(tensorboard_log, tb_log_name)
         self._plan(self.episodes_done_ + episodes)
         start = len(self.history_)
         bar = None

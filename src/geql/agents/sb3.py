@@ -207,15 +207,9 @@ class SB3Agent(Agent):
         """Train the SB3 model for ``episodes`` more episodes (see :meth:`Agent.learn`)."""
         from stable_baselines3.common.callbacks import BaseCallback
 
-        from geql.tensorboard_log import TensorBoardLog, check_log_root, fresh_folder
-
         if episodes < 0:
             raise ValueError(f"episodes must be >= 0, got {episodes}")
-        board = tensorboard_log if isinstance(tensorboard_log, TensorBoardLog) else None
-        if tensorboard_log is not None and board is None:
-            check_log_root(tensorboard_log, "tensorboard_log")
-            board = TensorBoardLog(fresh_folder(tensorboard_log, tb_log_name or self.name))
-            board.steps = int(np.sum(self.history_.lengths))
+        board = self._open_board(tensorboard_log, tb_log_name)
         start = len(self.history_)
         if episodes == 0:
             return np.empty(0)

@@ -55,6 +55,15 @@ def style_for(config: ConfigSpec) -> CurveStyle:
     )
 
 
+def _save_png(fig, path: str | Path) -> Path:  # noqa: ANN001 - a matplotlib Figure
+    """Write ``fig`` as a PNG through the atomic writer; return the path."""
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png")
+    atomic_write_bytes(Path(path), buffer.getvalue())
+    return Path(path)
+
+
 def plot_running_average(
     curves: dict[str, tuple[np.ndarray, np.ndarray]],
     styles: dict[str, CurveStyle],
@@ -101,14 +110,9 @@ def plot_running_average(
         ax.set_title(f"{title} (bands: +-{band_sigmas:g} standard errors)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="best")
-        fig.tight_layout()
-        path = Path(path)
-        buffer = io.BytesIO()
-        fig.savefig(buffer, format="png")
-        atomic_write_bytes(path, buffer.getvalue())
+        return _save_png(fig, path)
     finally:
         plt.close(fig)
-    return path
 
 
 def plot_step_profile(
@@ -146,14 +150,9 @@ def plot_step_profile(
         axes[0][0].set_ylabel(ylabel)
         axes[0][0].legend(fontsize=7, loc="best")
         fig.suptitle(title, fontsize=10)
-        fig.tight_layout()
-        path = Path(path)
-        buffer = io.BytesIO()
-        fig.savefig(buffer, format="png")
-        atomic_write_bytes(path, buffer.getvalue())
+        return _save_png(fig, path)
     finally:
         plt.close(fig)
-    return path
 
 
 def plot_performance_profile(
@@ -187,11 +186,6 @@ def plot_performance_profile(
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="best")
         ax.set_title(f"{title}: performance profile", fontsize=10)
-        fig.tight_layout()
-        path = Path(path)
-        buffer = io.BytesIO()
-        fig.savefig(buffer, format="png")
-        atomic_write_bytes(path, buffer.getvalue())
+        return _save_png(fig, path)
     finally:
         plt.close(fig)
-    return path
