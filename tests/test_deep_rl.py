@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -99,7 +100,12 @@ def _to_toml(data: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def test_sb3_agent_learns_saves_loads_and_logs(tmp_path) -> None:
+def test_sb3_agent_learns_saves_loads_and_logs(tmp_path, monkeypatch) -> None:
+    # SB3 left to itself makes an empty SB3-<date> folder in the temp dir at every learn().
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    monkeypatch.delenv("SB3_LOGDIR", raising=False)
     env_id = "CartPole-v1"
     agent = geql.make_agent(env_id, "sb3-dqn", seed=3, policy_input="features", learning_starts=50)
     returns = agent.learn(6, tensorboard_log=tmp_path / "tb")
@@ -113,6 +119,8 @@ def test_sb3_agent_learns_saves_loads_and_logs(tmp_path) -> None:
     # Same seed, same run.
     twin = geql.make_agent(env_id, "sb3-dqn", seed=3, policy_input="features", learning_starts=50)
     np.testing.assert_array_equal(twin.learn(6), returns)
+    geql.make_agent(env_id, "sb3-ppo", seed=3, n_steps=64).learn(2)
+    assert not [p.name for p in scratch.iterdir() if p.name.startswith("SB3-")]
     with pytest.raises(ConfigError, match="needs frames"):
         geql.make_agent(env_id, "sb3-ppo", seed=0, policy_input="pixels")
 

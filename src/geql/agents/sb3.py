@@ -185,7 +185,7 @@ class SB3Agent(Agent):
 
         torch.set_num_threads(self.params.threads)
         policy = "MultiInputPolicy" if self.params.policy_input == "pixels" else "MlpPolicy"
-        return self._algorithm()(
+        model = self._algorithm()(
             policy,
             self.policy_env,
             seed=self._model_seed,
@@ -194,6 +194,7 @@ class SB3Agent(Agent):
             policy_kwargs={"net_arch": [self.params.hidden, self.params.hidden]},
             **self._model_kwargs(),
         )
+        return _silenced(model)
 
     # -- learning -----------------------------------------------------------------------------
     def learn(
@@ -310,7 +311,19 @@ class SB3Agent(Agent):
 
         torch.set_num_threads(self.params.threads)
         data = io.BytesIO(np.asarray(arrays[MODEL_KEY], dtype=np.uint8).tobytes())
-        self.model_ = self._algorithm().load(data, env=self.policy_env, device="cpu")
+        self.model_ = _silenced(self._algorithm().load(data, env=self.policy_env, device="cpu"))
+
+
+def _silenced(model: Any) -> Any:
+    """``model`` with a logger that writes nothing.
+
+    SB3's own logger, left to itself, makes an empty ``/tmp/SB3-<date>`` folder at every
+    ``learn()``; geql records episodes itself (TensorBoard through ``geql.tensorboard_log``).
+    """
+    from stable_baselines3.common.logger import Logger
+
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
 
 
 class SB3DQNAgent(SB3Agent):
