@@ -101,6 +101,20 @@ def test_hash_covers_results_but_not_trials_claims_or_prose():
     assert prose.spec_hash(4) == base.spec_hash(4)
 
 
+def test_hash_covers_what_a_preset_resolves_to(monkeypatch):
+    # A spec names its preset; if the preset's values change (a new release's defaults), the
+    # results identity changes with them, so old results are refused instead of mixed in.
+    from geql import presets
+
+    spec = spec_from_dict(small_spec_dict())
+    resolved = spec.resolved_parameters(spec.config("tabular-iauu"))
+    assert resolved["gamma"] == presets.GEQL["gamma"] and "epsilon0" in resolved
+    before = spec.spec_hash(4)
+    monkeypatch.setitem(presets.GEQL, "epsilon0", 0.3)
+    assert spec.resolved_parameters(spec.config("tabular-iauu"))["epsilon0"] == 0.3
+    assert spec.spec_hash(4) != before
+
+
 @pytest.mark.parametrize(
     "changes, message",
     [

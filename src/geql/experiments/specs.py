@@ -179,10 +179,27 @@ class ExperimentSpec:
                     "approximator": c.approximator,
                     "exploration": c.exploration,
                     "agent_kwargs": self.merged_agent_kwargs(c),
+                    "resolved": self.resolved_parameters(c),
                 }
                 for c in self.configs
             ],
         }
+
+    def resolved_parameters(self, config: ConfigSpec) -> dict[str, Any]:
+        """Every hyperparameter ``config``'s agent is built with: its preset's values, the
+        components' defaults and the spec's options, resolved as ``make_agent`` resolves them.
+
+        Part of the results identity, so a preset or a default that changes between releases
+        changes the spec hash and old results are refused instead of mixed with new ones.
+        """
+        from geql.api import _flat, choose, resolve_parameters
+        from geql.presets import DEFAULT_PRESET
+
+        options = dict(self.agent_options(config))
+        preset = options.pop("preset", DEFAULT_PRESET)
+        choice = choose(config.approximator, config.exploration, self.featurizer)
+        resolved = _flat(resolve_parameters(choice, preset, options, f"config {config.name!r}"))
+        return json.loads(json.dumps(resolved, sort_keys=True, default=str))
 
     def spec_hash(self, episodes: int) -> str:
         """SHA-256 (hex) of the canonical JSON of :meth:`results_identity`."""
