@@ -19,6 +19,13 @@ measured in ``benchmarks/ablation_defaults.py``:
 - ``target_every``: targets read a frozen copy of ``Q`` (the ensemble's first ``k`` trees, so
   freezing costs nothing), refreshed every ``target_every`` rounds; ``double_q`` picks the next
   action with the current ``Q`` and values it with the frozen one.
+- ``target_warmup``: the target's period grows linearly from 1 round to ``target_every`` over
+  the first ``target_warmup`` rounds: early on, when values are far from any fixed point, each
+  round bootstraps from the latest ``Q`` and values travel fast; later, the frozen target keeps
+  the fit stable. Short runs (a visual task's 200 rounds) thus freeze less than long ones.
+- ``target_per_episode``: the target is refreshed at the start of every update, so an episode's
+  rounds all fit the same targets (a step of fitted Q-iteration per episode) and a one-round
+  update is plain Q-learning: a frozen target whose period follows the episode's length.
 - ``n_step``: n-step Q-learning targets, cut at the first later action that was not the greedy
   one under the current ``Q`` (Watkins), so exploration never leaks into the values.
 - ``huber_quantile``: fit each tree to the Huber loss's negative gradient, the residuals clipped
@@ -88,6 +95,15 @@ class BoosterParams(StepSizeParams):
         0, "refresh a frozen target every k rounds (0: none)", interval=AT_LEAST_0, kind=int
     )
     double_q: bool = hyper(False, "Double-Q targets on the frozen target", kind=bool)
+    target_warmup: int = hyper(
+        0,
+        "rounds over which the target period grows from 1 to target_every (0: from the start)",
+        interval=AT_LEAST_0,
+        kind=int,
+    )
+    target_per_episode: bool = hyper(
+        False, "refresh the frozen target at the start of every episode's update", kind=bool
+    )
     batch_size: int = hyper(0, "random subsample per tree (0: all)", interval=AT_LEAST_0, kind=int)
     max_trees: int = hyper(
         0, "distil the oldest half past this many trees (0: no cap)", interval=AT_LEAST_0, kind=int
@@ -108,8 +124,11 @@ class BoosterParams(StepSizeParams):
         super().check(where)
         if self.max_bins == 1:
             raise ConfigError(f"{where}: max_bins must be 0 (exact splits) or >= 2, got 1")
-        if self.double_q and not self.target_every:
-            raise ConfigError(f"{where}: double_q needs a frozen target: set target_every >= 1")
+        if self.double_q and not (self.target_every or self.target_per_episode):
+            raise ConfigError(
+                f"{where}: double_q needs a frozen target: set target_every >= 1 "
+                "or target_per_episode"
+            )
 
 
 # How the distilled part of a capped ensemble is fit: deeper trees, a short boosting run.
@@ -173,6 +192,8 @@ class BoostedQ(QFunction):
         n_step: int = 1,
         huber_quantile: float = 0.0,
         max_bins: int = 0,
+        target_per_episode: bool = False,
+        target_warmup: int = 0,
         reservoir_size: int = 5000,
         seed: int | np.random.SeedSequence | None = None,
     ) -> None:
@@ -192,11 +213,14 @@ class BoostedQ(QFunction):
             ("n_step", n_step, 1),
             ("reservoir_size", reservoir_size, 1),
             ("max_bins", max_bins, 0),
+            ("target_warmup", target_warmup, 0),
         ):
             if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
                 raise ConfigError(f"{name} must be an integer >= {low}, got {value!r}")
-        if double_q and not target_every:
-            raise ConfigError("double_q needs a frozen target: set target_every >= 1")
+        if double_q and not (target_every or target_per_episode):
+            raise ConfigError(
+                "double_q needs a frozen target: set target_every >= 1 or target_per_episode"
+            )
         if max_trees and max_trees < 4 * n_actions:
             raise ConfigError(
                 f"max_trees must be 0 (no cap) or >= {4 * n_actions} for {n_actions} actions, "
@@ -212,6 +236,9 @@ class BoostedQ(QFunction):
         self.min_transitions = int(min_transitions)
         self.steps_per_tree = int(steps_per_tree)
         self.target_every = int(target_every)
+        self.target_per_episode = bool(target_per_episode)
+        self.target_warmup = int(target_warmup)
+        self._refreshed_at = 0  # the round the target was last refreshed
         self.double_q = bool(double_q)
         self.batch_size = int(batch_size)
         self.max_trees = int(max_trees)
@@ -262,6 +289,8 @@ class BoostedQ(QFunction):
             params.n_step,
             params.huber_quantile,
             params.max_bins,
+            target_per_episode=params.target_per_episode,
+            target_warmup=params.target_warmup,
             seed=context.seed_sequence(5),
         )
 
@@ -310,6 +339,8 @@ class BoostedQ(QFunction):
             return
         self._remember_states(batch.X)
         self._extend_cache(batch)
+        if self.target_per_episode:
+            self._refresh_target()
         rounds = 1
         if self.steps_per_tree:
             rounds = -(-len(batch) // self.steps_per_tree)
@@ -332,7 +363,10 @@ class BoostedQ(QFunction):
             "left": np.arange(len(batch) - 1, -1, -1, dtype=np.float64),
             "Q": self.values(batch.X),
             "Q2": self.values(batch.X2),
-            "T2": self._values_of(batch.X2, 0, self._target_trees, True),
+            # The frozen target: the distilled part (fixed between distillations, each of
+            # which refreshes the target) and the ensemble's first trees.
+            "T2": self._values_of(batch.X2, 0, self._target_trees, True)
+            + self._base_values(batch.X2),
         }
         if self._bins is not None:
             new["codes"] = self._bins.codes(self._split_features(batch))
@@ -449,7 +483,7 @@ class BoostedQ(QFunction):
     def _next_values(self) -> np.ndarray:
         """``max_a' Q(x2, a')`` as the targets read it: current, frozen target, or Double-Q."""
         cache = self._cache
-        if not self.target_every:
+        if not (self.target_every or self.target_per_episode):
             return cache["Q2"].max(axis=1)
         if not self.double_q:
             return cache["T2"].max(axis=1)
@@ -506,9 +540,20 @@ class BoostedQ(QFunction):
         cache["Q"] += self._values_of(data.X, first, last, False)
         cache["Q2"] += self._values_of(data.X2, first, last, False)
         self._rounds += 1
-        if self.target_every and self._rounds % self.target_every == 0:
-            self._target_trees = last
-            cache["T2"] = cache["Q2"].copy()
+        if self.target_every and self._rounds - self._refreshed_at >= self.target_period():
+            self._refresh_target()
+
+    def target_period(self) -> int:
+        """Rounds between refreshes of the frozen target now (``target_every`` after warm-up)."""
+        if not self.target_warmup or self._rounds >= self.target_warmup:
+            return self.target_every
+        return max(1, -(-self.target_every * self._rounds // self.target_warmup))
+
+    def _refresh_target(self) -> None:
+        """The frozen target becomes the current ``Q`` (its trees: all there are now)."""
+        self._target_trees = self.ensemble_.n_trees
+        self._cache["T2"] = self._cache["Q2"].copy()
+        self._refreshed_at = self._rounds
 
     def _fit_shared_tree(
         self,
@@ -573,8 +618,7 @@ class BoostedQ(QFunction):
         cache = self._cache
         cache["Q"] += self._base_values(data.X) - before_q
         cache["Q2"] += self._base_values(data.X2) - before_q2
-        self._target_trees = ensemble.n_trees
-        cache["T2"] = cache["Q2"].copy()
+        self._refresh_target()
 
     def _base_values(self, X: np.ndarray) -> np.ndarray:
         if self.base_ is None:
