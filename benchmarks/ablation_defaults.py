@@ -1,7 +1,8 @@
 """The ablation behind geql's default preset: each change from Algorithm 1, across tasks.
 
 For every variant (the ``paper`` preset, the ``geql`` preset, and ``geql`` with one setting put
-back or changed) it prints, measured in one run with the same seeds:
+back or changed; or ``geql-v1``, geql's first defaults, and the changes around it that led to
+the current ones) it prints, measured in one run with the same seeds:
 
 - CartPole-v1: mean return of the last 100 of 300 training episodes, and the greedy return
   (20 episodes) after a budget of 30,000 env steps;
@@ -11,7 +12,10 @@ back or changed) it prints, measured in one run with the same seeds:
 
 Means over seeds, with the standard error. Epsilon-uniform exploration throughout.
 
-    python benchmarks/ablation_defaults.py [--seeds 5] [--blackjack-seeds 20] [--variants ...]
+    python benchmarks/ablation_defaults.py [--seeds 10] [--blackjack-seeds 20] [--variants ...]
+
+Without ``--variants`` it runs ``paper`` and the ``geql`` rows; name ``geql-v1`` rows (comma
+separated) to run those.
 """
 
 from __future__ import annotations
@@ -28,23 +32,66 @@ from geql.cli.types import positive_int
 from geql.envs.blackjack import policy_value
 from geql.evaluation import evaluate_greedy
 
+
+def _v1(**changes: Any) -> dict[str, Any]:
+    """geql's first defaults (the ``geql-v1`` preset) with ``changes``."""
+    return {"preset": "geql-v1", **changes}
+
+
 VARIANTS: dict[str, dict[str, Any]] = {
     "paper": {"preset": "paper"},
-    "geql": {"preset": "geql"},
+    # The current defaults and one change from them at a time.
+    "geql": {},
+    "geql without the frozen target": {"target_every": 0},
+    "geql with alpha 0.1": {"alpha0": 0.1},
     "geql with gamma 0.95": {"gamma": 0.95},
     "geql with alpha 0.15/(1+0.04t)": {"alpha0": 0.15, "alpha_decay": 0.04},
     "geql with last episode only": {"min_transitions": 0},
     "geql with 10000 transitions": {"min_transitions": 10_000},
     "geql with one round per episode": {"steps_per_tree": 0},
     "geql with per-action trees only": {"action_encoding": "per_action"},
-    "geql with 2-step targets": {"n_step": 2},
     "geql with 3-step targets": {"n_step": 3},
     "geql with depth-3 trees": {"max_depth": 3},
     "geql with Huber (0.9 quantile)": {"huber_quantile": 0.9},
-    "geql with Double-Q target every 20": {"target_every": 20, "double_q": True},
+    "geql with Double-Q": {"double_q": True},
     "geql with subsamples of 2000": {"batch_size": 2000},
-    "geql with 256-bin histograms": {"max_bins": 256},
     "geql with 1024-bin histograms": {"max_bins": 1024},
+    # geql's first defaults (geql-v1), the search for the frozen target around them.
+    "geql-v1": _v1(),
+    "geql-v1 with gamma 0.95": _v1(gamma=0.95),
+    "geql-v1 with alpha 0.15/(1+0.04t)": _v1(alpha0=0.15, alpha_decay=0.04),
+    "geql-v1 with last episode only": _v1(min_transitions=0),
+    "geql-v1 with 10000 transitions": _v1(min_transitions=10_000),
+    "geql-v1 with one round per episode": _v1(steps_per_tree=0),
+    "geql-v1 with per-action trees only": _v1(action_encoding="per_action"),
+    "geql-v1 with 2-step targets": _v1(n_step=2),
+    "geql-v1 with 3-step targets": _v1(n_step=3),
+    "geql-v1 with depth-3 trees": _v1(max_depth=3),
+    "geql-v1 with Huber (0.9 quantile)": _v1(huber_quantile=0.9),
+    "geql-v1 with Double-Q target every 20": _v1(target_every=20, double_q=True),
+    "geql-v1 with subsamples of 2000": _v1(batch_size=2000),
+    "geql-v1 with 256-bin histograms": _v1(max_bins=256),
+    "geql-v1 with 1024-bin histograms": _v1(max_bins=1024),
+    "geql-v1 with target every 20": _v1(target_every=20),
+    "geql-v1 with target every 40": _v1(target_every=40),
+    "geql-v1 with target every 80": _v1(target_every=80),
+    "geql-v1 with target every 10 and alpha 0.2": _v1(target_every=10, alpha0=0.2),
+    "geql-v1 with target every 10 and alpha 0.3": _v1(target_every=10, alpha0=0.3),
+    "geql-v1 with target every 15 and alpha 0.25": _v1(target_every=15, alpha0=0.25),
+    "geql-v1 with target every 20 and alpha 0.15": _v1(target_every=20, alpha0=0.15),
+    "geql-v1 with target every 20 and alpha 0.2": _v1(target_every=20, alpha0=0.2),
+    "geql-v1 with target every 20 and alpha 0.3": _v1(target_every=20, alpha0=0.3),
+    "geql-v1 with target every 20 and alpha 0.2 warmed up over 400 rounds": _v1(
+        target_every=20, alpha0=0.2, target_warmup=400
+    ),
+    "geql-v1 with a target per episode and alpha 0.2": _v1(target_per_episode=True, alpha0=0.2),
+    "geql-v1 with a target per episode and alpha 0.3": _v1(target_per_episode=True, alpha0=0.3),
+    "geql-v1 with target every 20 and alpha 0.2 plus Double-Q": _v1(
+        target_every=20, alpha0=0.2, double_q=True
+    ),
+    "geql-v1 with target every 20 and alpha 0.2 plus depth 3": _v1(
+        target_every=20, alpha0=0.2, max_depth=3
+    ),
 }
 
 
@@ -66,17 +113,19 @@ def _mean_se(values: list[float]) -> str:
     return f"{array.mean():8.1f} ± {se:5.1f}"
 
 
-def run_variant(name: str, settings: dict[str, Any], seeds: int, bj_seeds: int) -> str:
+def run_variant(
+    name: str, settings: dict[str, Any], seeds: int, bj_seeds: int, first: int = 0
+) -> str:
     began = time.perf_counter()
     cart_last, cart_greedy, acro_last, bj_mean, bj_greedy = [], [], [], [], []
-    for seed in range(seeds):
+    for seed in range(first, first + seeds):
         _, returns = _learn("CartPole-v1", settings, seed, 300)
         cart_last.append(returns[-100:].mean())
         agent, _ = _learn("CartPole-v1", settings, seed, 0, budget=30_000)
         cart_greedy.append(evaluate_greedy(agent, gym.make("CartPole-v1"), 20, 1000 + seed).mean())
         _, returns = _learn("Acrobot-v1", settings, seed, 200)
         acro_last.append(returns[-50:].mean())
-    for seed in range(bj_seeds):
+    for seed in range(first, first + bj_seeds):
         agent, returns = _learn("geql/Blackjack-v0", settings, seed, 500)
         bj_mean.append(returns.mean())
         bj_greedy.append(policy_value(agent.predict))
@@ -90,22 +139,28 @@ def run_variant(name: str, settings: dict[str, Any], seeds: int, bj_seeds: int) 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=positive_int, default=5)
+    parser.add_argument("--seeds", type=positive_int, default=10)
     parser.add_argument("--blackjack-seeds", type=positive_int, default=20)
-    parser.add_argument("--variants", default=",".join(VARIANTS), help="comma-separated names")
+    parser.add_argument("--first-seed", type=int, default=0, help="seeds start here")
+    current = [name for name in VARIANTS if not name.startswith("geql-v1")]
+    parser.add_argument("--variants", default=",".join(current), help="comma-separated names")
     args = parser.parse_args()
     names = [n.strip() for n in args.variants.split(",") if n.strip()]
     unknown = [n for n in names if n not in VARIANTS]
     if unknown:
         parser.error(f"unknown variants {unknown}; known: {list(VARIANTS)}")
-    print(f"{args.seeds} seeds (Blackjack {args.blackjack_seeds}); booster, epsilon-uniform")
+    print(
+        f"{args.seeds} seeds (Blackjack {args.blackjack_seeds}) from seed {args.first_seed}; "
+        "booster, epsilon-uniform"
+    )
     print(
         "| variant | CartPole last 100 of 300 ep. | CartPole greedy at 30k steps | "
         "Acrobot last 50 of 200 ep. | Blackjack mean (500 ep.) | Blackjack greedy, exact | time |"
     )
     print("|---|---:|---:|---:|---:|---:|---:|")
     for name in names:
-        print(run_variant(name, VARIANTS[name], args.seeds, args.blackjack_seeds), flush=True)
+        row = run_variant(name, VARIANTS[name], args.seeds, args.blackjack_seeds, args.first_seed)
+        print(row, flush=True)
 
 
 if __name__ == "__main__":

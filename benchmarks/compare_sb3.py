@@ -1,11 +1,11 @@
 """geql against Stable-Baselines3 DQN and PPO, side by side on the same env-step budgets and seeds.
 
-Methods: GEQL under geql's default preset, GEQL under the ``paper`` preset (Algorithm 1 with the
-paper's constants), linear Q-learning (default preset), SB3 DQN with RL Zoo's hyperparameters for
-the task (CartPole's for the tasks the Zoo does not cover) and SB3 PPO with its defaults. Every
-method trains on one thread for the task's budget of env steps, then its greedy (deterministic)
-policy is evaluated. Printed per method: greedy return (mean and standard error over seeds),
-training wall time and env steps per second.
+Methods: GEQL under geql's default preset and under its first defaults (``geql-v1``), GEQL under
+the ``paper`` preset (Algorithm 1 with the paper's constants), linear Q-learning (default preset),
+SB3 DQN with RL Zoo's hyperparameters for the task (CartPole's for the tasks the Zoo does not
+cover) and SB3 PPO with its defaults. Every method trains on one thread for the task's budget of
+env steps, then its greedy (deterministic) policy is evaluated. Printed per method: greedy return
+(mean and standard error over seeds), training wall time and env steps per second.
 
 Tasks and budgets: CartPole-v1 and Acrobot-v1 (30,000 steps, greedy over 20 episodes),
 Blackjack (700 steps, about 500 hands; the greedy policy's exact value), n-Chain (1,500 steps,
@@ -115,7 +115,7 @@ def greedy_returns(policy: Callable[[Any], int], env: gym.Env, episodes: int, se
 def train_geql(task: Task, method: str, seed: int):
     env = task.make()
     approximator = "linear" if method == "geql linear" else "booster"
-    preset = "paper" if method == "geql paper preset" else "geql"
+    preset = {"geql paper preset": "paper", "geql-v1 preset": "geql-v1"}.get(method, "geql")
     agent = geql.make_agent(
         env, approximator, "uniform", seed=seed, preset=preset, featurizer=task.featurizer(env)
     )
@@ -154,6 +154,7 @@ def train_sb3(task: Task, method: str, seed: int):
 
 METHODS = {
     "geql default preset": train_geql,
+    "geql-v1 preset": train_geql,
     "geql paper preset": train_geql,
     "geql linear": train_geql,
     "sb3 dqn": train_sb3,

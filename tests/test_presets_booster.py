@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 
 import geql
+from geql.api import choose
 from geql.approximators.booster import BoostedQ, n_step_targets
 from geql.envs.blackjack import BlackjackEnv, policy_value
 from geql.errors import ConfigError
-from geql.presets import GEQL, PAPER, PRESETS, preset
+from geql.presets import GEQL, GEQL_V1, PAPER, PRESETS, preset
 from geql.schedules import HarmonicSchedule
 from geql.transitions import Transitions
 from geql.trees._kernels import presort
@@ -58,12 +59,27 @@ def test_paper_preset_is_algorithm_1_step_by_step() -> None:
 
 
 def test_presets_are_complete_and_overridable() -> None:
-    assert set(PAPER) == set(GEQL) and set(PRESETS) == {"paper", "geql"}
-    assert set(PAPER) <= set(geql.DEFAULTS)
+    assert set(PRESETS) == {"paper", "geql", "geql-v1"}
+    assert set(PAPER) == set(GEQL_V1) <= set(geql.DEFAULTS)
+    for name, bundle in PRESETS.items():
+        plain = {k for k in bundle if "." not in k}
+        assert plain == set(PAPER), name
+        for key in set(bundle) - plain:  # "<method>.<name>": a parameter that method takes
+            method, param = key.split(".", 1)
+            assert param in choose(method, "uniform").accepted(), key
     agent = geql.make_agent("geql/Blackjack-v0", seed=0)
     assert agent.config["preset"] == "geql" and agent.config["gamma"] == GEQL["gamma"]
     agent = geql.make_agent("geql/Blackjack-v0", seed=0, preset="paper", alpha0=0.5)
     assert agent.config["alpha0"] == 0.5 and agent.config["alpha_decay"] == 0.04
+    # The booster's own step size under geql's defaults; the other approximators keep theirs.
+    booster = geql.make_agent("CartPole-v1", "booster", seed=0)
+    linear = geql.make_agent("CartPole-v1", "linear", seed=0)
+    assert booster.config["alpha0"] == GEQL["booster.alpha0"] == 0.2
+    assert linear.config["alpha0"] == GEQL["alpha0"] == 0.1
+    assert booster.config["target_every"] == 20
+    assert geql.make_agent("CartPole-v1", "booster", seed=0, alpha0=0.3).config["alpha0"] == 0.3
+    v1 = geql.make_agent("CartPole-v1", "booster", seed=0, preset="geql-v1")
+    assert (v1.config["alpha0"], v1.config["target_every"]) == (0.1, 0)
     with pytest.raises(ConfigError, match="unknown preset 'fast'"):
         geql.make_agent("geql/Blackjack-v0", preset="fast")
     with pytest.raises(ConfigError, match="unknown preset"):
@@ -125,6 +141,10 @@ def test_min_transitions_and_rounds_per_steps() -> None:
         {"action_encoding": "shared", "min_transitions": 30, "max_bins": 16},
         {"action_encoding": "feature", "min_transitions": 30, "max_bins": 8},
         {"max_bins": 256, "batch_size": 20, "min_transitions": 60, "steps_per_tree": 4},
+        # A frozen target across distillations (geql's defaults in a long run).
+        {"target_every": 4, "max_trees": 40, "min_transitions": 50, "steps_per_tree": 5},
+        {"target_per_episode": True, "double_q": True, "steps_per_tree": 3},
+        {"target_per_episode": True, "max_trees": 40, "min_transitions": 50, "steps_per_tree": 5},
     ],
 )
 def test_cached_values_match_the_model(settings: dict) -> None:
@@ -139,6 +159,9 @@ def test_cached_values_match_the_model(settings: dict) -> None:
         q.update(batch, t)
         np.testing.assert_allclose(q._cache["Q"], q.values(q._data.X), atol=1e-9)
         np.testing.assert_allclose(q._cache["Q2"], q.values(q._data.X2), atol=1e-9)
+        # The frozen target: the distilled part and the ensemble's first trees.
+        target = q._values_of(q._data.X2, 0, q._target_trees, True) + q._base_values(q._data.X2)
+        np.testing.assert_allclose(q._cache["T2"], target, atol=1e-9)
         if q._order is not None:  # the slid sort is the buffer's sort, and so are the groups'
             np.testing.assert_array_equal(q._order, presort(q._data.X))
             for _, _rows, X, order in q._row_groups(np.arange(len(q._data))):
@@ -258,3 +281,17 @@ def test_default_booster_is_invariant_to_the_reward_scale(
     returns = plain.learn(episodes)
     assert np.array_equal(8.0 * returns, scaled.learn(episodes))
     assert plain.history_.lengths == scaled.history_.lengths
+
+
+def test_target_period_warms_up_from_one_round() -> None:
+    q = BoostedQ(2, 1, target_every=20, target_warmup=400)
+    periods = {}
+    for rounds in (0, 1, 20, 200, 399, 400, 5000):
+        q._rounds = rounds
+        periods[rounds] = q.target_period()
+    assert periods == {0: 1, 1: 1, 20: 1, 200: 10, 399: 20, 400: 20, 5000: 20}
+    assert BoostedQ(2, 1, target_every=20).target_period() == 20
+    # Refreshed once per round at first: the first updates bootstrap from the latest Q.
+    q = BoostedQ(2, 1, alpha=HarmonicSchedule(0.3, 0.0), target_every=20, target_warmup=400)
+    q.update(_batch([0, 1], [0, 1], [1, 0], [1, 2], [False, True]), t=0)
+    assert q._target_trees == q.n_trees and q._refreshed_at == 1

@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from geql import registry
+from geql import presets, registry
 from geql.agents.base import Agent, check_same_env, read_agent_file
 from geql.config import defaults, validate
 from geql.errors import ConfigError, CorruptFileError, EnvironmentMismatchError, GeqlError
@@ -129,8 +129,8 @@ def resolve_parameters(
             f"{where}: unknown hyperparameter(s) {unknown} for {choice.describe()}{hint}; "
             f"it takes {sorted(accepted)}"
         )
-    values = {k: v for k, v in bundle.items() if k in accepted} | overrides
-    return _validated(choice, values)
+    values = {k: v for k, v in presets.for_method(bundle, choice.method).items() if k in accepted}
+    return _validated(choice, values | overrides)
 
 
 def _validated(choice: Choice, values: dict[str, Any]) -> dict[str, Any]:

@@ -6,6 +6,11 @@ A preset fills in every hyperparameter it names; keyword arguments passed to
 ``alpha_t = 0.15 / (1 + 0.04 t)``, gamma 0.95). ``"geql"`` (the default) is geql's own
 recommendation, chosen by ``benchmarks/ablation_defaults.py`` across CartPole, Acrobot and
 Blackjack; the README's hyperparameter table gives both and what each change bought.
+``"geql-v1"`` is geql's first defaults, kept so that the results run with them stay reproducible
+(the specs that were run with it name it).
+
+A key ``"<method>.<name>"`` sets ``name`` for one approximator (or standalone agent) only: the
+booster's step size is not the tabular learner's.
 """
 
 from __future__ import annotations
@@ -37,11 +42,11 @@ PAPER: dict[str, Any] = {
     "max_trees": 0,
 }
 
-# geql's defaults: the paper's exploration schedule with a floor, a constant step size, a longer
-# horizon, a shared tree per round before the per-action ones, trees fit on the latest 30,000
-# transitions, a boosting round per 50 steps, and a bounded ensemble. Each entry's effect is one
-# row of the ablation table in the README.
-GEQL: dict[str, Any] = PAPER | {
+# geql's first defaults (v1): the paper's exploration schedule with a floor, a constant step size,
+# a longer horizon, a shared tree per round before the per-action ones, trees fit on the latest
+# 30,000 transitions, a boosting round per 50 steps, and a bounded ensemble. The hill-climbing and
+# the two deep-RL reports under docs/results were run with it; their specs name it.
+GEQL_V1: dict[str, Any] = PAPER | {
     "gamma": 0.99,
     "epsilon_min": 0.01,
     "alpha0": 0.1,
@@ -53,7 +58,22 @@ GEQL: dict[str, Any] = PAPER | {
     "max_trees": 20_000,
 }
 
-PRESETS = MappingProxyType({"paper": MappingProxyType(PAPER), "geql": MappingProxyType(GEQL)})
+# geql's defaults: v1 with a frozen target for the booster, refreshed every 20 rounds, and the
+# booster's step size doubled to 0.2 so that 20 rounds nearly fit each target (the other
+# approximators keep 0.1). Each entry's effect is one row of the ablation table in the README.
+# A key ``"<method>.<name>"`` applies to that approximator (or agent) only.
+GEQL: dict[str, Any] = GEQL_V1 | {
+    "target_every": 20,
+    "booster.alpha0": 0.2,
+}
+
+PRESETS = MappingProxyType(
+    {
+        "paper": MappingProxyType(PAPER),
+        "geql": MappingProxyType(GEQL),
+        "geql-v1": MappingProxyType(GEQL_V1),
+    }
+)
 DEFAULT_PRESET = "geql"
 
 
@@ -70,3 +90,14 @@ def preset(name: str) -> dict[str, Any]:
             f"unknown preset {name!r}; choose one of {list(registry.names('preset'))}"
         )
     return dict(registry.get("preset", name).load())
+
+
+def for_method(bundle: dict[str, Any], method: str) -> dict[str, Any]:
+    """``bundle``'s values as ``method`` (an approximator or a standalone agent) takes them.
+
+    Plain keys apply to every method; a key ``"<method>.<name>"`` sets ``name`` for that method
+    only, over the plain value.
+    """
+    plain = {k: v for k, v in bundle.items() if "." not in k}
+    prefix = f"{method}."
+    return plain | {k[len(prefix) :]: v for k, v in bundle.items() if k.startswith(prefix)}

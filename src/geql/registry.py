@@ -289,3 +289,4 @@ register(
 )
 register("preset", "paper", "geql.presets:PAPER", "Algorithm 1 with the paper's constants")
 register("preset", "geql", "geql.presets:GEQL", "geql's measured defaults")
+register("preset", "geql-v1", "geql.presets:GEQL_V1", "geql's first defaults (no frozen target)")

@@ -186,11 +186,11 @@ class ExperimentSpec:
         }
 
     def resolved_parameters(self, config: ConfigSpec) -> dict[str, Any]:
-        """Every hyperparameter ``config``'s agent is built with: its preset's values, the
-        components' defaults and the spec's options, resolved as ``make_agent`` resolves them.
+        """Every hyperparameter ``config``'s agent is built with, as ``make_agent`` resolves it.
 
-        Part of the results identity, so a preset or a default that changes between releases
-        changes the spec hash and old results are refused instead of mixed with new ones.
+        Its preset's values, the components' defaults and the spec's options. Part of the
+        results identity, so a preset or a default that changes between releases changes the
+        spec hash and old results are refused instead of mixed with new ones.
         """
         from geql.api import _flat, choose, resolve_parameters
         from geql.presets import DEFAULT_PRESET
