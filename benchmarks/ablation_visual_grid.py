@@ -40,20 +40,30 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     ),
     "paper with a round per 50 steps": ({"preset": "paper", "steps_per_tree": 50}, {}),
     "geql": ({"preset": "geql"}, {}),
-    "geql with alpha 0.15/(1+0.04t)": ({"alpha0": 0.15, "alpha_decay": 0.04}, {}),
-    "geql with last episode only": ({"min_transitions": 0}, {}),
-    "geql with one round per episode": ({"steps_per_tree": 0}, {}),
-    "geql with per-action trees only": ({"action_encoding": "per_action"}, {}),
-    "geql with gamma 0.95": ({"gamma": 0.95}, {}),
-    "geql with codebook k = 5": ({}, {"n_keypoint_clusters": 5}),
-    "geql with codebook k = 20": ({}, {"n_keypoint_clusters": 20}),
-    "geql with ORB key points": ({}, {"detector": "orb"}),
-    "geql with the action as a one-hot feature": ({"action_encoding": "feature"}, {}),
+    "geql-v1": ({"preset": "geql-v1"}, {}),
+    "geql-v1 with alpha 0.15/(1+0.04t)": (
+        {"preset": "geql-v1", "alpha0": 0.15, "alpha_decay": 0.04},
+        {},
+    ),
+    "geql-v1 with last episode only": ({"preset": "geql-v1", "min_transitions": 0}, {}),
+    "geql-v1 with one round per episode": ({"preset": "geql-v1", "steps_per_tree": 0}, {}),
+    "geql-v1 with per-action trees only": (
+        {"preset": "geql-v1", "action_encoding": "per_action"},
+        {},
+    ),
+    "geql-v1 with gamma 0.95": ({"preset": "geql-v1", "gamma": 0.95}, {}),
+    "geql-v1 with codebook k = 5": ({"preset": "geql-v1"}, {"n_keypoint_clusters": 5}),
+    "geql-v1 with codebook k = 20": ({"preset": "geql-v1"}, {"n_keypoint_clusters": 20}),
+    "geql-v1 with ORB key points": ({"preset": "geql-v1"}, {"detector": "orb"}),
+    "geql-v1 with the action as a one-hot feature": (
+        {"preset": "geql-v1", "action_encoding": "feature"},
+        {},
+    ),
     "paper with rewards x 0.01": ({"preset": "paper"}, {}),
-    "geql with rewards x 0.01": ({"preset": "geql"}, {}),
+    "geql-v1 with rewards x 0.01": ({"preset": "geql-v1"}, {}),
 }
 # Variants that learn from scaled rewards (the returns are reported unscaled).
-REWARD_SCALES = {"paper with rewards x 0.01": 0.01, "geql with rewards x 0.01": 0.01}
+REWARD_SCALES = {"paper with rewards x 0.01": 0.01, "geql-v1 with rewards x 0.01": 0.01}
 
 
 def _mean_se(values: list[float]) -> str:

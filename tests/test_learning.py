@@ -44,7 +44,7 @@ def test_blackjack_default_booster_beats_linear_and_always_stick() -> None:
     assert booster.mean() > linear.mean()
     assert test.pvalue < 0.05, (booster.mean(), linear.mean(), test.pvalue)
     greedy = np.array([policy_value(agent.predict) for agent in agents])  # exact values
-    # Measured -0.0904 +- 0.0036 (optimum -0.0431); always sticking is -0.1829.
+    # Measured -0.0928 +- 0.0029 (optimum -0.0431); always sticking is -0.1829.
     assert greedy.mean() >= ALWAYS_STICK + 0.05, greedy.mean()
 
 
@@ -63,10 +63,12 @@ def test_cartpole_default_booster_learns() -> None:
     for seed in seeds:
         agent = geql.make_agent(gym.make("CartPole-v1"), seed=seed)
         last_100.append(agent.learn(300)[-100:].mean())
-    # Measured 222 +- 27 over 5 seeds (benchmarks/ablation_defaults.py); the paper preset gets 10.
-    assert min(last_100) > 60, last_100
+    # The target: a mean of at least 195 over the last 100 of 300 episodes. Measured
+    # 318 / 308 / 379 on these seeds, 286 over seeds 0-19 (benchmarks/ablation_defaults.py);
+    # geql-v1 got 165 over 20 seeds, the paper preset 10.
+    assert np.mean(last_100) >= 195 and min(last_100) > 150, last_100
     greedy = evaluate_greedy(agent, gym.make("CartPole-v1"), 5, seed=99)
-    assert greedy.mean() > 60, greedy
+    assert greedy.mean() > 150, greedy
 
 
 def test_nchain_rmax_beats_iauu_beats_uniform() -> None:
