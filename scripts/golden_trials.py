@@ -5,7 +5,8 @@ the Blackjack and n-Chain specs (60 and 30 episodes), each trial's per-episode r
 SHA-256 digest and a sum; ``check`` recomputes them and fails on any difference. The digests in
 ``tests/data/golden_trials.json`` were written before the registry redesign, so the test that
 runs ``check`` shows a refactor left the results under ``docs/results/`` as they were: same seeds,
-same trials, bit for bit.
+same trials, bit for bit. The four ``booster-geql-*`` Blackjack entries were rewritten, on
+purpose, when geql's defaults gained the frozen target (the paper-preset entries did not move).
 """
 
 from __future__ import annotations
