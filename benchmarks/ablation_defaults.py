@@ -8,7 +8,10 @@ the current ones) it prints, measured in one run with the same seeds:
   (20 episodes) after a budget of 30,000 env steps;
 - Acrobot-v1: mean return of the last 50 of 200 training episodes;
 - Blackjack: mean training return over 500 episodes and the exact value of the greedy policy
-  it ends with (``geql.envs.blackjack.policy_value``; the optimum is -0.0431).
+  it ends with (``geql.envs.blackjack.policy_value``; the optimum is -0.0431);
+- with ``--nchain`` (the current defaults' rows), n-Chain: the greedy return (20 episodes of 50
+  steps) after a budget of 1,500 env steps, ``benchmarks/compare_sb3.py``'s short run, where a
+  run holds only 30 boosting rounds.
 
 Means over seeds, with the standard error. Epsilon-uniform exploration throughout.
 
@@ -56,6 +59,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "geql with Double-Q": {"double_q": True},
     "geql with subsamples of 2000": {"batch_size": 2000},
     "geql with 1024-bin histograms": {"max_bins": 1024},
+    "geql with balanced rounds": {"balance_rounds": True},
+    "geql with target tolerance 0.5": {"target_tolerance": 0.5},
     # geql's first defaults (geql-v1), the search for the frozen target around them.
     "geql-v1": _v1(),
     "geql-v1 with gamma 0.95": _v1(gamma=0.95),
@@ -107,6 +112,21 @@ def _learn(env_id: str, settings: dict[str, Any], seed: int, episodes: int, budg
     return agent, returns
 
 
+def _nchain_greedy(settings: dict[str, Any], seed: int) -> float:
+    def make() -> gym.Env:
+        return gym.make("geql/NChain-v0", max_episode_steps=50)
+
+    agent = geql.make_agent(make(), "booster", "uniform", seed=seed, **settings)
+    steps = [0]
+
+    def stop_at_budget(record: Any) -> bool:
+        steps[0] += record.length
+        return steps[0] < 1500
+
+    agent.learn(10**9, callback=stop_at_budget)
+    return float(evaluate_greedy(agent, make(), 20, 1000 + seed).mean())
+
+
 def _mean_se(values: list[float]) -> str:
     array = np.asarray(values)
     se = array.std(ddof=1) / np.sqrt(len(array)) if len(array) > 1 else 0.0
@@ -114,7 +134,12 @@ def _mean_se(values: list[float]) -> str:
 
 
 def run_variant(
-    name: str, settings: dict[str, Any], seeds: int, bj_seeds: int, first: int = 0
+    name: str,
+    settings: dict[str, Any],
+    seeds: int,
+    bj_seeds: int,
+    first: int = 0,
+    nchain: bool = False,
 ) -> str:
     began = time.perf_counter()
     cart_last, cart_greedy, acro_last, bj_mean, bj_greedy = [], [], [], [], []
@@ -130,10 +155,13 @@ def run_variant(
         bj_mean.append(returns.mean())
         bj_greedy.append(policy_value(agent.predict))
     bj = np.asarray(bj_greedy)
+    chain = ""
+    if nchain:
+        chain = f" {_mean_se([_nchain_greedy(settings, s) for s in range(first, first + seeds)])} |"
     return (
         f"| {name} | {_mean_se(cart_last)} | {_mean_se(cart_greedy)} | {_mean_se(acro_last)} | "
-        f"{np.mean(bj_mean):.4f} | {bj.mean():.4f} ± {bj.std(ddof=1) / np.sqrt(len(bj)):.4f} | "
-        f"{time.perf_counter() - began:.0f} s |"
+        f"{np.mean(bj_mean):.4f} | {bj.mean():.4f} ± {bj.std(ddof=1) / np.sqrt(len(bj)):.4f} |"
+        f"{chain} {time.perf_counter() - began:.0f} s |"
     )
 
 
@@ -142,6 +170,9 @@ def main() -> None:
     parser.add_argument("--seeds", type=positive_int, default=10)
     parser.add_argument("--blackjack-seeds", type=positive_int, default=20)
     parser.add_argument("--first-seed", type=int, default=0, help="seeds start here")
+    parser.add_argument(
+        "--nchain", action="store_true", help="add n-Chain's greedy return after 1,500 steps"
+    )
     current = [name for name in VARIANTS if not name.startswith("geql-v1")]
     parser.add_argument("--variants", default=",".join(current), help="comma-separated names")
     args = parser.parse_args()
@@ -153,13 +184,17 @@ def main() -> None:
         f"{args.seeds} seeds (Blackjack {args.blackjack_seeds}) from seed {args.first_seed}; "
         "booster, epsilon-uniform"
     )
+    chain = " n-Chain greedy at 1,500 steps |" if args.nchain else ""
     print(
         "| variant | CartPole last 100 of 300 ep. | CartPole greedy at 30k steps | "
-        "Acrobot last 50 of 200 ep. | Blackjack mean (500 ep.) | Blackjack greedy, exact | time |"
+        "Acrobot last 50 of 200 ep. | Blackjack mean (500 ep.) | Blackjack greedy, exact |"
+        f"{chain} time |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|")
+    print("|---|---:|---:|---:|---:|---:|" + "---:|" * (2 if args.nchain else 1))
     for name in names:
-        row = run_variant(name, VARIANTS[name], args.seeds, args.blackjack_seeds, args.first_seed)
+        row = run_variant(
+            name, VARIANTS[name], args.seeds, args.blackjack_seeds, args.first_seed, args.nchain
+        )
         print(row, flush=True)
 
 

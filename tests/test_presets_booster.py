@@ -145,6 +145,8 @@ def test_min_transitions_and_rounds_per_steps() -> None:
         {"target_every": 4, "max_trees": 40, "min_transitions": 50, "steps_per_tree": 5},
         {"target_per_episode": True, "double_q": True, "steps_per_tree": 3},
         {"target_per_episode": True, "max_trees": 40, "min_transitions": 50, "steps_per_tree": 5},
+        {"target_every": 6, "target_tolerance": 0.5, "n_step": 2},
+        {"balance_rounds": True, "min_transitions": 60, "steps_per_tree": 3, "target_every": 4},
     ],
 )
 def test_cached_values_match_the_model(settings: dict) -> None:
@@ -214,6 +216,10 @@ def test_bad_booster_settings_are_config_errors() -> None:
         geql.make_agent("geql/Blackjack-v0", steps_per_tree=2.5)
     with pytest.raises(ConfigError, match="epsilon_min .* must not exceed epsilon0"):
         geql.make_agent("geql/Blackjack-v0", epsilon_min=0.9)
+    with pytest.raises(ConfigError, match="target_tolerance"):
+        geql.make_agent("geql/Blackjack-v0", target_tolerance=1.0)
+    with pytest.raises(ConfigError, match="balance_rounds"):
+        geql.make_agent("geql/Blackjack-v0", balance_rounds="yes")
 
 
 def test_blackjack_exact_values() -> None:
@@ -295,3 +301,45 @@ def test_target_period_warms_up_from_one_round() -> None:
     q = BoostedQ(2, 1, alpha=HarmonicSchedule(0.3, 0.0), target_every=20, target_warmup=400)
     q.update(_batch([0, 1], [0, 1], [1, 0], [1, 2], [False, True]), t=0)
     assert q._target_trees == q.n_trees and q._refreshed_at == 1
+
+
+def test_balanced_rounds_buy_the_same_work_per_step_while_the_buffer_fills() -> None:
+    def rounds_after(episodes: list[int], **settings) -> list[int]:
+        q = BoostedQ(1, 1, alpha=HarmonicSchedule(0.1, 0.0), steps_per_tree=50, **settings)
+        seen = []
+        for n in episodes:
+            q.update(_batch(range(n), [0] * n, [1] * n, range(1, n + 1), [False] * n), t=0)
+            seen.append(q._rounds)
+        return seen
+
+    episodes = [100, 100, 200, 600, 1000, 100]
+    assert rounds_after(episodes, min_transitions=1000) == [2, 4, 8, 20, 40, 42]
+    # 100 rows held: 100 steps x 1000 / (50 x 100) = 20 rounds; 200 held: 10; 400 held: 200
+    # steps buy 10; 1000 held: 600 x 1000 / (50 x 1000) = 12, the plain ceil(600 / 50); then
+    # full buffers, one round per 50 steps as without the option.
+    balanced = rounds_after(episodes, min_transitions=1000, balance_rounds=True)
+    assert np.diff([0, *balanced]).tolist() == [20, 10, 10, 12, 20, 2]
+    # At most one round per step: a 10-step episode into an empty buffer gets 10, not 2000.
+    assert rounds_after([10], min_transitions=10_000, balance_rounds=True) == [10]
+    # One round per episode (steps_per_tree=0) is left alone.
+    q = BoostedQ(1, 1, min_transitions=1000, balance_rounds=True)
+    q.update(_batch(range(5), [0] * 5, [1] * 5, range(1, 6), [False] * 5), t=0)
+    assert q._rounds == 1
+
+
+def test_target_tolerance_refreshes_a_target_once_it_is_fit() -> None:
+    def refreshes(**settings) -> list[int]:
+        q = BoostedQ(1, 1, gamma=0.0, alpha=HarmonicSchedule(0.5, 0.0), steps_per_tree=1,
+                     target_every=100, **settings)  # fmt: skip
+        seen = []
+        for _ in range(3):  # two-step episodes of reward 1: two rounds each
+            q.update(_batch([0, 1], [0, 0], [1, 1], [1, 2], [False, True]), t=0)
+            seen.append(q._refreshed_at)
+        return seen
+
+    # Each round halves every residual (a constant, fit exactly with step 0.5), so the mean
+    # square falls to a quarter of the first round's after one round and a sixteenth after two:
+    # a tolerance of 0.3 refreshes every second round, 0.2 every third; none keeps the period.
+    assert refreshes(target_tolerance=0.3) == [2, 4, 6]
+    assert refreshes(target_tolerance=0.2) == [0, 3, 6]
+    assert refreshes() == [0, 0, 0]

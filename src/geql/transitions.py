@@ -44,6 +44,29 @@ class Transitions:
         )
 
 
+def row_max(values: np.ndarray) -> np.ndarray:
+    """``values.max(axis=1)`` for ``(n, n_actions)`` values, column by column.
+
+    The same numbers; numpy's reduction along a short last axis costs about 50 times more on a
+    buffer of 30,000 rows and two actions, and the booster takes it at every round.
+    """
+    best = values[:, 0].copy()
+    for column in range(1, values.shape[1]):
+        np.maximum(best, values[:, column], out=best)
+    return best
+
+
+def row_argmax(values: np.ndarray) -> np.ndarray:
+    """``values.argmax(axis=1)`` (ties to the first action), column by column, for speed."""
+    best = values[:, 0].copy()
+    chosen = np.zeros(len(values), dtype=np.int64)
+    for column in range(1, values.shape[1]):
+        better = values[:, column] > best
+        chosen[better] = column
+        np.maximum(best, values[:, column], out=best)
+    return chosen
+
+
 def td_targets(batch: Transitions, next_values: np.ndarray, gamma: float) -> np.ndarray:
     """One-step look-ahead targets ``r + gamma * (1 - terminated) * max_a' Q(x2, a')`` (Eq. 1).
 
@@ -52,5 +75,5 @@ def td_targets(batch: Transitions, next_values: np.ndarray, gamma: float) -> np.
     """
     if next_values.ndim != 2 or len(next_values) != len(batch):
         raise ValueError("td_targets: next_values must have shape (len(batch), n_actions)")
-    bootstrap = np.where(batch.terminated, 0.0, next_values.max(axis=1))
+    bootstrap = np.where(batch.terminated, 0.0, row_max(next_values))
     return batch.R + gamma * bootstrap

@@ -23,6 +23,13 @@ measured in ``benchmarks/ablation_defaults.py``:
   the first ``target_warmup`` rounds: early on, when values are far from any fixed point, each
   round bootstraps from the latest ``Q`` and values travel fast; later, the frozen target keeps
   the fit stable. Short runs (a visual task's 200 rounds) thus freeze less than long ones.
+- ``target_tolerance``: the target is also refreshed as soon as the mean squared residual has
+  shrunk to this fraction of its size at the first round after the last refresh: a target that
+  is fit quickly (a small, discrete state space) is replaced quickly, one that is not keeps its
+  full period.
+- ``balance_rounds``: while the buffer holds fewer than ``min_transitions`` rows, each round fits
+  fewer rows, so an episode gets proportionally more rounds (at most one per step): every step
+  buys the same fitting work as once the buffer is full, and a short run holds many rounds.
 - ``target_per_episode``: the target is refreshed at the start of every update, so an episode's
   rounds all fit the same targets (a step of fitted Q-iteration per episode) and a one-round
   update is plain Q-learning: a frozen target whose period follows the episode's length.
@@ -61,7 +68,7 @@ from geql.config import Interval, hyper
 from geql.errors import ConfigError
 from geql.registry import BuildContext
 from geql.schedules import HarmonicSchedule, StepSizeParams
-from geql.transitions import Transitions
+from geql.transitions import Transitions, row_argmax, row_max
 from geql.trees import TreeEnsemble, gradient_boosting
 from geql.trees._histogram import MAX_BINS, FeatureBins
 from geql.trees._kernels import presort
@@ -103,6 +110,17 @@ class BoosterParams(StepSizeParams):
     )
     target_per_episode: bool = hyper(
         False, "refresh the frozen target at the start of every episode's update", kind=bool
+    )
+    target_tolerance: float = hyper(
+        0.0,
+        "refresh the target early once the mean squared residual falls to this fraction of its "
+        "value at the first round after a refresh (0: period only)",
+        interval=Interval(0, 1, "left"),
+    )
+    balance_rounds: bool = hyper(
+        False,
+        "while the buffer is short of min_transitions, more rounds per step (at most one a step)",
+        kind=bool,
     )
     batch_size: int = hyper(0, "random subsample per tree (0: all)", interval=AT_LEAST_0, kind=int)
     max_trees: int = hyper(
@@ -194,6 +212,8 @@ class BoostedQ(QFunction):
         max_bins: int = 0,
         target_per_episode: bool = False,
         target_warmup: int = 0,
+        balance_rounds: bool = False,
+        target_tolerance: float = 0.0,
         reservoir_size: int = 5000,
         seed: int | np.random.SeedSequence | None = None,
     ) -> None:
@@ -238,6 +258,12 @@ class BoostedQ(QFunction):
         self.target_every = int(target_every)
         self.target_per_episode = bool(target_per_episode)
         self.target_warmup = int(target_warmup)
+        self.balance_rounds = bool(balance_rounds)
+        if not 0.0 <= target_tolerance < 1.0:
+            raise ConfigError(f"target_tolerance must be in [0, 1), got {target_tolerance}")
+        self.target_tolerance = float(target_tolerance)
+        self._residual_at_refresh = np.inf  # mean squared residual at the round after a refresh
+        self._fit_closely = False  # that residual has shrunk to target_tolerance of it
         self._refreshed_at = 0  # the round the target was last refreshed
         self.double_q = bool(double_q)
         self.batch_size = int(batch_size)
@@ -291,6 +317,8 @@ class BoostedQ(QFunction):
             params.max_bins,
             target_per_episode=params.target_per_episode,
             target_warmup=params.target_warmup,
+            balance_rounds=params.balance_rounds,
+            target_tolerance=params.target_tolerance,
             seed=context.seed_sequence(5),
         )
 
@@ -341,9 +369,7 @@ class BoostedQ(QFunction):
         self._extend_cache(batch)
         if self.target_per_episode:
             self._refresh_target()
-        rounds = 1
-        if self.steps_per_tree:
-            rounds = -(-len(batch) // self.steps_per_tree)
+        rounds = self._rounds_for(len(batch))
         alpha_t = self.alpha(t)
         data = self._data
         # Every round of this update fits the same rows unless they are subsampled: sort them once.
@@ -353,6 +379,23 @@ class BoostedQ(QFunction):
             self._boost_round(alpha_t)
             if self.max_trees and self.ensemble_.n_trees >= self.max_trees:
                 self._distill_oldest_half()
+
+    def _rounds_for(self, steps: int) -> int:
+        """Boosting rounds for an episode of ``steps`` steps, the buffer already holding it.
+
+        One per episode, or one per ``steps_per_tree`` steps. With ``balance_rounds``, while the
+        buffer holds fewer than ``min_transitions`` rows a round fits fewer rows, so an episode
+        gets proportionally more rounds (at most one per step): every step buys the same fitting
+        work, rows times rounds, as it does once the buffer is full.
+        """
+        if not self.steps_per_tree:
+            return 1
+        rounds = -(-steps // self.steps_per_tree)
+        held = len(self._data)
+        if self.balance_rounds and self.min_transitions > held:
+            work = steps * self.min_transitions
+            rounds = max(rounds, min(steps, -(-work // (self.steps_per_tree * held))))
+        return rounds
 
     def _extend_cache(self, batch: Transitions) -> None:
         """Add ``batch`` to the window and the values of Q (and its frozen target) at its rows."""
@@ -484,10 +527,13 @@ class BoostedQ(QFunction):
         """``max_a' Q(x2, a')`` as the targets read it: current, frozen target, or Double-Q."""
         cache = self._cache
         if not (self.target_every or self.target_per_episode):
-            return cache["Q2"].max(axis=1)
+            return row_max(cache["Q2"])
         if not self.double_q:
-            return cache["T2"].max(axis=1)
-        chosen = cache["Q2"].argmax(axis=1)
+            # Fixed between refreshes and new episodes: taken once, not at every round.
+            if "T2max" not in cache:
+                cache["T2max"] = row_max(cache["T2"])
+            return cache["T2max"]
+        chosen = row_argmax(cache["Q2"])
         return cache["T2"][np.arange(len(chosen)), chosen]
 
     def _boost_round(self, alpha_t: float) -> None:
@@ -497,11 +543,12 @@ class BoostedQ(QFunction):
             bootstrap = np.where(data.terminated, 0.0, self._next_values())
             targets = data.R + self.gamma * bootstrap
         else:
-            greedy_next = cache["Q2"].argmax(axis=1)
+            greedy_next = row_argmax(cache["Q2"])
             targets = n_step_targets(
                 data, cache["left"], greedy_next, self._next_values(), self.gamma, self.n_step
             )
         residuals = targets - cache["Q"][rows, data.A]
+        self._note_residual(residuals)
         groups = self._groups
         if groups is None:  # a fresh subsample this round
             rows = np.sort(self._rng.choice(len(data), self.batch_size, replace=False))
@@ -540,8 +587,19 @@ class BoostedQ(QFunction):
         cache["Q"] += self._values_of(data.X, first, last, False)
         cache["Q2"] += self._values_of(data.X2, first, last, False)
         self._rounds += 1
-        if self.target_every and self._rounds - self._refreshed_at >= self.target_period():
+        due = self._rounds - self._refreshed_at >= self.target_period()
+        if self.target_every and (due or self._fit_closely):
             self._refresh_target()
+
+    def _note_residual(self, residuals: np.ndarray) -> None:
+        """With ``target_tolerance``: refresh once the target is fit that closely (next round)."""
+        if not (self.target_every and self.target_tolerance):
+            return
+        size = float(np.mean(residuals**2))
+        if self._rounds == self._refreshed_at:
+            self._residual_at_refresh = size
+        elif size <= self.target_tolerance * self._residual_at_refresh:
+            self._fit_closely = True
 
     def target_period(self) -> int:
         """Rounds between refreshes of the frozen target now (``target_every`` after warm-up)."""
@@ -553,7 +611,9 @@ class BoostedQ(QFunction):
         """The frozen target becomes the current ``Q`` (its trees: all there are now)."""
         self._target_trees = self.ensemble_.n_trees
         self._cache["T2"] = self._cache["Q2"].copy()
+        self._cache.pop("T2max", None)
         self._refreshed_at = self._rounds
+        self._fit_closely = False
 
     def _fit_shared_tree(
         self,
