@@ -108,7 +108,8 @@ def test_hash_covers_what_a_preset_resolves_to(monkeypatch):
 
     spec = spec_from_dict(small_spec_dict())
     resolved = spec.resolved_parameters(spec.config("tabular-iauu"))
-    assert resolved["gamma"] == presets.GEQL["gamma"] and "epsilon0" in resolved
+    # What differs from the declared defaults (Algorithm 1's): gamma does, epsilon0 does not.
+    assert resolved["gamma"] == presets.GEQL["gamma"] and "epsilon0" not in resolved
     before = spec.spec_hash(4)
     monkeypatch.setitem(presets.GEQL, "epsilon0", 0.3)
     assert spec.resolved_parameters(spec.config("tabular-iauu"))["epsilon0"] == 0.3

@@ -117,6 +117,15 @@ def defaults(cls: type) -> dict[str, Any]:
     return {name: f.default for name, f in param_fields(cls).items()}
 
 
+def non_defaults(params: Any) -> dict[str, Any]:
+    """The parameters of the dataclass instance ``params`` whose values differ from the defaults."""
+    return {
+        name: getattr(params, name)
+        for name, f in param_fields(type(params)).items()
+        if getattr(params, name) != f.default
+    }
+
+
 def validate(cls: type[P], values: Mapping[str, Any], where: str) -> P:
     """An instance of the parameter dataclass ``cls`` from ``values`` (defaults fill the rest).
 

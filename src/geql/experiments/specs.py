@@ -186,19 +186,26 @@ class ExperimentSpec:
         }
 
     def resolved_parameters(self, config: ConfigSpec) -> dict[str, Any]:
-        """Every hyperparameter ``config``'s agent is built with, as ``make_agent`` resolves it.
+        """The hyperparameters ``config``'s agent is built with that differ from their defaults.
 
-        Its preset's values, the components' defaults and the spec's options. Part of the
-        results identity, so a preset or a default that changes between releases changes the
-        spec hash and old results are refused instead of mixed with new ones.
+        ``make_agent``'s resolution (its preset's values, the spec's options), each component's
+        parameters compared with their declared defaults (Algorithm 1's; pinned by a test, so
+        they never change silently). Part of the results identity: a preset that changes
+        between releases changes the spec hash, and old results are refused instead of mixed
+        with new ones; a parameter added at a default that keeps the old behaviour does not,
+        so an interrupted sweep still resumes after such an upgrade.
         """
-        from geql.api import _flat, choose, resolve_parameters
+        from geql.api import choose, resolve_parameters
+        from geql.config import non_defaults
         from geql.presets import DEFAULT_PRESET
 
         options = dict(self.agent_options(config))
         preset = options.pop("preset", DEFAULT_PRESET)
         choice = choose(config.approximator, config.exploration, self.featurizer)
-        resolved = _flat(resolve_parameters(choice, preset, options, f"config {config.name!r}"))
+        params = resolve_parameters(choice, preset, options, f"config {config.name!r}")
+        resolved: dict[str, Any] = {}
+        for value in params.values():
+            resolved |= non_defaults(value)
         return json.loads(json.dumps(resolved, sort_keys=True, default=str))
 
     def spec_hash(self, episodes: int) -> str:
