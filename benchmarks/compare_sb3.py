@@ -5,7 +5,9 @@ the ``paper`` preset (Algorithm 1 with the paper's constants), linear Q-learning
 SB3 DQN with RL Zoo's hyperparameters for the task (CartPole's for the tasks the Zoo does not
 cover) and SB3 PPO with its defaults. Every method trains on one thread for the task's budget of
 env steps, then its greedy (deterministic) policy is evaluated. Printed per method: greedy return
-(mean and standard error over seeds), training wall time and env steps per second.
+(mean and standard error over seeds), training wall time and env steps per second. Each method
+first runs once, untimed, for 2,048 steps, so no seed's time includes loading numba's kernels or
+starting torch.
 
 Tasks and budgets: CartPole-v1 and Acrobot-v1 (30,000 steps, greedy over 20 episodes),
 Blackjack (700 steps, about 500 hands; the greedy policy's exact value), n-Chain (1,500 steps,
@@ -21,7 +23,7 @@ from __future__ import annotations
 import argparse
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import gymnasium as gym
@@ -152,6 +154,8 @@ def train_sb3(task: Task, method: str, seed: int):
     return policy, base, wall, task.budget
 
 
+WARM_UP_STEPS = 2048  # past DQN's learning_starts and one PPO rollout: every code path runs
+
 METHODS = {
     "geql default preset": train_geql,
     "geql-v1 preset": train_geql,
@@ -186,6 +190,9 @@ def main() -> None:
     for key in tasks:
         task = TASKS[key]
         for method in methods:
+            # Untimed: the first run in a process pays for loading numba's kernels or torch's
+            # start-up, which would otherwise land on seed 0's wall time.
+            METHODS[method](replace(task, budget=min(task.budget, WARM_UP_STEPS)), method, 0)
             scores, walls, rates = [], [], []
             for seed in range(args.seeds):
                 policy, env, wall, steps = METHODS[method](task, method, seed)
