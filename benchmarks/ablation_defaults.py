@@ -61,6 +61,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "geql with 1024-bin histograms": {"max_bins": 1024},
     "geql with balanced rounds": {"balance_rounds": True},
     "geql with target tolerance 0.5": {"target_tolerance": 0.5},
+    "geql with the period warmed up over 60 rounds": {"target_warmup": 60},
     # geql's first defaults (geql-v1), the search for the frozen target around them.
     "geql-v1": _v1(),
     "geql-v1 with gamma 0.95": _v1(gamma=0.95),
