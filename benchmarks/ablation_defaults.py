@@ -101,8 +101,17 @@ VARIANTS: dict[str, dict[str, Any]] = {
 }
 
 
-def _learn(env_id: str, settings: dict[str, Any], seed: int, episodes: int, budget: int = 0):
-    agent = geql.make_agent(gym.make(env_id), "booster", "uniform", seed=seed, **settings)
+def _learn(
+    env_id: str,
+    settings: dict[str, Any],
+    seed: int,
+    episodes: int,
+    budget: int = 0,
+    **env_kwargs: Any,
+):
+    agent = geql.make_agent(
+        gym.make(env_id, **env_kwargs), "booster", "uniform", seed=seed, **settings
+    )
     steps = [0]
 
     def stop_at_budget(record: Any) -> bool:
@@ -114,18 +123,9 @@ def _learn(env_id: str, settings: dict[str, Any], seed: int, episodes: int, budg
 
 
 def _nchain_greedy(settings: dict[str, Any], seed: int) -> float:
-    def make() -> gym.Env:
-        return gym.make("geql/NChain-v0", max_episode_steps=50)
-
-    agent = geql.make_agent(make(), "booster", "uniform", seed=seed, **settings)
-    steps = [0]
-
-    def stop_at_budget(record: Any) -> bool:
-        steps[0] += record.length
-        return steps[0] < 1500
-
-    agent.learn(10**9, callback=stop_at_budget)
-    return float(evaluate_greedy(agent, make(), 20, 1000 + seed).mean())
+    agent, _ = _learn("geql/NChain-v0", settings, seed, 0, budget=1500, max_episode_steps=50)
+    env = gym.make("geql/NChain-v0", max_episode_steps=50)
+    return float(evaluate_greedy(agent, env, 20, 1000 + seed).mean())
 
 
 def _mean_se(values: list[float]) -> str:

@@ -343,3 +343,13 @@ def test_target_tolerance_refreshes_a_target_once_it_is_fit() -> None:
     assert refreshes(target_tolerance=0.3) == [2, 4, 6]
     assert refreshes(target_tolerance=0.2) == [0, 3, 6]
     assert refreshes() == [0, 0, 0]
+
+
+def test_row_max_and_argmax_are_numpys_with_ties_to_the_first_action() -> None:
+    from geql.transitions import row_argmax, row_max
+
+    values = np.random.default_rng(0).integers(0, 3, size=(500, 4)).astype(float)  # many ties
+    np.testing.assert_array_equal(row_max(values), values.max(axis=1))
+    np.testing.assert_array_equal(row_argmax(values), values.argmax(axis=1))
+    one = values[:, :1]
+    np.testing.assert_array_equal(row_argmax(one), np.zeros(500, dtype=np.int64))

@@ -47,8 +47,8 @@ class Transitions:
 def row_max(values: np.ndarray) -> np.ndarray:
     """``values.max(axis=1)`` for ``(n, n_actions)`` values, column by column.
 
-    The same numbers; numpy's reduction along a short last axis costs about 50 times more on a
-    buffer of 30,000 rows and two actions, and the booster takes it at every round.
+    The same numbers; the booster takes it at every round, and numpy's reduction along a short
+    last axis is the slow way to get them.
     """
     best = values[:, 0].copy()
     for column in range(1, values.shape[1]):
