@@ -353,3 +353,37 @@ def test_row_max_and_argmax_are_numpys_with_ties_to_the_first_action() -> None:
     np.testing.assert_array_equal(row_argmax(values), values.argmax(axis=1))
     one = values[:, :1]
     np.testing.assert_array_equal(row_argmax(one), np.zeros(500, dtype=np.int64))
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [
+        {"action_encoding": "shared", "target_every": 3},
+        {"action_encoding": "feature", "target_every": 2},
+        {"action_encoding": "per_action", "max_trees": 24, "min_transitions": 30},
+    ],
+)
+def test_new_rows_values_in_one_pass_equal_separate_predictions(settings: dict) -> None:
+    """``Q(X)``, ``Q(X2)`` and the target at ``X2`` of a new episode, read in one pass over the
+    trees with each state evaluated once, are the three separate predictions to the last bit,
+    also where ``X2[i]`` is not ``X[i + 1]`` (a skipped step) and where it is ``-0.0`` for 0."""
+    rng = np.random.default_rng(5)
+    q = BoostedQ(3, 2, alpha=HarmonicSchedule(0.3, 0.0), seed=1, steps_per_tree=2, **settings)
+    for t in range(25):
+        n = int(rng.integers(1, 10))
+        X = np.round(rng.normal(size=(n + 1, 2)), 1)
+        X2 = X[1:].copy()
+        if n > 2:
+            X2[1] += 0.5  # the next row does not start where this one ended
+            X2[0] = np.where(X2[0] == 0.0, -0.0, X2[0])
+        batch = Transitions(
+            X[:-1], rng.integers(0, 3, n), rng.normal(size=n), X2, np.zeros(n, bool)
+        )
+        Q, Q2, T2 = q._batch_values(batch)
+        np.testing.assert_array_equal(Q, q.values(batch.X))
+        np.testing.assert_array_equal(Q2, q.values(batch.X2))
+        target = q._values_of(batch.X2, 0, q._target_trees, True) + q._base_values(batch.X2)
+        np.testing.assert_array_equal(T2, target)
+        q.update(batch, t)
+    if settings.get("max_trees"):
+        assert q.base_ is not None

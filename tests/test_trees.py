@@ -155,6 +155,65 @@ def test_ensemble_predict_is_the_sum_of_its_trees_past_initial_capacity() -> Non
         np.testing.assert_array_equal(ensemble.predict_row(row), out)
 
 
+@pytest.mark.parametrize("depth", [2, 3])
+def test_prediction_with_a_prefix_and_training_fit_equal_the_separate_calls(depth: int) -> None:
+    rng = np.random.default_rng(9)
+    ensemble = TreeEnsemble(3, n_outputs=2, max_depth=depth)
+    ensemble.bias = [0.25, -0.5]
+    X = np.round(rng.normal(size=(40, 3)), 1)
+    for t in range(9):
+        y = rng.normal(size=40)
+        pred = np.empty(40)
+        ensemble.fit_tree(X, y, weight=0.3, output=t % 2, pred=pred)
+        # The unscaled fit at every training row: what the new tree adds, over its weight.
+        added = ensemble.predict_range(X, ensemble.n_trees - 1, ensemble.n_trees, False)
+        np.testing.assert_array_equal(0.0 + pred * 0.3, added[:, t % 2])
+    X_new = rng.normal(size=(25, 3))
+    for prefix in (0, 4, 9):
+        full, first = ensemble.predict_with_prefix(X_new, prefix)
+        np.testing.assert_array_equal(full, ensemble.predict(X_new))
+        np.testing.assert_array_equal(first, ensemble.predict(X_new, n_trees=prefix))
+    with pytest.raises(ValueError, match="prefix"):
+        ensemble.predict_with_prefix(X_new, 10)
+    with pytest.raises(ValueError, match="pred"):
+        ensemble.fit_tree(X, rng.normal(size=40), pred=np.empty(39))
+
+
+def test_fits_match_a_plain_python_cart_bit_for_bit() -> None:
+    """The kernel's sorted-segment bookkeeping against a direct search over every split."""
+    rng = np.random.default_rng(12)
+    for trial in range(40):
+        n, n_features = int(rng.integers(2, 60)), int(rng.integers(1, 4))
+        X = np.round(rng.normal(size=(n, n_features)), int(rng.integers(0, 2)))
+        y = np.round(rng.normal(size=n), 2)
+        w = rng.integers(0, 3, size=n).astype(float) if trial % 2 else None
+        if w is not None and w.sum() == 0:
+            w[0] = 1.0
+        ensemble = TreeEnsemble(n_features, max_depth=1)
+        ensemble.fit_tree(X, y, sample_weight=w)
+        weights = np.ones(n) if w is None else w
+        feature, threshold, leaf, _ = ensemble.tree(0)
+        # The best stump by brute force: every feature, every midpoint of distinct values.
+        best, best_gain = None, -np.inf
+        for f in range(n_features):
+            values = np.unique(X[weights > 0, f])
+            for lo, hi in zip(values[:-1], values[1:], strict=True):
+                left = (X[:, f] <= lo) & (weights > 0)
+                right = (X[:, f] >= hi) & (weights > 0)
+                gain = sum((weights[s] * y[s]).sum() ** 2 / weights[s].sum() for s in (left, right))
+                if gain > best_gain + 1e-9:
+                    best, best_gain = (f, lo / 2 + hi / 2), gain
+        if best is None:
+            assert threshold[0] == np.inf
+        else:
+            assert (feature[0], threshold[0]) == best
+            goes_left = X[:, best[0]] <= best[1]
+            for side, value in ((goes_left, leaf[0]), (~goes_left, leaf[1])):
+                side = side & (weights > 0)
+                expected = (weights[side] * y[side]).sum() / weights[side].sum()
+                assert value == pytest.approx(expected, abs=1e-12)
+
+
 @pytest.mark.parametrize("depth", [1, 3])
 def test_other_depths_predict_and_predict_row(depth: int) -> None:
     rng = np.random.default_rng(5)

@@ -71,7 +71,7 @@ from geql.schedules import HarmonicSchedule, StepSizeParams
 from geql.transitions import Transitions, row_argmax, row_max
 from geql.trees import TreeEnsemble, gradient_boosting
 from geql.trees._histogram import MAX_BINS, FeatureBins
-from geql.trees._kernels import presort
+from geql.trees._kernels import presort, slide_presort, split_presort
 
 ACTION_ENCODINGS = ("per_action", "shared", "feature")
 # Upper bounds far beyond any use, so a typo fails at once instead of running for days.
@@ -402,14 +402,12 @@ class BoostedQ(QFunction):
         previous = self._cache
         data = self._recent.add(batch)
         n_trees = self.ensemble_.n_trees
+        Q, Q2, T2 = self._batch_values(batch)
         new = {
             "left": np.arange(len(batch) - 1, -1, -1, dtype=np.float64),
-            "Q": self.values(batch.X),
-            "Q2": self.values(batch.X2),
-            # The frozen target: the distilled part (fixed between distillations, each of
-            # which refreshes the target) and the ensemble's first trees.
-            "T2": self._values_of(batch.X2, 0, self._target_trees, True)
-            + self._base_values(batch.X2),
+            "Q": Q,
+            "Q2": Q2,
+            "T2": T2,
         }
         if self._bins is not None:
             new["codes"] = self._bins.codes(self._split_features(batch))
@@ -430,6 +428,37 @@ class BoostedQ(QFunction):
         if self.max_bins and (self._bins is None or since >= min(self._binned_at, len(data))):
             self._place_cuts()
 
+    def _batch_values(self, batch: Transitions) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``Q`` at ``X`` and ``X2`` and the frozen target at ``X2``, in one pass over the trees.
+
+        The target is the distilled part (fixed between distillations, each of which refreshes
+        the target) and the ensemble's first trees, read on the way. Within an episode ``X2[i]``
+        is ``X[i + 1]``: each distinct state is evaluated once. Equal to ``values(X)``,
+        ``values(X2)`` and the target's values computed apart, to the last bit.
+        """
+        X, X2 = batch.X, batch.X2
+        n = len(X)
+        follows = np.zeros(n, dtype=np.bool_)
+        follows[:-1] = (X2[:-1] == X[1:]).all(axis=1)
+        fresh = np.flatnonzero(~follows)
+        at = np.arange(1, n + 1)
+        at[fresh] = n + np.arange(len(fresh))
+        states = np.concatenate([X, X2[fresh]])
+        if self.action_encoding != "feature":
+            values, target = self.ensemble_.predict_with_prefix(states, self._target_trees)
+        else:
+            flat, flat_target = self.ensemble_.predict_with_prefix(
+                self._with_actions(states), self._target_trees
+            )
+            shape = (self.n_actions, len(states))
+            values = flat[:, 0].reshape(shape).T.copy()
+            target = flat_target[:, 0].reshape(shape).T.copy()
+        base = self._base_values(states)
+        if self.base_ is not None:
+            values += base
+        target += base
+        return values[:n], values[at], target[at]
+
     def _slide_order(self, batch: Transitions, kept: int) -> None:
         """Keep ``self._order``, the stable sort of every column of the buffer, up to date.
 
@@ -444,14 +473,7 @@ class BoostedQ(QFunction):
             return
         dropped = self._order.shape[1] - kept
         fresh = presort(np.ascontiguousarray(batch.X)) + kept
-        order = np.empty((X.shape[1], len(X)), np.int64)
-        for f in range(X.shape[1]):
-            old = self._order[f]
-            old = old[old >= dropped] - dropped
-            column = X[:, f]
-            places = np.searchsorted(column[old], column[fresh[f]], side="right")
-            order[f] = np.insert(old, places, fresh[f])
-        self._order = order
+        self._order = slide_presort(self._order, dropped, np.ascontiguousarray(X), fresh)
 
     def _split_features(self, data: Transitions) -> np.ndarray:
         """The features a tree splits on: ``x``, or ``[x, onehot(a)]`` for ``"feature"``."""
@@ -511,16 +533,18 @@ class BoostedQ(QFunction):
         Filtering a stable sort to one action's rows keeps it stable, so each group's order is
         ``presort`` of its rows exactly.
         """
-        order, rows = self._order, np.arange(len(X))
+        rows = np.arange(len(X))
         groups = []
         if self.action_encoding == "shared":
-            groups.append((-1, rows, np.ascontiguousarray(X), order))
-        for action in np.unique(A):
-            member = A == action
-            mine = rows[member]
-            position = np.cumsum(member) - 1
-            sub = position[order[member[order]].reshape(len(order), len(mine))]
-            groups.append((int(action), mine, np.ascontiguousarray(X[mine]), sub))
+            groups.append((-1, rows, np.ascontiguousarray(X), self._order))
+        flat, counts = split_presort(self._order, A, self.n_actions)
+        start = 0
+        for action, count in enumerate(counts):
+            if count:
+                mine = rows[A == action]
+                sub = flat[start : start + X.shape[1] * count].reshape(X.shape[1], count)
+                groups.append((action, mine, np.ascontiguousarray(X[mine]), sub))
+            start += X.shape[1] * count
         return groups
 
     def _next_values(self) -> np.ndarray:
@@ -630,9 +654,10 @@ class BoostedQ(QFunction):
             codes = self._cache["codes"]
             ensemble.fit_tree_binned(self._bins, codes, members, residuals, alpha_t, 0, fit)
         else:
-            ensemble.fit_tree(X, residuals, weight=alpha_t, output=0, presorted=order)
-            fit = ensemble.predict_range(X, ensemble.n_trees - 1, ensemble.n_trees, False)[:, 0]
-            fit /= alpha_t
+            ensemble.fit_tree(X, residuals, weight=alpha_t, output=0, presorted=order, pred=fit)
+            # What the added tree predicts, alpha_t * fit, over alpha_t: the fit as every later
+            # step reads it (the tree's scaled leaves are what Q holds), to the last bit.
+            fit = (0.0 + fit * alpha_t) / alpha_t
         feature, threshold, leaf, _ = ensemble.tree(ensemble.n_trees - 1)
         for action in range(1, self.n_actions):
             ensemble.add_tree(feature, threshold, leaf, output=action)
@@ -643,14 +668,16 @@ class BoostedQ(QFunction):
         """Keep a uniform reservoir sample of every state seen (what distillation fits on)."""
         if not self.max_trees:
             return
+        room = self.reservoir_size - len(self._reservoir)
+        if room > 0:  # still filling: the first rows are kept as they come
+            self._reservoir = np.vstack([self._reservoir, X[:room]])
+            self._seen += min(room, len(X))
+            X = X[room:]
         for x in X:
             self._seen += 1
-            if len(self._reservoir) < self.reservoir_size:
-                self._reservoir = np.vstack([self._reservoir, x[None, :]])
-            else:
-                slot = int(self._rng.integers(self._seen))
-                if slot < self.reservoir_size:
-                    self._reservoir[slot] = x
+            slot = int(self._rng.integers(self._seen))
+            if slot < self.reservoir_size:
+                self._reservoir[slot] = x
 
     def _distill_oldest_half(self) -> None:
         """Fold the oldest half of the trees, with what was distilled before, into ``base_``.

@@ -372,17 +372,92 @@ def fit_tree_kernel(
 
 
 @njit(cache=True)
-def predict_rows(X, feature, threshold, leaf, output, n_trees, depth, bias, out):
+def slide_presort(order, dropped, X, fresh):
+    """``presort(X)`` from the presort ``order`` of rows that began ``dropped`` rows earlier.
+
+    ``order`` sorts rows ``0..``, of which the first ``dropped`` have left and the rest are the
+    first rows of ``X``; ``fresh`` sorts the rows after them (numbered as rows of ``X``). Each
+    column merges the two, a fresh row after any kept row of equal value: a stable sort of ``X``
+    for O(n) per column instead of a sort of all rows.
+    """
+    n_features, n = X.shape[1], X.shape[0]
+    out = np.empty((n_features, n), np.int64)
+    for f in range(n_features):
+        i, j, k = 0, 0, 0
+        old, new = order[f], fresh[f]
+        while True:
+            while i < old.shape[0] and old[i] < dropped:
+                i += 1
+            if i == old.shape[0] or j == new.shape[0]:
+                break
+            s = old[i] - dropped
+            if X[s, f] <= X[new[j], f]:
+                out[f, k] = s
+                i += 1
+            else:
+                out[f, k] = new[j]
+                j += 1
+            k += 1
+        for rest in range(i, old.shape[0]):
+            if old[rest] >= dropped:
+                out[f, k] = old[rest] - dropped
+                k += 1
+        for rest in range(j, new.shape[0]):
+            out[f, k] = new[rest]
+            k += 1
+    return out
+
+
+@njit(cache=True)
+def split_presort(order, group, n_groups):
+    """The presort of each group's rows, read off ``order``, the presort of all rows.
+
+    Row ``i`` belongs to group ``group[i]``; group ``g``'s ``(n_features, count_g)`` presort
+    (its rows numbered within the group, in row order) is ``flat[n_features * start_g:]`` for
+    ``start_g = counts[:g].sum()``. Filtering a stable sort keeps it stable, so each is exactly
+    ``presort`` of the group's rows.
+    """
+    n_features, n = order.shape
+    counts = np.zeros(n_groups, np.int64)
+    position = np.empty(n, np.int64)
+    for i in range(n):
+        g = group[i]
+        position[i] = counts[g]
+        counts[g] += 1
+    starts = np.zeros(n_groups, np.int64)
+    for g in range(1, n_groups):
+        starts[g] = starts[g - 1] + counts[g - 1]
+    flat = np.empty(n_features * n, np.int64)
+    fill = np.empty(n_groups, np.int64)
+    for f in range(n_features):
+        for g in range(n_groups):
+            fill[g] = n_features * starts[g] + f * counts[g]
+        for i in range(n):
+            s = order[f, i]
+            g = group[s]
+            flat[fill[g]] = position[s]
+            fill[g] += 1
+    return flat, counts
+
+
+@njit(cache=True)
+def predict_rows(X, feature, threshold, leaf, output, n_trees, depth, bias, out, snap, snap_out):
     """Write ``bias + sum of trees`` for every row of ``X`` into ``out`` (n, n_outputs).
 
     Trees outer, rows inner: a tree's few numbers stay in registers across all rows. Each row
-    still sums its trees in tree order, so the result equals ``predict_one`` bit for bit.
+    still sums its trees in tree order, so the result equals ``predict_one`` bit for bit. If
+    ``0 <= snap <= n_trees``, ``snap_out`` receives the sum of the first ``snap`` trees on the way
+    (what ``n_trees=snap`` would give, to the last bit).
     """
     n_internal = (1 << depth) - 1
     for i in range(X.shape[0]):
         for o in range(out.shape[1]):
             out[i, o] = bias[o]
-    for t in range(n_trees):
+    for t in range(n_trees + 1):
+        if t == snap:
+            snap_out[:] = out
+        if t == n_trees:
+            break
         o = output[t]
         if depth == 2:
             # All three comparisons without branches: random rows would mispredict them.

@@ -127,14 +127,16 @@ class TreeEnsemble:
         sample_weight: object = None,
         max_depth: int | None = None,
         presorted: np.ndarray | None = None,
+        pred: np.ndarray | None = None,
     ) -> float:
         """Fit one exact greedy least-squares tree to ``(X, y)`` and append it times ``weight``.
 
         The tree has depth ``<= max_depth`` (default: the ensemble's), at least one sample per
         leaf, and adds to output column ``output``. Samples of ``sample_weight`` 0 are ignored.
         ``presorted`` may be ``presort(X)`` (from :mod:`geql.trees._kernels`), computed once for
-        many fits on the same rows. Returns the tree's (unscaled, weighted) training sum of squared
-        errors.
+        many fits on the same rows. ``pred`` (one float64 slot per row), if given, receives the
+        tree's unscaled fit at every row. Returns the tree's (unscaled, weighted) training sum of
+        squared errors.
         """
         X = _as_float_matrix(X, self.n_features)
         n = X.shape[0]
@@ -158,7 +160,11 @@ class TreeEnsemble:
             order = presorted
             if order.shape != (self.n_features, n) or order.dtype != np.int64:
                 raise ValueError(f"presorted must be presort(X), of shape ({self.n_features}, {n})")
-        return self._fit(X, y, w, order, none_int, depth, weight, output, self._none_float)
+        if pred is None:
+            pred = self._none_float
+        elif pred.shape != (n,) or pred.dtype != np.float64 or not pred.flags.c_contiguous:
+            raise ValueError(f"pred must be a contiguous float64 array of shape ({n},)")
+        return self._fit(X, y, w, order, none_int, depth, weight, output, pred)
 
     def _fit(self, X, y, w, presorted, feature_order, depth, weight, output, pred, max_features=0):
         """Fit into the next slot from validated arrays; return the SSE.
@@ -265,16 +271,27 @@ class TreeEnsemble:
         it held that many (a frozen target network costs no copy). Rows are not checked for NaN
         (this is the hot path); a NaN feature goes left.
         """
-        X = _as_float_matrix(X, self.n_features)
         count = self._n_trees if n_trees is None else int(n_trees)
         if not 0 <= count <= self._n_trees:
             raise ValueError(f"n_trees must be in [0, {self._n_trees}], got {n_trees}")
+        return self.predict_range(X, 0, count)
+
+    def predict_with_prefix(self, X: object, prefix: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(predict(X), predict(X, n_trees=prefix))`` in one pass over the trees.
+
+        The ensemble and its frozen first ``prefix`` trees (a target network) at the same rows for
+        the price of the whole ensemble alone; both equal the two calls to the last bit.
+        """
+        X = _as_float_matrix(X, self.n_features)
+        if not 0 <= prefix <= self._n_trees:
+            raise ValueError(f"prefix must be in [0, {self._n_trees}], got {prefix}")
         out = np.empty((X.shape[0], self.n_outputs))
+        first = np.empty_like(out)
         predict_rows(
             X, self._feature, self._threshold, self._leaf, self._output,
-            count, self.max_depth, self._bias, out,
+            self._n_trees, self.max_depth, self._bias, out, prefix, first,
         )  # fmt: skip
-        return out
+        return out, first
 
     def predict_range(self, X: object, start: int, stop: int, bias: bool = True) -> np.ndarray:
         """Like :meth:`predict`, summing only trees ``start .. stop-1`` (and the bias if ``bias``).
@@ -288,7 +305,7 @@ class TreeEnsemble:
         base = self._bias if bias else np.zeros(self.n_outputs)
         predict_rows(
             X, self._feature[start:], self._threshold[start:], self._leaf[start:],
-            self._output[start:], stop - start, self.max_depth, base, out,
+            self._output[start:], stop - start, self.max_depth, base, out, -1, out,
         )  # fmt: skip
         return out
 
