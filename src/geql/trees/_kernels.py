@@ -7,12 +7,10 @@ left subtree, so prediction never needs to know where the real tree ends.
 
 The fitter sorts every feature once (or takes a presorted order, which boosting computes once for
 all its trees) and then keeps, for every node and every feature, the node's samples sorted by that
-feature in one contiguous segment, the samples' values, targets and weights copied alongside so
-that the split scans read memory in order; a split stably partitions the segments (the split
-feature's own segment is already partitioned), so each level costs ``O(n_features * n)``. The
-best split of a node maximizes ``S_L**2/W_L + S_R**2/W_R`` over all features and all midpoints
-between consecutive distinct values, as scikit-learn's best splitter does; ``y`` is centred on
-the node mean first, which keeps the prefix sums accurate.
+feature in one contiguous segment; a split stably partitions the segments, so each level costs
+``O(n_features * n)``. The best split of a node maximizes ``S_L**2/W_L + S_R**2/W_R`` over all
+features and all midpoints between consecutive distinct values, as scikit-learn's best splitter
+does; ``y`` is centred on the node mean first, which keeps the prefix sums accurate.
 """
 
 from __future__ import annotations
@@ -55,43 +53,41 @@ def presort(X: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _best_split(xs, ys, ws, start, end, w_total, s_total, mean, feature_order, node, max_features):
+def _best_split(xt, w, r, order, start, end, feature_order, node, max_features):
     """The best ``(feature, position)`` of a node's segment, or ``(-1, -1)`` if none is valid.
 
-    ``xs``, ``ys`` and ``ws`` are the samples' values, targets and weights (``ws`` empty: all
-    ones), each feature's row in that feature's order; ``w_total`` and ``s_total`` are the
-    segment's weight and its sum of ``w * (y - mean)``.
+    ``r`` holds ``w * (y - node mean)`` for the node's samples.
     """
-    weighted = ws.shape[0] > 0
-    n_features = xs.shape[0]
+    n_features = xt.shape[0]
+    w_total = 0.0
+    s_total = 0.0
+    for i in range(start, end):
+        s = order[0, i]
+        w_total += w[s]
+        s_total += r[s]
+    # The best S_L**2/W_L + S_R**2/W_R is kept as a fraction best_num / best_den and compared by
+    # cross-multiplying: two divisions per candidate would dominate the scan.
     best_num = -1.0
     best_den = 1.0
     best_feature = -1
     best_pos = -1
     visited = 0
-    # The best S_L**2/W_L + S_R**2/W_R is kept as a fraction best_num / best_den and compared by
-    # cross-multiplying: two divisions per candidate would dominate the scan.
     for k in range(n_features):
         f = feature_order[node, k] if feature_order.shape[0] > 0 else k
-        xf = xs[f]
-        if xf[start] == xf[end - 1]:
+        if xt[f, order[f, start]] == xt[f, order[f, end - 1]]:
             continue  # a constant feature is not counted as drawn, as in scikit-learn
         if visited >= max_features:
             break
         visited += 1
-        yf = ys[f]
         w_left = 0.0
         s_left = 0.0
-        value = xf[start]
+        s = order[f, start]
+        value = xt[f, s]
         for i in range(start, end - 1):
-            if weighted:
-                wi = ws[f, i]
-                w_left += wi
-                s_left += wi * (yf[i] - mean)
-            else:
-                w_left += 1.0
-                s_left += yf[i] - mean
-            next_value = xf[i + 1]
+            w_left += w[s]
+            s_left += r[s]
+            s = order[f, i + 1]
+            next_value = xt[f, s]
             if next_value <= value:
                 continue
             value = next_value
@@ -165,68 +161,58 @@ def fit_tree_kernel(
     depth = 0
     while (1 << depth) < n_leaves:
         depth += 1
+    xt = np.empty((n_features, n))
     for i in range(n):
         if not np.isfinite(y[i]):
             return NONFINITE_Y
         for f in range(n_features):
-            if not np.isfinite(X[i, f]):
+            v = X[i, f]
+            if not np.isfinite(v):
                 return NONFINITE_X
-    weighted = w.shape[0] > 0
-    m = n
-    if weighted:
-        m = 0
-        for i in range(n):
-            if w[i] > 0.0:
-                m += 1
-    # Each feature's samples in sorted order, with their values, targets and weights alongside.
-    order = np.empty((n_features, m), np.int64)
-    xs = np.empty((n_features, m))
-    ys = np.empty((n_features, m))
-    ws = np.empty((n_features if weighted else 0, m))
-    lb_i = np.empty(m + 1, np.int64)  # one spare slot for the branch-free partition
-    rb_i = np.empty(m + 1, np.int64)
-    lb_x, rb_x = np.empty(m + 1), np.empty(m + 1)
-    lb_y, rb_y = np.empty(m + 1), np.empty(m + 1)
-    lb_w, rb_w = np.empty(m + 1 if weighted else 0), np.empty(m + 1 if weighted else 0)
-    goes_left = np.empty(n, np.int64)
+            xt[f, i] = v
+    if w.shape[0] == 0:
+        w = np.ones(n)
+
+    # Only samples of positive weight enter the segments.
+    m = 0
+    for i in range(n):
+        if w[i] > 0.0:
+            m += 1
+    # Row numbers as int32 and the side of each row as one byte: the fit's working set is what
+    # bounds its speed on a large buffer (it outgrows the L2 cache).
+    order = np.empty((n_features, m), np.int32)
     if presorted.shape[0] > 0:
-        if not weighted:
-            order[:] = presorted
-        else:
-            for f in range(n_features):
-                j = 0
-                for i in range(n):
-                    s = presorted[f, i]
-                    if w[s] > 0.0:
-                        order[f, j] = s
-                        j += 1
+        for f in range(n_features):
+            j = 0
+            for i in range(n):
+                s = presorted[f, i]
+                if w[s] > 0.0:
+                    order[f, j] = s
+                    j += 1
     else:
         members = np.empty(m, np.int64)
         j = 0
         for i in range(n):
-            if not weighted or w[i] > 0.0:
+            if w[i] > 0.0:
                 members[j] = i
                 j += 1
         column = np.empty(m)
         for f in range(n_features):
             for i in range(m):
-                column[i] = X[members[i], f]
+                column[i] = xt[f, members[i]]
             sub = _argsort_small(column)
             for i in range(m):
                 order[f, i] = members[sub[i]]
-    for f in range(n_features):
-        for i in range(m):
-            s = order[f, i]
-            xs[f, i] = X[s, f]
-            ys[f, i] = y[s]
-            if weighted:
-                ws[f, i] = w[s]
 
     n_nodes = n_internal + n_leaves
     seg_start = np.zeros(n_nodes, np.int64)
     seg_end = np.zeros(n_nodes, np.int64)
     split = np.zeros(n_internal, np.bool_)
     seg_end[0] = m
+    left_buffer = np.empty(m + 1, np.int32)  # one spare slot for the branch-free partition
+    right_buffer = np.empty(m + 1, np.int32)
+    goes_left = np.zeros(n, np.uint8)
+    r = np.empty(n)
     level = -1
     for node in range(n_internal):
         start = seg_start[node]
@@ -242,37 +228,19 @@ def fit_tree_kernel(
             sy = 0.0
             lo = np.inf
             hi = -np.inf
-            y0 = ys[0]
             for i in range(start, end):
-                yi = y0[i]
-                if weighted:
-                    w_node += ws[0, i]
-                    sy += ws[0, i] * yi
-                else:
-                    w_node += 1.0
-                    sy += yi
-                lo = min(lo, yi)
-                hi = max(hi, yi)
+                s = order[0, i]
+                w_node += w[s]
+                sy += w[s] * y[s]
+                lo = min(lo, y[s])
+                hi = max(hi, y[s])
             if hi > lo:
                 mean = sy / w_node
-                s_total = 0.0
                 for i in range(start, end):
-                    if weighted:
-                        s_total += ws[0, i] * (y0[i] - mean)
-                    else:
-                        s_total += y0[i] - mean
+                    s = order[0, i]
+                    r[s] = w[s] * (y[s] - mean)
                 feature, pos = _best_split(
-                    xs,
-                    ys,
-                    ws,
-                    start,
-                    end,
-                    w_node,
-                    s_total,
-                    mean,
-                    feature_order,
-                    node,
-                    max_features,
+                    xt, w, r, order, start, end, feature_order, node, max_features
                 )
         if feature < 0:
             feature_out[node] = 0
@@ -282,8 +250,8 @@ def fit_tree_kernel(
             seg_start[left + 1] = end
             seg_end[left + 1] = end
             continue
-        lo_value = xs[feature, pos]
-        hi_value = xs[feature, pos + 1]
+        lo_value = xt[feature, order[feature, pos]]
+        hi_value = xt[feature, order[feature, pos + 1]]
         threshold = lo_value / 2.0 + hi_value / 2.0
         if threshold >= hi_value or not np.isfinite(threshold):
             threshold = lo_value
@@ -292,49 +260,31 @@ def fit_tree_kernel(
         threshold_out[node] = threshold
         n_left = pos + 1 - start
         for i in range(start, end):
-            goes_left[order[feature, i]] = i <= pos
+            s = order[0, i]
+            goes_left[s] = xt[feature, s] <= threshold
+        # Children that will not split need only one feature's order, for their leaf values.
         children_split = level + 1 < min(fit_depth, depth)
         for f in range(n_features if children_split else 1):
-            if f == feature and children_split:
-                continue  # already partitioned: its sorted order splits at pos
             a = start
             b = start + n_left
-            of, xf, yf = order[f], xs[f], ys[f]
             for i in range(start, end):
                 # Write to both sides and advance one: no branch to mispredict.
-                s = of[i]
-                left_side = goes_left[s]
-                lb_i[a] = s
-                rb_i[b] = s
-                lb_x[a] = xf[i]
-                rb_x[b] = xf[i]
-                lb_y[a] = yf[i]
-                rb_y[b] = yf[i]
-                if weighted:
-                    lb_w[a] = ws[f, i]
-                    rb_w[b] = ws[f, i]
+                s = order[f, i]
+                left_side = np.int64(goes_left[s])
+                left_buffer[a] = s
+                right_buffer[b] = s
                 a += left_side
                 b += 1 - left_side
             for i in range(start, start + n_left):
-                of[i] = lb_i[i]
-                xf[i] = lb_x[i]
-                yf[i] = lb_y[i]
+                order[f, i] = left_buffer[i]
             for i in range(start + n_left, end):
-                of[i] = rb_i[i]
-                xf[i] = rb_x[i]
-                yf[i] = rb_y[i]
-            if weighted:
-                for i in range(start, start + n_left):
-                    ws[f, i] = lb_w[i]
-                for i in range(start + n_left, end):
-                    ws[f, i] = rb_w[i]
+                order[f, i] = right_buffer[i]
         seg_start[left] = start
         seg_end[left] = start + n_left
         seg_start[left + 1] = start + n_left
         seg_end[left + 1] = end
 
     sse = 0.0
-    y0 = ys[0]
     for j in range(n_leaves):
         node = n_internal + j
         start = seg_start[node]
@@ -345,18 +295,13 @@ def fit_tree_kernel(
         w_leaf = 0.0
         sy = 0.0
         for i in range(start, end):
-            if weighted:
-                w_leaf += ws[0, i]
-                sy += ws[0, i] * y0[i]
-            else:
-                w_leaf += 1.0
-                sy += y0[i]
+            s = order[0, i]
+            w_leaf += w[s]
+            sy += w[s] * y[s]
         mean = sy / w_leaf
         for i in range(start, end):
-            if weighted:
-                sse += ws[0, i] * (y0[i] - mean) ** 2
-            else:
-                sse += (y0[i] - mean) ** 2
+            s = order[0, i]
+            sse += w[s] * (y[s] - mean) ** 2
         leaf_out[j] = mean
 
     mirror_empty_subtrees(split, feature_out, threshold_out, leaf_out)
