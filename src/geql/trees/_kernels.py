@@ -53,17 +53,18 @@ def presort(X: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _best_split(xt, w, r, order, start, end, feature_order, node, max_features):
+def _best_split(xt, w, r, order, start, end, feature_order, node, max_features, unit):
     """The best ``(feature, position)`` of a node's segment, or ``(-1, -1)`` if none is valid.
 
-    ``r`` holds ``w * (y - node mean)`` for the node's samples.
+    ``r`` holds ``w * (y - node mean)`` for the node's samples; ``unit``: every weight is 1 (not
+    read, which spares a scattered load per sample; adding 1.0 is what reading it would add).
     """
     n_features = xt.shape[0]
     w_total = 0.0
     s_total = 0.0
     for i in range(start, end):
         s = order[0, i]
-        w_total += w[s]
+        w_total += 1.0 if unit else w[s]
         s_total += r[s]
     # The best S_L**2/W_L + S_R**2/W_R is kept as a fraction best_num / best_den and compared by
     # cross-multiplying: two divisions per candidate would dominate the scan.
@@ -84,7 +85,7 @@ def _best_split(xt, w, r, order, start, end, feature_order, node, max_features):
         s = order[f, start]
         value = xt[f, s]
         for i in range(start, end - 1):
-            w_left += w[s]
+            w_left += 1.0 if unit else w[s]
             s_left += r[s]
             s = order[f, i + 1]
             next_value = xt[f, s]
@@ -170,18 +171,22 @@ def fit_tree_kernel(
             if not np.isfinite(v):
                 return NONFINITE_X
             xt[f, i] = v
-    if w.shape[0] == 0:
+    unit = w.shape[0] == 0
+    if unit:
         w = np.ones(n)
-
     # Only samples of positive weight enter the segments.
-    m = 0
-    for i in range(n):
-        if w[i] > 0.0:
-            m += 1
+    m = n
+    if not unit:
+        m = 0
+        for i in range(n):
+            if w[i] > 0.0:
+                m += 1
     # Row numbers as int32 and the side of each row as one byte: the fit's working set is what
     # bounds its speed on a large buffer (it outgrows the L2 cache).
     order = np.empty((n_features, m), np.int32)
-    if presorted.shape[0] > 0:
+    if presorted.shape[0] > 0 and unit:
+        order[:] = presorted
+    elif presorted.shape[0] > 0:
         for f in range(n_features):
             j = 0
             for i in range(n):
@@ -230,17 +235,17 @@ def fit_tree_kernel(
             hi = -np.inf
             for i in range(start, end):
                 s = order[0, i]
-                w_node += w[s]
-                sy += w[s] * y[s]
+                w_node += 1.0 if unit else w[s]
+                sy += y[s] if unit else w[s] * y[s]
                 lo = min(lo, y[s])
                 hi = max(hi, y[s])
             if hi > lo:
                 mean = sy / w_node
                 for i in range(start, end):
                     s = order[0, i]
-                    r[s] = w[s] * (y[s] - mean)
+                    r[s] = (y[s] - mean) if unit else w[s] * (y[s] - mean)
                 feature, pos = _best_split(
-                    xt, w, r, order, start, end, feature_order, node, max_features
+                    xt, w, r, order, start, end, feature_order, node, max_features, unit
                 )
         if feature < 0:
             feature_out[node] = 0
@@ -253,18 +258,21 @@ def fit_tree_kernel(
         lo_value = xt[feature, order[feature, pos]]
         hi_value = xt[feature, order[feature, pos + 1]]
         threshold = lo_value / 2.0 + hi_value / 2.0
-        if threshold >= hi_value or not np.isfinite(threshold):
+        # (Halving a subnormal can round: a midpoint outside [lo, hi) falls back to lo.)
+        if not lo_value <= threshold < hi_value:
             threshold = lo_value
         split[node] = True
         feature_out[node] = feature
         threshold_out[node] = threshold
         n_left = pos + 1 - start
+        # The split feature's order already splits at pos: the rows before it go left.
         for i in range(start, end):
-            s = order[0, i]
-            goes_left[s] = xt[feature, s] <= threshold
+            goes_left[order[feature, i]] = i <= pos
         # Children that will not split need only one feature's order, for their leaf values.
         children_split = level + 1 < min(fit_depth, depth)
         for f in range(n_features if children_split else 1):
+            if f == feature:
+                continue  # already partitioned
             a = start
             b = start + n_left
             for i in range(start, end):
@@ -296,12 +304,12 @@ def fit_tree_kernel(
         sy = 0.0
         for i in range(start, end):
             s = order[0, i]
-            w_leaf += w[s]
-            sy += w[s] * y[s]
+            w_leaf += 1.0 if unit else w[s]
+            sy += y[s] if unit else w[s] * y[s]
         mean = sy / w_leaf
         for i in range(start, end):
             s = order[0, i]
-            sse += w[s] * (y[s] - mean) ** 2
+            sse += (y[s] - mean) ** 2 if unit else w[s] * (y[s] - mean) ** 2
         leaf_out[j] = mean
 
     mirror_empty_subtrees(split, feature_out, threshold_out, leaf_out)
@@ -322,33 +330,38 @@ def slide_presort(order, dropped, X, fresh):
 
     ``order`` sorts rows ``0..``, of which the first ``dropped`` have left and the rest are the
     first rows of ``X``; ``fresh`` sorts the rows after them (numbered as rows of ``X``). Each
-    column merges the two, a fresh row after any kept row of equal value: a stable sort of ``X``
-    for O(n) per column instead of a sort of all rows.
+    column keeps the rows that stay, in order, and inserts each fresh row after every kept row
+    of equal value (found by binary search): a stable sort of ``X`` for O(n) per column, plus
+    O(log n) per fresh row, instead of a sort of all rows.
     """
     n_features, n = X.shape[1], X.shape[0]
     out = np.empty((n_features, n), np.int64)
+    kept = np.empty(order.shape[1], np.int64)
     for f in range(n_features):
-        i, j, k = 0, 0, 0
-        old, new = order[f], fresh[f]
-        while True:
-            while i < old.shape[0] and old[i] < dropped:
-                i += 1
-            if i == old.shape[0] or j == new.shape[0]:
-                break
-            s = old[i] - dropped
-            if X[s, f] <= X[new[j], f]:
-                out[f, k] = s
-                i += 1
-            else:
-                out[f, k] = new[j]
-                j += 1
-            k += 1
-        for rest in range(i, old.shape[0]):
-            if old[rest] >= dropped:
-                out[f, k] = old[rest] - dropped
+        n_kept = 0
+        for i in range(order.shape[1]):
+            s = order[f, i]
+            kept[n_kept] = s - dropped
+            n_kept += s >= dropped
+        at = 0  # kept rows placed so far
+        k = 0
+        for j in range(fresh.shape[1]):
+            value = X[fresh[f, j], f]
+            lo, hi = at, n_kept
+            while lo < hi:
+                mid = (lo + hi) // 2
+                if X[kept[mid], f] <= value:
+                    lo = mid + 1
+                else:
+                    hi = mid
+            for i in range(at, lo):
+                out[f, k] = kept[i]
                 k += 1
-        for rest in range(j, new.shape[0]):
-            out[f, k] = new[rest]
+            out[f, k] = fresh[f, j]
+            k += 1
+            at = lo
+        for i in range(at, n_kept):
+            out[f, k] = kept[i]
             k += 1
     return out
 
