@@ -55,3 +55,24 @@ def test_visual_grid_ablation_runs_one_variant() -> None:
     assert "| geql |" in done.stdout
     done = _run("ablation_visual_grid.py", "--variants", "nope")
     assert done.returncode == 2 and "unknown variants ['nope']" in done.stderr
+
+
+def test_version_comparison_refuses_bad_input_before_any_work() -> None:
+    done = _run("bench_versions.py", "--ref", "no-such-revision")
+    assert done.returncode == 2 and "is not a commit" in done.stderr
+    done = _run("bench_versions.py", "--ref", "HEAD", "--task", "CartPol-v1")
+    assert done.returncode == 2 and "not a registered Gymnasium id" in done.stderr
+
+
+def test_version_comparison_of_a_revision_with_itself_trains_the_same_model() -> None:
+    if subprocess.run(["git", "-C", str(BENCHMARKS), "rev-parse"], capture_output=True).returncode:
+        pytest.skip("not a git checkout")
+    done = _run("bench_versions.py", "--ref", "HEAD", "--budget", "300", "--pairs", "2")
+    assert done.returncode == 0, done.stderr
+    assert "| 2 | 1 |" in done.stdout and "same model in" in done.stdout, done.stdout
+    edited = subprocess.run(
+        ["git", "-C", str(BENCHMARKS), "status", "--porcelain", "--", "../src"],
+        capture_output=True, text=True,
+    ).stdout  # fmt: skip
+    if not edited:  # a clean checkout (CI): HEAD is this code, so the models are the same
+        assert "same model in 2 of 2" in done.stdout, done.stdout
