@@ -179,6 +179,17 @@ def test_prediction_with_a_prefix_and_training_fit_equal_the_separate_calls(dept
         ensemble.fit_tree(X, rng.normal(size=40), pred=np.empty(39))
 
 
+def test_fits_beyond_the_fitters_int32_row_numbers_are_refused(monkeypatch) -> None:
+    from geql.trees import ensemble as module
+
+    monkeypatch.setattr(module, "MAX_FIT_ROWS", 5)
+    ensemble = TreeEnsemble(2)
+    ensemble.fit_tree(np.zeros((5, 2)), np.arange(5.0))
+    with pytest.raises(ValueError, match="more than 5 rows"):
+        ensemble.fit_tree(np.zeros((6, 2)), np.arange(6.0))
+    assert ensemble.n_trees == 1
+
+
 def test_fits_match_a_plain_python_cart_bit_for_bit() -> None:
     """The kernel's sorted-segment bookkeeping against a direct search over every split."""
     rng = np.random.default_rng(12)

@@ -33,6 +33,7 @@ from geql.trees._kernels import (
 
 FORMAT_VERSION = 1
 MAX_DEPTH_LIMIT = 16
+MAX_FIT_ROWS = 2**31 - 1  # the fitter numbers rows with int32
 _FLOAT64 = np.dtype(np.float64)
 _KEYS = ("meta", "bias", "feature", "threshold", "leaf", "output")
 
@@ -173,6 +174,8 @@ class TreeEnsemble:
         """
         if not math.isfinite(weight):
             raise ValueError(f"weight must be finite, got {weight}")
+        if X.shape[0] > MAX_FIT_ROWS:
+            raise ValueError(f"cannot fit a tree to more than {MAX_FIT_ROWS} rows")
         weight = float(weight)
         t = self._next_slot(output)
         sse = fit_tree_kernel(
