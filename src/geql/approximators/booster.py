@@ -156,6 +156,16 @@ DISTILL_TREES = 40
 DISTILL_LEARNING_RATE = 0.3
 
 
+def _follows(batch: Transitions) -> np.ndarray:
+    """Whether each row's next state is the next row's state: within an episode, all but the last.
+
+    Compared exactly, as the trees compare (``-0.0`` and ``0.0`` go the same way).
+    """
+    follows = np.zeros(len(batch), dtype=np.bool_)
+    follows[:-1] = (batch.X2[:-1] == batch.X[1:]).all(axis=1)
+    return follows
+
+
 def n_step_targets(
     data: Transitions,
     left: np.ndarray,
@@ -286,6 +296,7 @@ class BoostedQ(QFunction):
         self.trees_fitted_ = 0  # every small tree ever fit, distilled or not
         self._target_trees = 0
         self._cache: dict[str, np.ndarray] | None = None
+        self._next_rows: tuple[np.ndarray, np.ndarray] | None = None  # see _extend_cache
         self._order: np.ndarray | None = None  # the buffer's presort (exact splits)
         self._reservoir = np.empty((0, n_features))
         self._seen = 0
@@ -409,6 +420,7 @@ class BoostedQ(QFunction):
             "Q": Q,
             "Q2": Q2,
             "T2": T2,
+            "follows": _follows(batch),
         }
         if self._bins is not None:
             new["codes"] = self._bins.codes(self._split_features(batch))
@@ -420,6 +432,10 @@ class BoostedQ(QFunction):
                 key: np.concatenate([previous[key][len(previous[key]) - kept :], value])
                 for key, value in new.items()
             }
+        # Rows whose next state is the next row's state, within one episode: their Q2 moves
+        # with that row's Q (see _after_round); only the others' next states are evaluated.
+        follows = cached["follows"]
+        self._next_rows = (np.flatnonzero(follows), np.flatnonzero(~follows))
         self._cache = cached | {"n_trees": np.array(n_trees)}
         self._data = data
         if not self.max_bins and self.action_encoding != "feature":
@@ -439,9 +455,7 @@ class BoostedQ(QFunction):
         """
         X, X2 = batch.X, batch.X2
         n = len(X)
-        follows = np.zeros(n, dtype=np.bool_)
-        follows[:-1] = (X2[:-1] == X[1:]).all(axis=1)
-        fresh = np.flatnonzero(~follows)
+        fresh = np.flatnonzero(~_follows(batch))
         at = np.arange(1, n + 1)
         at[fresh] = n + np.arange(len(fresh))
         states = np.concatenate([X, X2[fresh]])
@@ -609,8 +623,16 @@ class BoostedQ(QFunction):
         data, cache = self._data, self._cache
         last = self.ensemble_.n_trees
         self.trees_fitted_ += last - first
-        cache["Q"] += self._values_of(data.X, first, last, False)
-        cache["Q2"] += self._values_of(data.X2, first, last, False)
+        added = self._values_of(data.X, first, last, False)
+        cache["Q"] += added
+        # Q2 at a row whose next state is the next row's state moves by what that row's Q moves
+        # by (the same state through the same trees: the same bits), so only the other rows'
+        # next states, about one per episode, are read through the new trees.
+        following, others = self._next_rows
+        added2 = np.empty_like(added)
+        added2[following] = added[following + 1]
+        added2[others] = self._values_of(data.X2[others], first, last, False)
+        cache["Q2"] += added2
         self._rounds += 1
         due = self._rounds - self._refreshed_at >= self.target_period()
         if self.target_every and (due or self._fit_closely):
