@@ -115,6 +115,11 @@ def default_featurizer(observation_space: spaces.Space, tabular: bool = False) -
             lambda obs: np.array(obs, dtype=np.float64), len(space.spaces), None, "tuple"
         )
     size = _flat_size(space)
+    if isinstance(space, spaces.Box | spaces.MultiBinary | spaces.MultiDiscrete):
+        # The hot path for CartPole and Acrobot: one array, no dispatch on the space per step.
+        return Featurizer(
+            lambda obs: np.asarray(obs, dtype=np.float64).ravel(), size, None, "flatten"
+        )
     return Featurizer(lambda obs: _flat_values(space, obs), size, None, "flatten")
 
 
