@@ -162,8 +162,8 @@ def test_cached_values_match_the_model(settings: dict) -> None:
         np.testing.assert_allclose(q._cache["Q"], q.values(q._data.X), atol=1e-9)
         np.testing.assert_allclose(q._cache["Q2"], q.values(q._data.X2), atol=1e-9)
         # Within an episode Q2 is the next row's Q to the last bit (it moves by what Q moves by).
-        following, others = q._next_rows
-        assert len(following) + len(others) == len(q._data)
+        following = np.flatnonzero(q._cache["follows"])
+        assert len(following) + len(q._lone_next) == len(q._data)
         np.testing.assert_array_equal(q._cache["Q2"][following], q._cache["Q"][following + 1])
         # The frozen target: the distilled part and the ensemble's first trees.
         target = q._values_of(q._data.X2, 0, q._target_trees, True) + q._base_values(q._data.X2)

@@ -296,7 +296,7 @@ class BoostedQ(QFunction):
         self.trees_fitted_ = 0  # every small tree ever fit, distilled or not
         self._target_trees = 0
         self._cache: dict[str, np.ndarray] | None = None
-        self._next_rows: tuple[np.ndarray, np.ndarray] | None = None  # see _extend_cache
+        self._lone_next: np.ndarray | None = None  # see _extend_cache
         self._order: np.ndarray | None = None  # the buffer's presort (exact splits)
         self._reservoir = np.empty((0, n_features))
         self._seen = 0
@@ -432,10 +432,9 @@ class BoostedQ(QFunction):
                 key: np.concatenate([previous[key][len(previous[key]) - kept :], value])
                 for key, value in new.items()
             }
-        # Rows whose next state is the next row's state, within one episode: their Q2 moves
-        # with that row's Q (see _after_round); only the others' next states are evaluated.
-        follows = cached["follows"]
-        self._next_rows = (np.flatnonzero(follows), np.flatnonzero(~follows))
+        # Rows whose next state is not the next row's state (about one per episode): only their
+        # next states are read through each round's new trees (see _after_round).
+        self._lone_next = np.flatnonzero(~cached["follows"])
         self._cache = cached | {"n_trees": np.array(n_trees)}
         self._data = data
         if not self.max_bins and self.action_encoding != "feature":
@@ -628,9 +627,9 @@ class BoostedQ(QFunction):
         # Q2 at a row whose next state is the next row's state moves by what that row's Q moves
         # by (the same state through the same trees: the same bits), so only the other rows'
         # next states, about one per episode, are read through the new trees.
-        following, others = self._next_rows
+        others = self._lone_next
         added2 = np.empty_like(added)
-        added2[following] = added[following + 1]
+        added2[:-1] = added[1:]  # what every following row takes (a shift, not a gather)
         added2[others] = self._values_of(data.X2[others], first, last, False)
         cache["Q2"] += added2
         self._rounds += 1
