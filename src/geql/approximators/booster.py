@@ -54,8 +54,10 @@ How the action enters the weak regressor ``h(s, a)`` (the paper leaves it open):
   one-row tree is a constant that moves every action's value at once.
 
 The values of ``Q`` (and of the frozen target) on the buffered transitions are cached and updated
-by each new tree alone, so a round costs one fit plus one pass of the new tree over the buffer; a
-new episode's values are read in one pass over the trees, each of its states once.
+by each new tree alone, so a round costs one fit plus one pass of the new trees over the buffer's
+states (within an episode a row's next state is the next row's state: only each episode's last
+next state is read apart); a new episode's values are read in one pass over the trees, each of
+its states once.
 """
 
 from __future__ import annotations
