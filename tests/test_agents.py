@@ -98,8 +98,9 @@ def test_learn_returns_array_and_history(tmp_path) -> None:
     assert isinstance(returns, np.ndarray) and returns.shape == (25,)
     assert seen == list(range(25))
     columns = agent.history_.to_dict()
-    assert set(columns) >= {"return", "length", "wall_time"}
+    assert set(columns) >= {"return", "length", "wall_time", "cpu_time"}
     np.testing.assert_array_equal(columns["return"], returns)
+    assert np.isfinite(columns["cpu_time"]).all() and (columns["cpu_time"] >= 0).all()
     assert (columns["length"] >= 1).all()
     more = agent.learn(episodes=10, callback=lambda record: record.index < 29)
     assert len(more) == 5  # the callback stopped learning at episode index 29

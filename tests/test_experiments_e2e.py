@@ -59,6 +59,11 @@ def test_run_report_rerun_refusal_and_force(tmp_path, capsys):
     assert main(["report", str(run_dir)]) == 0
     report = (run_dir / "report.md").read_text()
     assert "RMax significantly outperforms" in report and "running-average.png" in report
+    # The compute table has every config's CPU seconds per trial (the agents record them).
+    compute = report.split("## Compute")[1].split("\n## ")[0]
+    row = next(line for line in compute.splitlines() if line.startswith("| rmax |"))
+    cpu = row.strip("|").split("|")[3].strip()
+    assert float(cpu.split(" +- ")[0]) >= 0, row
     assert (run_dir / "running-average.png").read_bytes()[:4] == b"\x89PNG"
 
     changed = [*NCHAIN, "--trials", "4", "--episodes", "7", "--out", str(out)]

@@ -184,6 +184,10 @@ def test_report_checks_claims_on_fake_data(tmp_path, backend):
     assert verdicts == {"r": True, "u": False}
     text = summary.report_path.read_text()
     assert "running-average.png" in text and "| rmax | 20 |" in text
+    # These stand-in trials record no CPU time: the compute table says so instead of guessing.
+    compute = text.split("## Compute")[1].split("\n## ")[0]
+    row = next(line for line in compute.splitlines() if line.startswith("| rmax |"))
+    assert row.strip("|").split("|")[3].strip() == "n/a", row
     assert (tmp_path / "run" / "running-average.png").stat().st_size > 1000
     assert summary.trials_loaded == summary.trials_expected == 60
 

@@ -154,7 +154,7 @@ class Agent(ABC):
             bar = tqdm(total=episodes, desc=self.name, unit="ep")
         try:
             for _ in range(episodes):
-                began = time.perf_counter()
+                began, began_cpu = time.perf_counter(), time.process_time()
                 episode_return, length, info = self._run_episode(self.episodes_done_)
                 record = EpisodeRecord(
                     index=self.episodes_done_,
@@ -164,6 +164,7 @@ class Agent(ABC):
                     info=info,
                     extra=episode_extras(info, self._episode_info),
                     steps=self.env.pop_episode() if isinstance(self.env, StepInfoRecorder) else {},
+                    cpu_time=time.process_time() - began_cpu,
                 )
                 self.episodes_done_ += 1
                 self.history_.append(record)

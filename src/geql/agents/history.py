@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -21,6 +22,9 @@ class EpisodeRecord:
     info: dict[str, Any]
     extra: dict[str, float] = field(default_factory=dict)
     steps: dict[str, np.ndarray] = field(default_factory=dict)
+    # CPU seconds the learning process spent on the episode (all its threads): unlike the wall
+    # time, what other jobs on a shared machine do not inflate. NaN where it was not measured.
+    cpu_time: float = math.nan
 
 
 # A callback receives each EpisodeRecord; returning False stops learning.
@@ -29,11 +33,12 @@ Callback = Callable[[EpisodeRecord], bool | None]
 
 @dataclass
 class EpisodeHistory:
-    """Per-episode columns: returns, lengths, wall times and task-specific extras."""
+    """Per-episode columns: returns, lengths, wall and CPU times and task-specific extras."""
 
     returns: list[float] = field(default_factory=list)
     lengths: list[int] = field(default_factory=list)
     wall_times: list[float] = field(default_factory=list)
+    cpu_times: list[float] = field(default_factory=list)
     extra: dict[str, list[float]] = field(default_factory=dict)
     steps: dict[str, list[np.ndarray]] = field(default_factory=dict)
 
@@ -41,6 +46,7 @@ class EpisodeHistory:
         self.returns.append(record.return_)
         self.lengths.append(record.length)
         self.wall_times.append(record.wall_time)
+        self.cpu_times.append(record.cpu_time)
         for key, value in record.extra.items():
             self.extra.setdefault(key, []).append(value)
         for key, values in record.steps.items():
@@ -55,6 +61,7 @@ class EpisodeHistory:
             "return": np.asarray(self.returns, dtype=np.float64),
             "length": np.asarray(self.lengths, dtype=np.int64),
             "wall_time": np.asarray(self.wall_times, dtype=np.float64),
+            "cpu_time": np.asarray(self.cpu_times, dtype=np.float64),
         }
         for key, values in self.extra.items():
             if len(values) == len(self.returns):

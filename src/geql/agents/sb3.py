@@ -225,7 +225,8 @@ class SB3Agent(Agent):
 
         class EpisodeCallback(BaseCallback):
             def _on_training_start(self) -> None:
-                self.total, self.length, self.done, self.began = 0.0, 0, 0, time.perf_counter()
+                self.total, self.length, self.done = 0.0, 0, 0
+                self.began, self.began_cpu = time.perf_counter(), time.process_time()
 
             def _on_step(self) -> bool:
                 self.total += float(self.locals["rewards"][0])
@@ -241,6 +242,7 @@ class SB3Agent(Agent):
                     info=info,
                     extra=episode_extras(info, agent._episode_info),
                     steps={},
+                    cpu_time=time.process_time() - self.began_cpu,
                 )
                 agent.episodes_done_ += 1
                 agent.history_.append(record)
@@ -248,7 +250,8 @@ class SB3Agent(Agent):
                     board.episode(record.return_, record.length, agent.training_scalars(0))
                 if bar is not None:
                     bar.update(1)
-                self.total, self.length, self.began = 0.0, 0, time.perf_counter()
+                self.total, self.length = 0.0, 0
+                self.began, self.began_cpu = time.perf_counter(), time.process_time()
                 self.done += 1
                 stop = callback is not None and callback(record) is False
                 return self.done < episodes and not stop

@@ -166,12 +166,12 @@ def _greedy_section(spec: ExperimentSpec, present: dict[str, Any]) -> str:
 
 
 def _compute_section(spec: ExperimentSpec, present: dict[str, Any], run_dir: Path) -> str:
-    """Wall time per trial and env steps per second for every config.
+    """Wall and CPU time per trial and env steps per second for every config.
 
     With the spec's ``compute``, also the saved model's size and the returns against wall-clock
     time.
     """
-    from geql.experiments.trials import MODEL_BYTES_COLUMN
+    from geql.experiments.trials import CPU_TIME_COLUMN, MODEL_BYTES_COLUMN
 
     if not present:
         return ""
@@ -179,14 +179,16 @@ def _compute_section(spec: ExperimentSpec, present: dict[str, Any], run_dir: Pat
         "",
         "## Compute",
         "",
-        "Training wall time per trial (each trial on one core, one thread), env steps per second "
-        "over all its episodes"
+        "Training wall time per trial (each trial on one core, one thread), the CPU time its "
+        "process spent (what other jobs on a shared machine do not inflate; n/a for results "
+        "written before it was recorded), env steps per second of wall time over all its "
+        "episodes"
         + (", and the size of its saved model" if spec.compute else "")
         + "; mean +- one standard error over trials.",
         "",
-        "| config | trials | seconds per trial | env steps/s |"
+        "| config | trials | seconds per trial | CPU seconds per trial | env steps/s |"
         + (" model on disk |" if spec.compute else ""),
-        "|---|---:|---:|---:|" + ("---:|" if spec.compute else ""),
+        "|---|---:|---:|---:|---:|" + ("---:|" if spec.compute else ""),
     ]
     clocks = {}
     for config in spec.configs:
@@ -199,7 +201,7 @@ def _compute_section(spec: ExperimentSpec, present: dict[str, Any], run_dir: Pat
         rate = lengths.sum() / max(wall.sum(), 1e-12)
         clocks[config.name] = wall.cumsum(axis=1).mean(axis=0)
         row = f"| {config.name} | {len(wall)} | {seconds[0]:.3g} +- {seconds_se[0]:.2g} "
-        row += f"| {rate:,.0f} |"
+        row += f"| {_cpu_seconds(result.extras.get(CPU_TIME_COLUMN))} | {rate:,.0f} |"
         if spec.compute and MODEL_BYTES_COLUMN in result.extras:
             size = np.asarray(result.extras[MODEL_BYTES_COLUMN], dtype=np.float64)[:, -1]
             row += f" {size.mean() / 1e6:.2f} MB |"
@@ -220,6 +222,17 @@ def _compute_section(spec: ExperimentSpec, present: dict[str, Any], run_dir: Pat
             f"![{spec.title} against wall-clock time]({figure.name})",
         ]
     return "\n".join(lines) + "\n"
+
+
+def _cpu_seconds(cpu: Any) -> str:
+    """Mean +- standard error of the trials' CPU seconds, or n/a where any was not recorded."""
+    if cpu is None:
+        return "n/a"
+    per_trial = np.asarray(cpu, dtype=np.float64).sum(axis=1, keepdims=True)
+    if not np.isfinite(per_trial).all():
+        return "n/a"
+    mean, se = mean_and_stderr(per_trial)
+    return f"{mean[0]:.3g} +- {se[0]:.2g}"
 
 
 def _profile_figure(run: LoadedRun, present: dict[str, Any], run_dir: Path) -> Path | None:

@@ -130,6 +130,11 @@ def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
 GREEDY_COLUMN = "greedy_return"
 
 
+# CPU seconds per episode (``EpisodeRecord.cpu_time``), an extra column: results written before
+# it was recorded lack it, and their reports say n/a.
+CPU_TIME_COLUMN = "cpu_time"
+
+
 # The size in bytes of the trial's saved model (``agent.save``), in the last row of this column.
 MODEL_BYTES_COLUMN = "model_bytes"
 
