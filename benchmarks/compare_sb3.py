@@ -5,7 +5,9 @@ the ``paper`` preset (Algorithm 1 with the paper's constants), linear Q-learning
 SB3 DQN with RL Zoo's hyperparameters for the task (CartPole's for the tasks the Zoo does not
 cover) and SB3 PPO with its defaults. Every method trains on one thread for the task's budget of
 env steps, then its greedy (deterministic) policy is evaluated. Printed per method: greedy return
-(mean and standard error over seeds), training wall time and env steps per second. Each method
+(mean and standard error over seeds), training wall time, training CPU time (what the process
+spent, all its threads: other jobs on a shared machine stretch the wall time, not this) and env
+steps per second of wall time. Each method
 first runs once, untimed, for 2,048 steps, so no seed's time includes loading numba's kernels or
 starting torch.
 
@@ -127,10 +129,10 @@ def train_geql(task: Task, method: str, seed: int):
         steps[0] += record.length
         return steps[0] < task.budget
 
-    began = time.perf_counter()
+    began, began_cpu = time.perf_counter(), time.process_time()
     agent.learn(10**9, callback=stop)
-    wall = time.perf_counter() - began
-    return agent.predict, env, wall, steps[0]
+    wall, cpu = time.perf_counter() - began, time.process_time() - began_cpu
+    return agent.predict, env, wall, cpu, steps[0]
 
 
 def train_sb3(task: Task, method: str, seed: int):
@@ -144,14 +146,14 @@ def train_sb3(task: Task, method: str, seed: int):
         model = DQN("MlpPolicy", env, seed=seed, device="cpu", **ZOO_DQN[task.zoo])
     else:
         model = PPO("MlpPolicy", env, seed=seed, device="cpu")
-    began = time.perf_counter()
+    began, began_cpu = time.perf_counter(), time.process_time()
     model.learn(total_timesteps=task.budget)
-    wall = time.perf_counter() - began
+    wall, cpu = time.perf_counter() - began, time.process_time() - began_cpu
 
     def policy(obs: Any) -> int:
         return int(model.predict(env.observation(obs), deterministic=True)[0])
 
-    return policy, base, wall, task.budget
+    return policy, base, wall, cpu, task.budget
 
 
 WARM_UP_STEPS = 2048  # past DQN's learning_starts and one PPO rollout: every code path runs
@@ -185,28 +187,31 @@ def main() -> None:
         except ImportError:
             parser.error("the sb3 methods need the optional extra: pip install -e '.[compare]'")
     print(f"{args.seeds} seeds per method; one thread; greedy return mean ± standard error")
-    print("| task | method | greedy return | training wall time | env steps/s |")
-    print("|---|---|---:|---:|---:|")
+    print(
+        "| task | method | greedy return | training wall time | training CPU time | env steps/s |"
+    )
+    print("|---|---|---:|---:|---:|---:|")
     for key in tasks:
         task = TASKS[key]
         for method in methods:
             # Untimed: the first run in a process pays for loading numba's kernels or torch's
             # start-up, which would otherwise land on seed 0's wall time.
             METHODS[method](replace(task, budget=min(task.budget, WARM_UP_STEPS)), method, 0)
-            scores, walls, rates = [], [], []
+            scores, walls, cpus, rates = [], [], [], []
             for seed in range(args.seeds):
-                policy, env, wall, steps = METHODS[method](task, method, seed)
+                policy, env, wall, cpu, steps = METHODS[method](task, method, seed)
                 if task.exact is not None:
                     scores.append(task.exact(policy))
                 else:
                     scores.append(greedy_returns(policy, env, task.eval_episodes, 1000 + seed))
                 walls.append(wall)
+                cpus.append(cpu)
                 rates.append(steps / wall)
             se = np.std(scores, ddof=1) / np.sqrt(len(scores)) if len(scores) > 1 else 0.0
             digits = 4 if task.exact is not None else 1
             print(
                 f"| {task.name} | {method} | {np.mean(scores):.{digits}f} ± {se:.{digits}f} | "
-                f"{np.mean(walls):.1f} s | {np.mean(rates):,.0f} |",
+                f"{np.mean(walls):.1f} s | {np.mean(cpus):.1f} s | {np.mean(rates):,.0f} |",
                 flush=True,
             )
 

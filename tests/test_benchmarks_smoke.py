@@ -26,6 +26,9 @@ def test_compare_geql_methods_print_a_table() -> None:
     assert done.returncode == 0, done.stderr
     rows = [line for line in done.stdout.splitlines() if line.startswith("| Blackjack |")]
     assert len(rows) == 2 and "geql paper preset | -0.1829" in rows[1]
+    assert "| training wall time | training CPU time |" in done.stdout
+    cpu = rows[0].strip("|").split("|")[4].strip()
+    assert cpu.endswith(" s") and float(cpu[:-2]) >= 0, rows[0]
 
 
 def test_compare_refuses_unknown_names_before_running() -> None:
