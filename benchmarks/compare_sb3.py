@@ -6,10 +6,9 @@ SB3 DQN with RL Zoo's hyperparameters for the task (CartPole's for the tasks the
 cover) and SB3 PPO with its defaults. Every method trains on one thread for the task's budget of
 env steps, then its greedy (deterministic) policy is evaluated. Printed per method: greedy return
 (mean and standard error over seeds), training wall time, training CPU time (what the process
-spent, all its threads: other jobs on a shared machine stretch the wall time, not this) and env
-steps per second of wall time. Each method
-first runs once, untimed, for 2,048 steps, so no seed's time includes loading numba's kernels or
-starting torch.
+spent, all its threads, leaving out time spent waiting for a core while other jobs ran) and env
+steps per second of wall time. Each method first runs once, untimed, for 2,048 steps, so no
+seed's time includes loading numba's kernels or starting torch.
 
 Tasks and budgets: CartPole-v1 and Acrobot-v1 (30,000 steps, greedy over 20 episodes),
 Blackjack (700 steps, about 500 hands; the greedy policy's exact value), n-Chain (1,500 steps,

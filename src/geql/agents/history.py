@@ -23,7 +23,8 @@ class EpisodeRecord:
     extra: dict[str, float] = field(default_factory=dict)
     steps: dict[str, np.ndarray] = field(default_factory=dict)
     # CPU seconds the learning process spent on the episode (all its threads): unlike the wall
-    # time, what other jobs on a shared machine do not inflate. NaN where it was not measured.
+    # time, it leaves out the time spent waiting for a core while other jobs ran (not the
+    # slowdown shared caches or a busy host cause). NaN where it was not measured.
     cpu_time: float = math.nan
 
 

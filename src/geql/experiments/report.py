@@ -180,9 +180,9 @@ def _compute_section(spec: ExperimentSpec, present: dict[str, Any], run_dir: Pat
         "## Compute",
         "",
         "Training wall time per trial (each trial on one core, one thread), the CPU time its "
-        "process spent (what other jobs on a shared machine do not inflate; n/a for results "
-        "written before it was recorded), env steps per second of wall time over all its "
-        "episodes"
+        "process spent (which leaves out time spent waiting for a core while other jobs ran; "
+        "n/a for results written before it was recorded), env steps per second of wall time "
+        "over all its episodes"
         + (", and the size of its saved model" if spec.compute else "")
         + "; mean +- one standard error over trials.",
         "",
