@@ -416,13 +416,14 @@ class BoostedQ(QFunction):
         previous = self._cache
         data = self._recent.add(batch)
         n_trees = self.ensemble_.n_trees
-        Q, Q2, T2 = self._batch_values(batch)
+        follows = _follows(batch)
+        Q, Q2, T2 = self._batch_values(batch, follows)
         new = {
             "left": np.arange(len(batch) - 1, -1, -1, dtype=np.float64),
             "Q": Q,
             "Q2": Q2,
             "T2": T2,
-            "follows": _follows(batch),
+            "follows": follows,
         }
         if self._bins is not None:
             new["codes"] = self._bins.codes(self._split_features(batch))
@@ -446,17 +447,20 @@ class BoostedQ(QFunction):
         if self.max_bins and (self._bins is None or since >= min(self._binned_at, len(data))):
             self._place_cuts()
 
-    def _batch_values(self, batch: Transitions) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _batch_values(
+        self, batch: Transitions, follows: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``Q`` at ``X`` and ``X2`` and the frozen target at ``X2``, in one pass over the trees.
 
         The target is the distilled part (fixed between distillations, each of which refreshes
         the target) and the ensemble's first trees, read on the way. Within an episode ``X2[i]``
         is ``X[i + 1]``: each distinct state is evaluated once. Equal to ``values(X)``,
-        ``values(X2)`` and the target's values computed apart, to the last bit.
+        ``values(X2)`` and the target's values computed apart, to the last bit. ``follows`` is
+        ``_follows(batch)`` when the caller has it already.
         """
         X, X2 = batch.X, batch.X2
         n = len(X)
-        fresh = np.flatnonzero(~_follows(batch))
+        fresh = np.flatnonzero(~(_follows(batch) if follows is None else follows))
         at = np.arange(1, n + 1)
         at[fresh] = n + np.arange(len(fresh))
         states = np.concatenate([X, X2[fresh]])
