@@ -16,13 +16,17 @@ greedy over 20 episodes of 50 steps) and Visual Grid World with oracle cell feat
 steps, about 100 episodes; greedy over 3 episodes).
 
     pip install -e '.[compare]'
-    python benchmarks/compare_sb3.py [--seeds 3] [--tasks cartpole,acrobot] [--methods ...]
+    python benchmarks/compare_sb3.py [--seeds 3] [--first-seed 0] [--tasks cartpole,acrobot]
+        [--methods ...]
+
+After the table, Welch's t-test over seeds of the first method listed against each other one.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -33,8 +37,9 @@ from gymnasium import spaces
 
 import geql
 import geql.envs  # noqa: F401  (registers the geql/ ids)
-from geql.cli.types import positive_int
+from geql.cli.types import bounded_int, positive_int
 from geql.envs.blackjack import policy_value
+from geql.experiments.stats import welch_test
 from geql.featurizers import Featurizer, default_featurizer
 
 # RL Zoo's DQN settings (hyperparams/dqn.yml) for CartPole-v1 and Acrobot-v1.
@@ -170,6 +175,9 @@ METHODS = {
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=positive_int, default=3)
+    parser.add_argument(
+        "--first-seed", type=bounded_int(0, 2**31), default=0, help="seeds start here"
+    )
     parser.add_argument("--tasks", default=",".join(TASKS))
     parser.add_argument("--methods", default=",".join(METHODS))
     args = parser.parse_args()
@@ -185,11 +193,16 @@ def main() -> None:
             import stable_baselines3  # noqa: F401
         except ImportError:
             parser.error("the sb3 methods need the optional extra: pip install -e '.[compare]'")
-    print(f"{args.seeds} seeds per method; one thread; greedy return mean ± standard error")
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    print(
+        f"{args.seeds} seeds per method ({seeds[0]}-{seeds[-1]}); one thread; "
+        "greedy return mean ± standard error"
+    )
     print(
         "| task | method | greedy return | training wall time | training CPU time | env steps/s |"
     )
     print("|---|---|---:|---:|---:|---:|")
+    scores_of: dict[str, dict[str, list[float]]] = {}
     for key in tasks:
         task = TASKS[key]
         for method in methods:
@@ -197,7 +210,8 @@ def main() -> None:
             # start-up, which would otherwise land on seed 0's wall time.
             METHODS[method](replace(task, budget=min(task.budget, WARM_UP_STEPS)), method, 0)
             scores, walls, cpus, rates = [], [], [], []
-            for seed in range(args.seeds):
+            scores_of.setdefault(task.name, {})[method] = scores
+            for seed in seeds:
                 policy, env, wall, cpu, steps = METHODS[method](task, method, seed)
                 if task.exact is not None:
                     scores.append(task.exact(policy))
@@ -213,6 +227,30 @@ def main() -> None:
                 f"{np.mean(walls):.1f} s | {np.mean(cpus):.1f} s | {np.mean(rates):,.0f} |",
                 flush=True,
             )
+    print_tests(scores_of)
+
+
+def print_tests(scores_of: dict[str, dict[str, list[float]]]) -> None:
+    """Welch's t-test of the first method listed against each other one, per task.
+
+    With a few seeds and wide spreads a ranking in the table is often noise; the test says
+    whether the seeds can tell the two apart (two-sided p-value; n/a under two seeds).
+    """
+    lines = []
+    for task, by_method in scores_of.items():
+        names = list(by_method)
+        for other in names[1:]:
+            with warnings.catch_warnings():  # scipy's note on near-identical samples
+                warnings.simplefilter("ignore", RuntimeWarning)
+                test = welch_test(np.array(by_method[names[0]]), np.array(by_method[other]))
+            p = "n/a" if np.isnan(test.p) else f"{test.p:.3g}"
+            lines.append(
+                f"{task}: {names[0]} {test.mean_a:.4g} vs {other} {test.mean_b:.4g}, "
+                f"difference {test.difference:+.4g}, Welch p = {p}"
+            )
+    if lines:
+        print("\nWelch's t-test over seeds, the first method listed against each other:")
+        print("\n".join(lines))
 
 
 if __name__ == "__main__":

@@ -29,6 +29,12 @@ def test_compare_geql_methods_print_a_table() -> None:
     assert "| training wall time | training CPU time |" in done.stdout
     cpu = rows[0].strip("|").split("|")[4].strip()
     assert cpu.endswith(" s") and float(cpu[:-2]) >= 0, rows[0]
+    # The Welch test of the first method against the other, per task, after the table.
+    tests = [line for line in done.stdout.splitlines() if "Welch p = " in line]
+    assert [line.split(":")[0] for line in tests] == ["Blackjack", "n-Chain"], done.stdout
+    assert tests[0].startswith("Blackjack: geql default preset -0.08")
+    assert "vs geql paper preset -0.1829" in tests[0]
+    assert 0 <= float(tests[0].rsplit("= ", 1)[1]) < 0.05, tests[0]
 
 
 def test_compare_refuses_unknown_names_before_running() -> None:
@@ -36,6 +42,8 @@ def test_compare_refuses_unknown_names_before_running() -> None:
     assert done.returncode == 2 and "unknown tasks ['pong']" in done.stderr
     done = _run("compare_sb3.py", "--seeds", "0")
     assert done.returncode == 2 and "must be >= 1, got 0" in done.stderr
+    done = _run("compare_sb3.py", "--first-seed", "-1")
+    assert done.returncode == 2 and "must be >= 0, got -1" in done.stderr
 
 
 def test_compare_with_stable_baselines3() -> None:
