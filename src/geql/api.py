@@ -236,12 +236,14 @@ def make_agent(
     """Build an agent for ``env``.
 
     ``approximator`` is one of booster (GEQL), linear, batchboost, forest, tabular (each Q-learning
-    with that approximator) or rmax; ``exploration`` is uniform or iauu (ignored by rmax).
+    with that approximator), or a standalone agent: rmax, sb3-dqn or sb3-ppo (the last two need
+    the ``compare`` extra); ``exploration`` is uniform or iauu (ignored by standalone agents).
     ``featurizer`` is a :class:`~geql.featurizers.Featurizer`, a registered name, or ``None`` for
     the default one of the observation space. ``preset`` names a bundle of hyperparameters in
-    :mod:`geql.presets`: ``"geql"`` (geql's measured defaults) or ``"paper"`` (Algorithm 1 with the
-    paper's constants); ``hyperparameters`` override it, and each must be a parameter of one of
-    the chosen components (their dataclasses in :mod:`geql.registry` say which, with ranges).
+    :mod:`geql.presets`: ``"geql"`` (geql's measured defaults), ``"paper"`` (Algorithm 1 with the
+    paper's constants) or ``"geql-v1"`` (geql's first defaults, better in short runs);
+    ``hyperparameters`` override it, and each must be a parameter of one of the chosen components
+    (their dataclasses in :mod:`geql.registry` say which, with ranges).
     ``visual_system`` (a :class:`~geql.visual_system.VisualSystem`) gives the paper's shared
     keypoint featurizer and IAUU's state collapser, fit once per task, instead of fitting them
     for this agent. The same seed gives the same agent and the same learning run, bit for bit.

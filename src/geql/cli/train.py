@@ -125,7 +125,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train = subparsers.add_parser(
         "train",
         help="train one agent on one environment and print a learning summary",
-        description="Train one agent (Algorithm 1, or RMax) and print a learning summary.",
+        description=(
+            "Train one agent (GEQL or another approximator in the Q-learning loop of Algorithm "
+            "1, RMax, or a Stable-Baselines3 baseline) and print a learning summary."
+        ),
     )
     train.add_argument(
         "env", help="blackjack, nchain, visual-grid, hill-climbing or a Gymnasium id"
@@ -136,8 +139,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--preset",
         default=DEFAULT_PRESET,
         choices=registry.names("preset"),
-        help="hyperparameter bundle: geql (measured defaults) or paper (Algorithm 1 with the "
-        "paper's constants); --set overrides single values",
+        help="hyperparameter bundle: geql (measured defaults), paper (Algorithm 1 with the "
+        "paper's constants) or geql-v1 (geql's first defaults, for short runs); --set overrides "
+        "single values",
     )
     train.add_argument("--episodes", "-n", type=positive_int, default=500)
     train.add_argument("--seed", "-s", type=seed_int, default=0)
