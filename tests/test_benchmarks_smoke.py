@@ -87,3 +87,16 @@ def test_version_comparison_of_a_revision_with_itself_trains_the_same_model() ->
     ).stdout  # fmt: skip
     if not edited:  # a clean checkout (CI): HEAD is this code, so the models are the same
         assert "same model in 2 of 2" in done.stdout, done.stdout
+
+
+def test_blackjack_regret_splits_the_gap() -> None:
+    done = _run("blackjack_regret.py", "--seeds", "2", "--episodes", "30")
+    assert done.returncode == 0, done.stderr
+    head, *rows = [line for line in done.stdout.splitlines() if line.strip()]
+    assert "add up to each seed's gap within" in head
+    shares = [row for row in rows if row.startswith("| ") and row.endswith("% |")]
+    assert len(shares) == 5, done.stdout
+    total = sum(float(row.rsplit("|", 2)[1].strip(" %")) for row in shares)
+    assert 95 <= total <= 105, done.stdout  # the five kinds are the whole gap (shares rounded)
+    done = _run("blackjack_regret.py", "--preset", "nope")
+    assert done.returncode == 2 and "unknown preset 'nope'" in done.stderr

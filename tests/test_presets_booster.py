@@ -13,7 +13,7 @@ import pytest
 import geql
 from geql.api import choose
 from geql.approximators.booster import BoostedQ, n_step_targets
-from geql.envs.blackjack import BlackjackEnv, policy_value
+from geql.envs.blackjack import BlackjackEnv, decision_regret, policy_value
 from geql.errors import ConfigError
 from geql.presets import GEQL, GEQL_V1, PAPER, PRESETS, preset
 from geql.schedules import HarmonicSchedule
@@ -242,6 +242,34 @@ def test_blackjack_exact_values() -> None:
         returns.append(total)
     se = np.std(returns) / np.sqrt(len(returns))
     assert abs(np.mean(returns) - policy_value(lambda obs: int(obs[0] < 17))) < 4 * se
+
+
+def test_blackjack_decision_regret_splits_the_gap_to_the_optimum() -> None:
+    table = np.random.default_rng(3).integers(0, 2, size=(32, 11, 2))
+    policies = {
+        "always stick": lambda obs: 0,
+        "always hit": lambda obs: 1,
+        "hit below 17": lambda obs: int(obs[0] < 17),
+        "a random table": lambda obs: int(table[obs]),
+    }
+    best = policy_value("optimal")
+    for name, policy in policies.items():
+        regret = decision_regret(policy)
+        assert min(regret.values()) >= 0.0, name
+        # The performance difference lemma: the per-decision regrets add up to the whole gap.
+        assert sum(regret.values()) == pytest.approx(best - policy_value(policy), abs=1e-12), name
+    # Sticking below 12 can never be right (a hit cannot bust): every such decision costs.
+    low = {obs: r for obs, r in decision_regret(lambda obs: 0).items() if obs[0] < 12}
+    assert len(low) == 8 * 10 and min(low.values()) > 0.0
+    # Hitting a hard 21 busts and reaches no other decision: a policy that differs from another
+    # only there differs in regret only there, by the whole of its loss in value.
+    reference = lambda obs: int(obs[0] < 17)  # noqa: E731
+    policy = lambda obs: int(obs[0] < 17 or obs[0] == 21 and not obs[2])  # noqa: E731
+    regret, before = decision_regret(policy), decision_regret(reference)
+    changed = {obs for obs in regret if regret[obs] != before[obs]}
+    assert changed and all(obs[0] == 21 and obs[2] == 0 for obs in changed)
+    loss = sum(regret[obs] - before[obs] for obs in changed)
+    assert loss == pytest.approx(policy_value(reference) - policy_value(policy), abs=1e-12)
 
 
 def test_blackjack_natural_is_not_learned(monkeypatch: pytest.MonkeyPatch) -> None:

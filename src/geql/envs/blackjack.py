@@ -1,7 +1,7 @@
 """Blackjack exactly as Example 5.1 of Sutton and Barto, *Reinforcement Learning: An Introduction*.
 
 See :class:`BlackjackEnv` for the rules, spaces and rewards; :func:`policy_value` scores a policy
-exactly under them.
+exactly under them, and :func:`decision_regret` splits its gap to the optimum by decision.
 """
 
 from __future__ import annotations
@@ -208,6 +208,67 @@ def _stick_values() -> dict[tuple[int, int], float]:
                 for final, q in outcome.items()
             )
     return values
+
+
+def _optimal_values() -> Any:
+    """A function giving ``(Q*(stick), Q*(hit))`` at ``(hard sum, holds an ace, dealer card)``."""
+    stick = _stick_values()
+    memo: dict[tuple[int, bool, int], tuple[float, float]] = {}
+
+    def values(hard: int, has_ace: bool, up: int) -> tuple[float, float]:
+        key = (hard, has_ace, up)
+        if key not in memo:
+            hit = 0.0
+            for card, p in _CARD_PROBABILITIES:
+                if hard + card > 21:
+                    hit -= p
+                else:
+                    hit += p * max(values(hard + card, has_ace or card == 1, up))
+            memo[key] = (stick[_total(hard, has_ace), up], hit)
+        return memo[key]
+
+    return values
+
+
+def decision_regret(policy: Any) -> dict[Observation, float]:
+    """Where ``policy`` loses value against the optimum, exactly, per decision.
+
+    For each observation ``(player sum, dealer card, usable ace)`` at which ``policy`` ever
+    decides: the probability that a hand reaches it under ``policy``, times what its action
+    there gives up against the better action followed by optimal play (``Q*(s, a*) - Q*(s,
+    policy(s))``). The observation is a Markov state of this env (a non-usable ace never becomes
+    usable again), so by the performance difference lemma the values sum to
+    ``policy_value("optimal") - policy_value(policy)``: the whole gap, split by decision.
+    """
+    optimal = _optimal_values()
+    # The probability of reaching each (hard sum, holds an ace, dealer card) under the policy:
+    # every card raises the hard sum, so one pass in increasing hard sum settles each state
+    # before any state it leads to.
+    reach: dict[tuple[int, bool, int], float] = {}
+    for first, p1 in _CARD_PROBABILITIES:
+        for second, p2 in _CARD_PROBABILITIES:
+            for up, p3 in _CARD_PROBABILITIES:
+                has_ace = first == 1 or second == 1
+                if not (has_ace and first + second == 11):  # a natural is settled at once
+                    key = (first + second, has_ace, up)
+                    reach[key] = reach.get(key, 0.0) + p1 * p2 * p3
+    regret: dict[Observation, float] = {}
+    for hard in range(2, 22):
+        for has_ace in (False, True):
+            for up in range(1, 11):
+                probability = reach.get((hard, has_ace, up), 0.0)
+                if probability == 0.0:
+                    continue
+                obs = (_total(hard, has_ace), up, int(has_ace and hard <= 11))
+                q = optimal(hard, has_ace, up)
+                action = int(policy(obs))
+                regret[obs] = regret.get(obs, 0.0) + probability * (max(q) - q[action])
+                if action == 1:
+                    for card, p in _CARD_PROBABILITIES:
+                        if hard + card <= 21:
+                            key = (hard + card, has_ace or card == 1, up)
+                            reach[key] = reach.get(key, 0.0) + probability * p
+    return regret
 
 
 def policy_value(policy: Any) -> float:
