@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import time
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -240,9 +239,7 @@ def print_tests(scores_of: dict[str, dict[str, list[float]]]) -> None:
     for task, by_method in scores_of.items():
         names = list(by_method)
         for other in names[1:]:
-            with warnings.catch_warnings():  # scipy's note on near-identical samples
-                warnings.simplefilter("ignore", RuntimeWarning)
-                test = welch_test(np.array(by_method[names[0]]), np.array(by_method[other]))
+            test = welch_test(np.array(by_method[names[0]]), np.array(by_method[other]))
             p = "n/a" if np.isnan(test.p) else f"{test.p:.3g}"
             lines.append(
                 f"{task}: {names[0]} {test.mean_a:.4g} vs {other} {test.mean_b:.4g}, "

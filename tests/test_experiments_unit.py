@@ -258,6 +258,19 @@ def test_welch_matches_scipy_and_handles_constant_samples():
     assert paired_test(np.arange(5.0) + 1, np.arange(5.0)).p == 0.0
 
 
+def test_tests_on_nearly_constant_samples_do_not_warn():
+    import warnings
+
+    # Returns equal up to rounding (every trial ended at the same policy): scipy warns that its
+    # moments lose precision; the tests say nothing, and still tell different means apart.
+    flat = np.full(6, 0.1) + np.array([0, 1, 0, 0, 1, 0]) * 1e-17
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert welch_test(flat, np.linspace(-1.0, -0.9, 6)).p < 1e-6
+        assert welch_test(flat, flat + 0.2).p < 0.05
+        paired_test(flat, flat[::-1])
+
+
 def metrics_for(means, trials=200, episodes=20, seed=0):
     rng = np.random.default_rng(seed)
     return {

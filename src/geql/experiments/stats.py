@@ -19,7 +19,10 @@ from __future__ import annotations
 
 import itertools
 import math
+import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy import stats as scipy_stats
@@ -100,6 +103,18 @@ def _degenerate_p(a: np.ndarray, b: np.ndarray) -> float:
     return 0.0 if not np.isclose(a.mean(), b.mean()) else 1.0
 
 
+def _quietly(test: Callable[..., Any], *samples: np.ndarray, **kwargs: Any) -> Any:
+    """``test(*samples)`` without scipy's warning on samples that are nearly constant.
+
+    (Trials that all end at the same policy give returns equal up to rounding; scipy warns that
+    its moments lose precision there. The statistic is still what it is: a spread that small
+    against the means makes a difference of the means decisive, or none.)
+    """
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "Precision loss occurred", RuntimeWarning)
+        return test(*samples, **kwargs)
+
+
 def welch_test(a: np.ndarray, b: np.ndarray, name_a: str = "a", name_b: str = "b") -> Comparison:
     """Welch's unequal-variance t-test of ``a`` against ``b`` (see the module docstring)."""
     a = np.asarray(a, dtype=np.float64)
@@ -109,7 +124,7 @@ def welch_test(a: np.ndarray, b: np.ndarray, name_a: str = "a", name_b: str = "b
     if a.var() == 0.0 and b.var() == 0.0:
         t, p = math.nan, _degenerate_p(a, b)
     else:
-        result = scipy_stats.ttest_ind(a, b, equal_var=False)
+        result = _quietly(scipy_stats.ttest_ind, a, b, equal_var=False)
         t, p = float(result.statistic), float(result.pvalue)
     return Comparison(name_a, name_b, float(a.mean()), float(b.mean()), t, p)
 
@@ -124,7 +139,7 @@ def paired_test(after: np.ndarray, before: np.ndarray, name: str = "") -> Compar
     if diff.var() == 0.0:
         t, p = math.nan, (0.0 if diff.mean() != 0.0 else 1.0)
     else:
-        result = scipy_stats.ttest_rel(after, before)
+        result = _quietly(scipy_stats.ttest_rel, after, before)
         t, p = float(result.statistic), float(result.pvalue)
     return Comparison(name, name, float(after.mean()), float(before.mean()), t, p)
 
