@@ -62,11 +62,13 @@ def main() -> None:
         actions: dict[tuple[int, int, int], int] = {}
 
         def policy(obs, actions=actions, agent=agent) -> int:
-            actions[obs] = int(agent.predict(obs))
+            # Memoized: greedy ties are broken at random, and both scores must see one policy.
+            if obs not in actions:
+                actions[obs] = int(agent.predict(obs))
             return actions[obs]
 
         regret = decision_regret(policy)
-        gap = best - policy_value(agent.predict)
+        gap = best - policy_value(policy)
         by_kind = dict.fromkeys(KINDS, 0.0)
         for obs, value in regret.items():
             if value > 0.0:
