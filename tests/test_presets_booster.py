@@ -258,6 +258,8 @@ def test_blackjack_decision_regret_splits_the_gap_to_the_optimum() -> None:
         assert min(regret.values()) >= 0.0, name
         # The performance difference lemma: the per-decision regrets add up to the whole gap.
         assert sum(regret.values()) == pytest.approx(best - policy_value(policy), abs=1e-12), name
+    optimal = decision_regret("optimal")
+    assert len(optimal) > 200 and max(optimal.values()) == 0.0
     # Sticking below 12 can never be right (a hit cannot bust): every such decision costs.
     low = {obs: r for obs, r in decision_regret(lambda obs: 0).items() if obs[0] < 12}
     assert len(low) == 8 * 10 and min(low.values()) > 0.0

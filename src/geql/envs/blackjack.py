@@ -239,6 +239,7 @@ def decision_regret(policy: Any) -> dict[Observation, float]:
     policy(s))``). The observation is a Markov state of this env (a non-usable ace never becomes
     usable again), so by the performance difference lemma the values sum to
     ``policy_value("optimal") - policy_value(policy)``: the whole gap, split by decision.
+    ``policy`` is a function of the observation, or ``"optimal"`` (zero at every decision).
     """
     optimal = _optimal_values()
     # The probability of reaching each (hard sum, holds an ace, dealer card) under the policy:
@@ -261,7 +262,7 @@ def decision_regret(policy: Any) -> dict[Observation, float]:
                     continue
                 obs = (_total(hard, has_ace), up, int(has_ace and hard <= 11))
                 q = optimal(hard, has_ace, up)
-                action = int(policy(obs))
+                action = int(q[1] > q[0]) if policy == "optimal" else int(policy(obs))
                 regret[obs] = regret.get(obs, 0.0) + probability * (max(q) - q[action])
                 if action == 1:
                     for card, p in _CARD_PROBABILITIES:
