@@ -115,6 +115,14 @@ def test_n_step_targets_by_hand() -> None:
     np.testing.assert_allclose(targets, expected)
     one_step = n_step_targets(data, left, greedy, next_value, 0.5, 1)
     np.testing.assert_allclose(one_step, data.R + 0.5 * np.where(data.terminated, 0, next_value))
+    # Uncorrected: every later action is followed, greedy or not; episodes still end the sum.
+    uncorrected = n_step_targets(data, left, greedy, next_value, 0.5, 3, cut=False)
+    expected[0] = 1 + 0.5 * 2 + 0.25 * 3 + 0.125 * 30  # through a_2 (not greedy) to row 2
+    expected[1] = 2 + 0.5 * 3 + 0.25 * 4  # reaches the terminal row 3
+    np.testing.assert_allclose(uncorrected, expected)
+    # Without the cut the greedy actions are not read.
+    unread = n_step_targets(data, left, greedy * 0 - 7, next_value, 0.5, 3, cut=False)
+    np.testing.assert_array_equal(unread, uncorrected)
 
 
 def test_min_transitions_and_rounds_per_steps() -> None:
@@ -146,6 +154,9 @@ def test_min_transitions_and_rounds_per_steps() -> None:
         {"target_per_episode": True, "double_q": True, "steps_per_tree": 3},
         {"target_per_episode": True, "max_trees": 40, "min_transitions": 50, "steps_per_tree": 5},
         {"target_every": 6, "target_tolerance": 0.5, "n_step": 2},
+        {"target_every": 3, "n_step": 4, "n_step_cut": "none"},
+        {"action_encoding": "shared", "min_transitions": 30, "l2_regularization": 5.0},
+        {"action_encoding": "shared", "max_bins": 16, "l2_regularization": 2.0},
         {"balance_rounds": True, "min_transitions": 60, "steps_per_tree": 3, "target_every": 4},
     ],
 )
@@ -212,6 +223,11 @@ def test_bad_booster_settings_are_config_errors() -> None:
         BoostedQ(2, 1, max_trees=3)
     with pytest.raises(ConfigError, match="n_step"):
         BoostedQ(2, 1, n_step=0)
+    with pytest.raises(ConfigError, match="n_step_cut must be one of"):
+        BoostedQ(2, 1, n_step=3, n_step_cut="watkins")
+    for bad in (-1.0, float("nan")):
+        with pytest.raises(ConfigError, match="l2_regularization"):
+            BoostedQ(2, 1, l2_regularization=bad)
     with pytest.raises(ConfigError, match="max_bins"):
         geql.make_agent("geql/Blackjack-v0", max_bins=1)
     with pytest.raises(ConfigError, match="max_bins"):

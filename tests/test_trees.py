@@ -225,6 +225,56 @@ def test_fits_match_a_plain_python_cart_bit_for_bit() -> None:
                 assert value == pytest.approx(expected, abs=1e-12)
 
 
+@pytest.mark.parametrize("l2", [0.5, 4.0])
+def test_l2_regularized_stumps_match_a_brute_force_search(l2: float) -> None:
+    """Leaves ``sum(w y) / (sum(w) + l2)``; the split by the penalized gain on centred sums."""
+    rng = np.random.default_rng(13)
+    for trial in range(40):
+        n, n_features = int(rng.integers(2, 60)), int(rng.integers(1, 4))
+        X = np.round(rng.normal(size=(n, n_features)), int(rng.integers(0, 2)))
+        y = np.round(rng.normal(size=n), 2) + 0.5
+        weights = rng.integers(0, 3, size=n).astype(float) if trial % 2 else np.ones(n)
+        weights[0] = max(weights[0], 1.0)
+        ensemble = TreeEnsemble(n_features, max_depth=1)
+        ensemble.fit_tree(X, y, sample_weight=weights, l2_regularization=l2)
+        feature, threshold, leaf, _ = ensemble.tree(0)
+        live = weights > 0
+        mean = (weights[live] * y[live]).sum() / weights[live].sum()
+        best, best_gain = None, -np.inf
+        for f in range(n_features):
+            values = np.unique(X[live, f])
+            for lo, hi in zip(values[:-1], values[1:], strict=True):
+                sides = ((X[:, f] <= lo) & live, (X[:, f] >= hi) & live)
+                gain = sum(
+                    (weights[s] * (y[s] - mean)).sum() ** 2 / (weights[s].sum() + l2) for s in sides
+                )
+                if gain > best_gain + 1e-9:
+                    best, best_gain = (f, lo / 2 + hi / 2), gain
+        goes_left = np.ones(n, bool) if best is None else X[:, best[0]] <= best[1]
+        if best is not None:
+            assert (feature[0], threshold[0]) == best
+        for side, value in ((goes_left, leaf[0]), (~goes_left, leaf[1])):
+            side = side & live
+            if side.any():
+                expected = (weights[side] * y[side]).sum() / (weights[side].sum() + l2)
+                assert value == pytest.approx(expected, abs=1e-12)
+
+
+def test_l2_regularization_zero_is_plain_least_squares_and_bad_values_are_refused() -> None:
+    rng = np.random.default_rng(14)
+    X, y = rng.normal(size=(200, 3)), rng.normal(size=200)
+    plain, zero, shrunk = (TreeEnsemble(3, 1, 2) for _ in range(3))
+    plain.fit_tree(X, y)
+    zero.fit_tree(X, y, l2_regularization=0)
+    for a, b in zip(plain.tree(0), zero.tree(0), strict=True):
+        np.testing.assert_array_equal(a, b)
+    shrunk.fit_tree(X, y, l2_regularization=1e9)  # a huge penalty: every leaf nearly 0
+    assert np.abs(shrunk.predict(X)).max() < 1e-6
+    for bad in (-1.0, float("nan"), float("inf"), True, "1"):
+        with pytest.raises(ConfigError, match="l2_regularization"):
+            TreeEnsemble(3).fit_tree(X, y, l2_regularization=bad)
+
+
 @pytest.mark.parametrize("depth", [1, 3])
 def test_other_depths_predict_and_predict_row(depth: int) -> None:
     rng = np.random.default_rng(5)
@@ -442,30 +492,38 @@ def test_random_forest_is_reproducible_and_as_good_as_sklearn() -> None:
 # -- histogram split search --------------------------------------------------------------------
 
 
-def binned_fit(X: np.ndarray, y: np.ndarray, depth: int, max_bins: int = 256, rows=None):
+def binned_fit(
+    X: np.ndarray, y: np.ndarray, depth: int, max_bins: int = 256, rows=None, l2: float = 0.0
+):
     bins = FeatureBins(X.shape[1], max_bins).fit(X)
     codes = bins.codes(X)
     rows = np.arange(len(X)) if rows is None else rows
     ensemble = TreeEnsemble(X.shape[1], 1, depth)
     pred = np.empty(len(rows))
-    error = ensemble.fit_tree_binned(bins, codes, rows, y[rows], weight=1.0, pred=pred)
+    error = ensemble.fit_tree_binned(
+        bins, codes, rows, y[rows], weight=1.0, pred=pred, l2_regularization=l2
+    )
     return ensemble, error, pred
 
 
 @pytest.mark.parametrize("depth", [1, 2, 3])
-def test_histogram_tree_equals_the_exact_tree_when_features_have_few_values(depth: int) -> None:
+@pytest.mark.parametrize("l2", [0.0, 3.0])
+def test_histogram_tree_equals_the_exact_tree_when_features_have_few_values(
+    depth: int, l2: float
+) -> None:
     rng = np.random.default_rng(3)
     for _ in range(60):
         n, n_features = int(rng.integers(2, 300)), int(rng.integers(1, 5))
         X = rng.integers(0, int(rng.integers(2, 40)), (n, n_features)).astype(float)
         y = rng.normal(size=n) + X[:, 0]
         exact = TreeEnsemble(n_features, 1, depth)
-        exact_error = exact.fit_tree(X, y)
-        binned, error, pred = binned_fit(X, y, depth)
+        exact_error = exact.fit_tree(X, y, l2_regularization=l2)
+        binned, error, pred = binned_fit(X, y, depth, l2=l2)
         assert error == pytest.approx(exact_error, rel=1e-9, abs=1e-9)
         np.testing.assert_allclose(binned.predict(X), exact.predict(X), atol=1e-9)
         np.testing.assert_allclose(pred, binned.predict(X)[:, 0], atol=1e-12)
-        assert_valid_tree(binned, X, y)
+        if not l2:
+            assert_valid_tree(binned, X, y)
 
 
 def test_histogram_tree_on_continuous_data_is_close_to_exact_and_consistent() -> None:

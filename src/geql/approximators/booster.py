@@ -34,9 +34,17 @@ measured in ``benchmarks/ablation_defaults.py``:
   rounds all fit the same targets (a step of fitted Q-iteration per episode) and a one-round
   update is plain Q-learning: a frozen target whose period follows the episode's length.
 - ``n_step``: n-step Q-learning targets, cut at the first later action that was not the greedy
-  one under the current ``Q`` (Watkins), so exploration never leaks into the values.
+  one under the current ``Q`` (Watkins), so exploration never leaks into the values; with
+  ``n_step_cut="none"`` never cut (uncorrected n-step returns, as Rainbow's and Ape-X's): the
+  behaviour's later actions are taken as they were, which propagates values ``n`` times as far
+  per backup on a task where exploring costs little (Acrobot) and biases the values where one
+  exploratory action can lose the episode (Blackjack).
 - ``huber_quantile``: fit each tree to the Huber loss's negative gradient, the residuals clipped
   at this quantile of their sizes (0: plain least squares, as the paper).
+- ``l2_regularization``: an L2 penalty ``lambda`` on each tree's leaf values, in samples: a leaf
+  is ``sum / (count + lambda)`` instead of the mean, so a leaf fit on a few noisy residuals is
+  shrunk towards 0 while one on thousands barely moves, and a split is chosen by the penalized
+  gain (``TreeEnsemble.fit_tree``). Invariant to the reward scale, as the rest of the update.
 - ``max_trees``: once the ensemble holds this many small trees, its oldest half (with anything
   distilled before) is distilled into ``base_``, a fixed-size boosted model of deeper trees fit
   to those trees' values on a reservoir sample of the states seen so far, so a run of 100,000
@@ -62,6 +70,7 @@ its states once.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -77,6 +86,7 @@ from geql.trees._histogram import MAX_BINS, FeatureBins
 from geql.trees._kernels import presort, slide_presort, split_presort
 
 ACTION_ENCODINGS = ("per_action", "shared", "feature")
+N_STEP_CUTS = ("greedy", "none")
 # Upper bounds far beyond any use, so a typo fails at once instead of running for days.
 AT_LEAST_0, AT_LEAST_1 = Interval(0, 10**8), Interval(1, 10**8)
 
@@ -129,7 +139,13 @@ class BoosterParams(StepSizeParams):
     max_trees: int = hyper(
         0, "distil the oldest half past this many trees (0: no cap)", interval=AT_LEAST_0, kind=int
     )
-    n_step: int = hyper(1, "n-step (Watkins) targets", interval=Interval(1, 1000), kind=int)
+    n_step: int = hyper(1, "n-step targets", interval=Interval(1, 1000), kind=int)
+    n_step_cut: str = hyper(
+        "greedy",
+        "n-step targets stop at the first non-greedy action (Watkins) or never (uncorrected)",
+        options=N_STEP_CUTS,
+        kind=str,
+    )
     huber_quantile: float = hyper(
         0.0, "clip residuals at this quantile (0: least squares)", interval=Interval(0, 1, "left")
     )
@@ -138,6 +154,11 @@ class BoosterParams(StepSizeParams):
         "histogram split search over at most this many bins per feature (0: exact splits)",
         interval=Interval(0, MAX_BINS),
         kind=int,
+    )
+    l2_regularization: float = hyper(
+        0.0,
+        "L2 penalty on leaf values, in samples: a leaf is sum / (count + lambda) (0: the mean)",
+        interval=Interval(0, 10**8),
     )
 
     def check(self, where: str) -> None:
@@ -175,6 +196,7 @@ def n_step_targets(
     next_value: np.ndarray,
     gamma: float,
     n: int,
+    cut: bool = True,
 ) -> np.ndarray:
     """n-step Q-learning targets, cut at the first action that is not greedy (Watkins).
 
@@ -183,13 +205,17 @@ def n_step_targets(
     one (``greedy_next[i+j-1]``, the argmax of Q at ``x2_{i+j-1}``), so exploratory steps never
     leak into another action's value; a terminal step ends it with no bootstrap. ``left[i]`` is
     how many later rows the episode of row ``i`` has in ``data``. ``n = 1`` is Eq. 2's target.
+    With ``cut=False`` every later action is followed (uncorrected n-step returns) and
+    ``greedy_next`` is not read.
     """
     targets = data.R.copy()
     size = len(data)
     rows = np.arange(size)
     last = rows.copy()
     following = np.zeros(size, dtype=np.bool_)
-    following[:-1] = (left[:-1] > 0) & (data.A[1:] == greedy_next[:-1])
+    following[:-1] = left[:-1] > 0
+    if cut:
+        following[:-1] &= data.A[1:] == greedy_next[:-1]
     alive = np.ones(size, dtype=np.bool_)
     for k in range(1, n):
         ahead = np.minimum(rows + k, size - 1)
@@ -224,13 +250,17 @@ class BoostedQ(QFunction):
         huber_quantile: float = 0.0,
         max_bins: int = 0,
         target_per_episode: bool = False,
+        n_step_cut: str = "greedy",
         target_warmup: int = 0,
         balance_rounds: bool = False,
         target_tolerance: float = 0.0,
+        l2_regularization: float = 0.0,
         reservoir_size: int = 5000,
         seed: int | np.random.SeedSequence | None = None,
     ) -> None:
         check_sizes(n_actions, n_features, gamma)
+        if n_step_cut not in N_STEP_CUTS:
+            raise ConfigError(f"n_step_cut must be one of {N_STEP_CUTS}, got {n_step_cut!r}")
         if action_encoding not in ACTION_ENCODINGS:
             raise ConfigError(
                 f"action_encoding must be one of {ACTION_ENCODINGS}, got {action_encoding!r}"
@@ -282,12 +312,16 @@ class BoostedQ(QFunction):
         self.batch_size = int(batch_size)
         self.max_trees = int(max_trees)
         self.n_step = int(n_step)
+        self.n_step_cut = n_step_cut
         if not 0.0 <= huber_quantile < 1.0:
             raise ConfigError(f"huber_quantile must be in [0, 1), got {huber_quantile}")
         self.huber_quantile = float(huber_quantile)
         if max_bins == 1 or max_bins > MAX_BINS:
             raise ConfigError(f"max_bins must be 0 or in [2, {MAX_BINS}], got {max_bins}")
         self.max_bins = int(max_bins)
+        if not (math.isfinite(l2_regularization) and l2_regularization >= 0):
+            raise ConfigError(f"l2_regularization must be finite and >= 0, got {l2_regularization}")
+        self.l2 = float(l2_regularization)
         self._bins: FeatureBins | None = None
         self._binned_at = 0  # transitions seen when the cuts were last placed
         self.reservoir_size = int(reservoir_size)
@@ -330,9 +364,11 @@ class BoostedQ(QFunction):
             params.huber_quantile,
             params.max_bins,
             target_per_episode=params.target_per_episode,
+            n_step_cut=params.n_step_cut,
             target_warmup=params.target_warmup,
             balance_rounds=params.balance_rounds,
             target_tolerance=params.target_tolerance,
+            l2_regularization=params.l2_regularization,
             seed=context.seed_sequence(5),
         )
 
@@ -587,9 +623,10 @@ class BoostedQ(QFunction):
             bootstrap = np.where(data.terminated, 0.0, self._next_values())
             targets = data.R + self.gamma * bootstrap
         else:
-            greedy_next = row_argmax(cache["Q2"])
+            cut = self.n_step_cut == "greedy"
+            greedy_next = row_argmax(cache["Q2"]) if cut else data.A
             targets = n_step_targets(
-                data, cache["left"], greedy_next, self._next_values(), self.gamma, self.n_step
+                data, cache["left"], greedy_next, self._next_values(), self.gamma, self.n_step, cut
             )
         residuals = targets - cache["Q"][rows, data.A]
         self._note_residual(residuals)
@@ -606,12 +643,14 @@ class BoostedQ(QFunction):
                 )
             elif X is None:
                 self.ensemble_.fit_tree_binned(
-                    self._bins, cache["codes"], members, residuals[members], alpha_t, output
-                )
+                    self._bins, cache["codes"], members, residuals[members], alpha_t, output,
+                    l2_regularization=self.l2,
+                )  # fmt: skip
             else:
                 self.ensemble_.fit_tree(
-                    X, residuals[members], weight=alpha_t, output=output, presorted=order
-                )
+                    X, residuals[members], weight=alpha_t, output=output, presorted=order,
+                    l2_regularization=self.l2,
+                )  # fmt: skip
         self._after_round(first)
 
     def _clip(self, residuals: np.ndarray) -> np.ndarray:
@@ -680,9 +719,14 @@ class BoostedQ(QFunction):
         fit = np.empty(len(members))
         if X is None:
             codes = self._cache["codes"]
-            ensemble.fit_tree_binned(self._bins, codes, members, residuals, alpha_t, 0, fit)
+            ensemble.fit_tree_binned(
+                self._bins, codes, members, residuals, alpha_t, 0, fit, l2_regularization=self.l2
+            )
         else:
-            ensemble.fit_tree(X, residuals, weight=alpha_t, output=0, presorted=order, pred=fit)
+            ensemble.fit_tree(
+                X, residuals, weight=alpha_t, output=0, presorted=order, pred=fit,
+                l2_regularization=self.l2,
+            )  # fmt: skip
             # What the added tree predicts, alpha_t * fit, over alpha_t: the fit as every later
             # step reads it (the tree's scaled leaves are what Q holds), to the last bit.
             fit = (0.0 + fit * alpha_t) / alpha_t

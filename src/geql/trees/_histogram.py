@@ -84,13 +84,17 @@ def fit_histogram_tree_kernel(
     leaves: np.ndarray,
     slot: int,
     pred_out: np.ndarray,
+    l2: float = 0.0,
 ) -> float:
     """Fit one least-squares tree to ``y`` at rows ``rows`` of ``codes``; write it into ``slot``.
 
     ``y[i]`` is the target of row ``rows[i]``. A node splits where the bins give the largest
     ``S_L**2/W_L + S_R**2/W_R`` (at least one row per side), unless its targets are constant.
     Leaves are written times ``scale``; ``pred_out`` (if not empty) receives the unscaled fit at
-    each of ``rows``. Returns the training SSE, or ``NONFINITE_Y``.
+    each of ``rows``. ``l2 > 0`` penalizes the leaves' squares as the exact kernel does (leaf
+    ``sum(y) / (n + l2)``, gain ``S_L**2/(W_L + l2) + S_R**2/(W_R + l2)`` on sums centred at the
+    node's mean).
+    Returns the training SSE, or ``NONFINITE_Y``.
     """
     feature_out = features[slot]
     threshold_out = thresholds[slot]
@@ -146,6 +150,7 @@ def fit_histogram_tree_kernel(
             for c in range(n_bins):
                 s_total += sums[k, 0, c]
                 w_total += counts[k, 0, c]
+            node_mean = s_total / w_total
             best = -np.inf
             best_feature = -1
             best_bin = -1
@@ -159,7 +164,12 @@ def fit_histogram_tree_kernel(
                     if w_left <= 0.0 or w_right <= 0.0:
                         continue
                     s_right = s_total - s_left
-                    score = s_left * s_left / w_left + s_right * s_right / w_right
+                    if l2 == 0.0:
+                        score = s_left * s_left / w_left + s_right * s_right / w_right
+                    else:
+                        u_left = s_left - node_mean * w_left
+                        u_right = s_right - node_mean * w_right
+                        score = u_left * u_left / (w_left + l2) + u_right * u_right / (w_right + l2)
                     if score > best:
                         best = score
                         best_feature = f
@@ -188,7 +198,12 @@ def fit_histogram_tree_kernel(
         leaf_sum[j] += yc[i]
         leaf_count[j] += 1.0
     for j in range(n_leaves):
-        leaf_out[j] = centre + leaf_sum[j] / leaf_count[j] if leaf_count[j] > 0 else 0.0
+        if leaf_count[j] == 0:
+            leaf_out[j] = 0.0
+        elif l2 == 0.0:
+            leaf_out[j] = centre + leaf_sum[j] / leaf_count[j]
+        else:
+            leaf_out[j] = (leaf_sum[j] + centre * leaf_count[j]) / (leaf_count[j] + l2)
     sse = 0.0
     for i in range(m):
         fit = leaf_out[node_of[i] - n_internal]

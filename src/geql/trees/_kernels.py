@@ -53,11 +53,14 @@ def presort(X: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _best_split(xt, w, r, order, start, end, feature_order, node, max_features, unit):
+def _best_split(xt, w, r, order, start, end, feature_order, node, max_features, unit, l2):
     """The best ``(feature, position)`` of a node's segment, or ``(-1, -1)`` if none is valid.
 
     ``r`` holds ``w * (y - node mean)`` for the node's samples; ``unit``: every weight is 1 (not
     read, which spares a scattered load per sample; adding 1.0 is what reading it would add).
+    The score is ``S_L**2/(W_L + l2) + S_R**2/(W_R + l2)`` over those centred sums: the
+    L2-penalized gain of the children's departures from the node's mean (``l2 = 0``: plain
+    least squares, the penalty adding exactly nothing).
     """
     n_features = xt.shape[0]
     w_total = 0.0
@@ -66,8 +69,8 @@ def _best_split(xt, w, r, order, start, end, feature_order, node, max_features, 
         s = order[0, i]
         w_total += 1.0 if unit else w[s]
         s_total += r[s]
-    # The best S_L**2/W_L + S_R**2/W_R is kept as a fraction best_num / best_den and compared by
-    # cross-multiplying: two divisions per candidate would dominate the scan.
+    # The best S_L**2/(W_L + l2) + S_R**2/(W_R + l2) is kept as a fraction best_num / best_den
+    # and compared by cross-multiplying: two divisions per candidate would dominate the scan.
     best_num = -1.0
     best_den = 1.0
     best_feature = -1
@@ -96,8 +99,8 @@ def _best_split(xt, w, r, order, start, end, feature_order, node, max_features, 
             if w_left <= 0.0 or w_right <= 0.0:
                 continue
             s_right = s_total - s_left
-            num = s_left * s_left * w_right + s_right * s_right * w_left
-            den = w_left * w_right
+            num = s_left * s_left * (w_right + l2) + s_right * s_right * (w_left + l2)
+            den = (w_left + l2) * (w_right + l2)
             if num * best_den > best_num * den:
                 best_num = num
                 best_den = den
@@ -143,6 +146,7 @@ def fit_tree_kernel(
     leaves: np.ndarray,
     slot: int,
     pred_out: np.ndarray,
+    l2: float = 0.0,
 ) -> float:
     """Fit one tree to ``(X, y, w)`` and write it into row ``slot`` of the layout arrays.
 
@@ -151,7 +155,11 @@ def fit_tree_kernel(
     internal node giving the order in which features are drawn; at most ``max_features``
     non-constant ones are searched. Levels at or below ``fit_depth`` do not split. Leaves are
     written multiplied by ``scale``; ``pred_out`` (if not empty) receives the unscaled training
-    predictions. Returns the weighted training SSE, or ``NONFINITE_X`` / ``NONFINITE_Y``.
+    predictions. ``l2`` penalizes the leaf values' squares: a leaf is ``sum(w y) / (sum(w) +
+    l2)``, shrunk towards 0 the fewer its samples, and a split maximizes the penalized gain of
+    its children's departures from the node's mean (``_best_split``; 0: plain least squares,
+    the leaf a mean). Returns the weighted training SSE, or
+    ``NONFINITE_X`` / ``NONFINITE_Y``.
     """
     feature_out = features[slot]
     threshold_out = thresholds[slot]
@@ -245,7 +253,7 @@ def fit_tree_kernel(
                     s = order[0, i]
                     r[s] = (y[s] - mean) if unit else w[s] * (y[s] - mean)
                 feature, pos = _best_split(
-                    xt, w, r, order, start, end, feature_order, node, max_features, unit
+                    xt, w, r, order, start, end, feature_order, node, max_features, unit, l2
                 )
         if feature < 0:
             feature_out[node] = 0
@@ -306,7 +314,7 @@ def fit_tree_kernel(
             s = order[0, i]
             w_leaf += 1.0 if unit else w[s]
             sy += y[s] if unit else w[s] * y[s]
-        mean = sy / w_leaf
+        mean = sy / (w_leaf + l2)
         for i in range(start, end):
             s = order[0, i]
             sse += (y[s] - mean) ** 2 if unit else w[s] * (y[s] - mean) ** 2

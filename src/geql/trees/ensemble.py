@@ -129,6 +129,7 @@ class TreeEnsemble:
         max_depth: int | None = None,
         presorted: np.ndarray | None = None,
         pred: np.ndarray | None = None,
+        l2_regularization: float = 0.0,
     ) -> float:
         """Fit one exact greedy least-squares tree to ``(X, y)`` and append it times ``weight``.
 
@@ -136,8 +137,14 @@ class TreeEnsemble:
         leaf, and adds to output column ``output``. Samples of ``sample_weight`` 0 are ignored.
         ``presorted`` may be ``presort(X)`` (from :mod:`geql.trees._kernels`), computed once for
         many fits on the same rows. ``pred`` (one float64 slot per row), if given, receives the
-        tree's unscaled fit at every row. Returns the tree's (unscaled, weighted) training sum of
-        squared errors.
+        tree's unscaled fit at every row. ``l2_regularization`` (``lambda``, in units of sample
+        weight) penalizes the leaves' squares: each leaf is ``sum(w y) / (sum(w) + lambda)`` (as
+        XGBoost's ``reg_lambda`` makes it for the squared loss), so a leaf of few samples is
+        shrunk towards 0 and one of many barely moves; a split maximizes the penalized gain of
+        its children's departures from the node's mean, ``S_L**2/(W_L + lambda) + S_R**2/(W_R +
+        lambda)`` on sums centred there (XGBoost's gain reads uncentred sums: measured worse for
+        the booster, see the README). 0: plain least squares. Returns the tree's (unscaled,
+        weighted) training sum of squared errors.
         """
         X = _as_float_matrix(X, self.n_features)
         n = X.shape[0]
@@ -165,9 +172,12 @@ class TreeEnsemble:
             pred = self._none_float
         elif pred.shape != (n,) or pred.dtype != np.float64 or not pred.flags.c_contiguous:
             raise ValueError(f"pred must be a contiguous float64 array of shape ({n},)")
-        return self._fit(X, y, w, order, none_int, depth, weight, output, pred)
+        l2 = _as_penalty(l2_regularization)
+        return self._fit(X, y, w, order, none_int, depth, weight, output, pred, l2=l2)
 
-    def _fit(self, X, y, w, presorted, feature_order, depth, weight, output, pred, max_features=0):
+    def _fit(
+        self, X, y, w, presorted, feature_order, depth, weight, output, pred, max_features=0, l2=0.0
+    ):
         """Fit into the next slot from validated arrays; return the SSE.
 
         Training predictions go into ``pred`` (if not empty).
@@ -180,7 +190,7 @@ class TreeEnsemble:
         t = self._next_slot(output)
         sse = fit_tree_kernel(
             X, y, w, presorted, feature_order, max_features or self.n_features, depth, weight,
-            self._feature, self._threshold, self._leaf, t, pred,
+            self._feature, self._threshold, self._leaf, t, pred, l2,
         )  # fmt: skip
         if sse == NONFINITE_X:
             raise ValueError("X contains NaN or infinity")
@@ -199,12 +209,14 @@ class TreeEnsemble:
         weight: float = 1.0,
         output: int = 0,
         pred: np.ndarray | None = None,
+        l2_regularization: float = 0.0,
     ) -> float:
         """Fit one tree by histogram split search and append it times ``weight``.
 
         ``codes`` are ``bins.codes(X)`` for some rows ``X``; the tree is fit to ``y[i]`` at row
         ``rows[i]`` (see :mod:`geql.trees._histogram`). ``pred`` (if given, one slot per row of
-        ``rows``) receives the unscaled fit. Returns the training SSE.
+        ``rows``) receives the unscaled fit; ``l2_regularization`` as for :meth:`fit_tree`.
+        Returns the training SSE.
         """
         if bins.n_features != self.n_features or codes.shape[1:] != (self.n_features,):
             raise ValueError(f"codes must have {self.n_features} features")
@@ -218,7 +230,7 @@ class TreeEnsemble:
         sse = fit_histogram_tree_kernel(
             codes, bins.edges, bins.n_edges, rows, np.ascontiguousarray(y, dtype=np.float64),
             self.max_depth, float(weight), self._feature, self._threshold, self._leaf, t,
-            self._none_float if pred is None else pred,
+            self._none_float if pred is None else pred, _as_penalty(l2_regularization),
         )  # fmt: skip
         if sse == NONFINITE_Y:
             raise ValueError("y contains NaN or infinity")
@@ -424,6 +436,15 @@ class TreeEnsemble:
             f"TreeEnsemble(n_features={self.n_features}, n_outputs={self.n_outputs}, "
             f"max_depth={self.max_depth}, n_trees={self._n_trees})"
         )
+
+
+def _as_penalty(value: object) -> float:
+    """An L2 penalty: a finite float >= 0."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ConfigError(f"l2_regularization must be a number >= 0, got {value!r}")
+    if not (math.isfinite(value) and value >= 0):
+        raise ConfigError(f"l2_regularization must be finite and >= 0, got {value!r}")
+    return float(value)
 
 
 def _check_tree_values(feature, threshold, leaf, n_features, error) -> None:
