@@ -54,11 +54,10 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "geql with one round per episode": {"steps_per_tree": 0},
     "geql with per-action trees only": {"action_encoding": "per_action"},
     "geql with 3-step targets": {"n_step": 3},
-    "geql with uncorrected 3-step targets": {"n_step": 3, "n_step_cut": "none"},
     "geql with uncorrected 5-step targets": {"n_step": 5, "n_step_cut": "none"},
-    "geql with uncorrected 10-step targets": {"n_step": 10, "n_step_cut": "none"},
     "geql with depth-3 trees": {"max_depth": 3},
     "geql with Huber (0.9 quantile)": {"huber_quantile": 0.9},
+    "geql with L2-penalized leaves (lambda 1)": {"l2_regularization": 1.0},
     "geql with L2-penalized leaves (lambda 3)": {"l2_regularization": 3.0},
     "geql with L2-penalized leaves (lambda 10)": {"l2_regularization": 10.0},
     "geql with L2-penalized leaves (lambda 30)": {"l2_regularization": 30.0},
@@ -68,6 +67,13 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "geql with balanced rounds": {"balance_rounds": True},
     "geql with target tolerance 0.5": {"target_tolerance": 0.5},
     "geql with the period warmed up over 60 rounds": {"target_warmup": 60},
+    # geql's second defaults (geql-v2: no L2 penalty), what most of the README's tables ran.
+    "geql-v2": {"preset": "geql-v2"},
+    "geql-v2 with uncorrected 5-step targets": {
+        "preset": "geql-v2",
+        "n_step": 5,
+        "n_step_cut": "none",
+    },  # fmt: skip
     # geql's first defaults (geql-v1), the search for the frozen target around them.
     "geql-v1": _v1(),
     "geql-v1 with gamma 0.95": _v1(gamma=0.95),
@@ -180,7 +186,7 @@ def main() -> None:
     parser.add_argument(
         "--nchain", action="store_true", help="add n-Chain's greedy return after 1,500 steps"
     )
-    current = [name for name in VARIANTS if not name.startswith("geql-v1")]
+    current = [name for name in VARIANTS if not name.startswith(("geql-v1", "geql-v2"))]
     parser.add_argument("--variants", default=",".join(current), help="comma-separated names")
     args = parser.parse_args()
     names = [n.strip() for n in args.variants.split(",") if n.strip()]

@@ -6,7 +6,8 @@ SHA-256 digest and a sum; ``check`` recomputes them and fails on any difference.
 ``tests/data/golden_trials.json`` were written before the registry redesign, so the test that
 runs ``check`` shows a refactor left the results under ``docs/results/`` as they were: same seeds,
 same trials, bit for bit. The four ``booster-geql-*`` Blackjack entries were rewritten, on
-purpose, when geql's defaults gained the frozen target (the paper-preset entries did not move).
+purpose, when geql's defaults gained the frozen target and again when they gained the
+L2-penalized leaves (the paper-preset entries did not move).
 """
 
 from __future__ import annotations

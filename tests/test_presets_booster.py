@@ -59,7 +59,7 @@ def test_paper_preset_is_algorithm_1_step_by_step() -> None:
 
 
 def test_presets_are_complete_and_overridable() -> None:
-    assert set(PRESETS) == {"paper", "geql", "geql-v1"}
+    assert set(PRESETS) == {"paper", "geql", "geql-v1", "geql-v2"}
     assert set(PAPER) == set(GEQL_V1) <= set(geql.DEFAULTS)
     for name, bundle in PRESETS.items():
         plain = {k for k in bundle if "." not in k}
@@ -80,6 +80,11 @@ def test_presets_are_complete_and_overridable() -> None:
     assert geql.make_agent("CartPole-v1", "booster", seed=0, alpha0=0.3).config["alpha0"] == 0.3
     v1 = geql.make_agent("CartPole-v1", "booster", seed=0, preset="geql-v1")
     assert (v1.config["alpha0"], v1.config["target_every"]) == (0.1, 0)
+    # The L2-penalized leaves are the booster's alone (linear has no leaves); geql-v2 lacks them.
+    assert booster.config["l2_regularization"] == GEQL["booster.l2_regularization"] == 10.0
+    assert booster.q_function.l2 == 10.0 and "l2_regularization" not in linear.config
+    v2 = geql.make_agent("CartPole-v1", "booster", seed=0, preset="geql-v2")
+    assert (v2.config["l2_regularization"], v2.config["target_every"]) == (0.0, 20)
     with pytest.raises(ConfigError, match="unknown preset 'fast'"):
         geql.make_agent("geql/Blackjack-v0", preset="fast")
     with pytest.raises(ConfigError, match="unknown preset"):

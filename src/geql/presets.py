@@ -6,8 +6,8 @@ A preset fills in every hyperparameter it names; keyword arguments passed to
 ``alpha_t = 0.15 / (1 + 0.04 t)``, gamma 0.95). ``"geql"`` (the default) is geql's own
 recommendation, chosen by ``benchmarks/ablation_defaults.py`` across CartPole, Acrobot and
 Blackjack; the README's hyperparameter table gives both and what each change bought.
-``"geql-v1"`` is geql's first defaults, kept so that the results run with them stay reproducible
-(the specs that were run with it name it).
+``"geql-v1"`` and ``"geql-v2"`` are geql's first and second defaults, kept so that the results
+run with them stay reproducible (the specs that were run with one name it).
 
 A key ``"<method>.<name>"`` sets ``name`` for one approximator (or standalone agent) only: the
 booster's step size is not the tabular learner's.
@@ -58,13 +58,20 @@ GEQL_V1: dict[str, Any] = PAPER | {
     "max_trees": 20_000,
 }
 
-# geql's defaults: v1 with a frozen target for the booster, refreshed every 20 rounds, and the
-# booster's step size doubled to 0.2 so that 20 rounds nearly fit each target (the other
-# approximators keep 0.1). Each entry's effect is one row of the ablation table in the README.
-# A key ``"<method>.<name>"`` applies to that approximator (or agent) only.
-GEQL: dict[str, Any] = GEQL_V1 | {
+# geql's second defaults (v2): v1 with a frozen target for the booster, refreshed every 20
+# rounds, and the booster's step size doubled to 0.2 so that 20 rounds nearly fit each target
+# (the other approximators keep 0.1). A key ``"<method>.<name>"`` applies to that approximator
+# (or agent) only. The ablation tables in the README that name no lambda were run with it.
+GEQL_V2: dict[str, Any] = GEQL_V1 | {
     "target_every": 20,
     "booster.alpha0": 0.2,
+}
+
+# geql's defaults: v2 with the booster's leaves L2-penalized (lambda 10 samples: a leaf of a few
+# noisy residuals is shrunk towards 0, one of thousands barely moves). Each entry's effect is one
+# row of the ablation tables in the README.
+GEQL: dict[str, Any] = GEQL_V2 | {
+    "booster.l2_regularization": 10.0,
 }
 
 PRESETS = MappingProxyType(
@@ -72,6 +79,7 @@ PRESETS = MappingProxyType(
         "paper": MappingProxyType(PAPER),
         "geql": MappingProxyType(GEQL),
         "geql-v1": MappingProxyType(GEQL_V1),
+        "geql-v2": MappingProxyType(GEQL_V2),
     }
 )
 DEFAULT_PRESET = "geql"
