@@ -70,7 +70,6 @@ its states once.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -84,6 +83,7 @@ from geql.transitions import Transitions, row_argmax, row_max
 from geql.trees import TreeEnsemble, gradient_boosting
 from geql.trees._histogram import MAX_BINS, FeatureBins
 from geql.trees._kernels import presort, slide_presort, split_presort
+from geql.trees.ensemble import as_penalty
 
 ACTION_ENCODINGS = ("per_action", "shared", "feature")
 N_STEP_CUTS = ("greedy", "none")
@@ -319,9 +319,7 @@ class BoostedQ(QFunction):
         if max_bins == 1 or max_bins > MAX_BINS:
             raise ConfigError(f"max_bins must be 0 or in [2, {MAX_BINS}], got {max_bins}")
         self.max_bins = int(max_bins)
-        if not (math.isfinite(l2_regularization) and l2_regularization >= 0):
-            raise ConfigError(f"l2_regularization must be finite and >= 0, got {l2_regularization}")
-        self.l2 = float(l2_regularization)
+        self.l2 = as_penalty(l2_regularization)
         self._bins: FeatureBins | None = None
         self._binned_at = 0  # transitions seen when the cuts were last placed
         self.reservoir_size = int(reservoir_size)

@@ -172,7 +172,7 @@ class TreeEnsemble:
             pred = self._none_float
         elif pred.shape != (n,) or pred.dtype != np.float64 or not pred.flags.c_contiguous:
             raise ValueError(f"pred must be a contiguous float64 array of shape ({n},)")
-        l2 = _as_penalty(l2_regularization)
+        l2 = as_penalty(l2_regularization)
         return self._fit(X, y, w, order, none_int, depth, weight, output, pred, l2=l2)
 
     def _fit(
@@ -230,7 +230,7 @@ class TreeEnsemble:
         sse = fit_histogram_tree_kernel(
             codes, bins.edges, bins.n_edges, rows, np.ascontiguousarray(y, dtype=np.float64),
             self.max_depth, float(weight), self._feature, self._threshold, self._leaf, t,
-            self._none_float if pred is None else pred, _as_penalty(l2_regularization),
+            self._none_float if pred is None else pred, as_penalty(l2_regularization),
         )  # fmt: skip
         if sse == NONFINITE_Y:
             raise ValueError("y contains NaN or infinity")
@@ -438,7 +438,7 @@ class TreeEnsemble:
         )
 
 
-def _as_penalty(value: object) -> float:
+def as_penalty(value: object) -> float:
     """An L2 penalty: a finite float >= 0."""
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
         raise ConfigError(f"l2_regularization must be a number >= 0, got {value!r}")
