@@ -8,6 +8,9 @@ runs ``check`` shows a refactor left the results under ``docs/results/`` as they
 same trials, bit for bit. The four ``booster-geql-*`` Blackjack entries were rewritten, on
 purpose, when geql's defaults gained the frozen target and again when they gained the
 L2-penalized leaves (the paper-preset entries did not move).
+
+``write --visual`` / ``check --visual`` do the same for Visual Hill Climbing
+(``tests/data/golden_visual_trials.json``), outside the tests: see :func:`visual_digests`.
 """
 
 from __future__ import annotations
@@ -26,6 +29,9 @@ from geql.experiments.trials import run_trial
 GOLDEN = Path(__file__).resolve().parent.parent / "tests" / "data" / "golden_trials.json"
 EPISODES = {"blackjack": 60, "nchain": 30}
 TRIALS = 2
+GOLDEN_VISUAL = GOLDEN.with_name("golden_visual_trials.json")
+VISUAL_SPEC = "hill-climbing"
+VISUAL_EPISODES = 10
 
 
 def digests() -> dict[str, str]:
@@ -40,17 +46,51 @@ def digests() -> dict[str, str]:
     return out
 
 
+def visual_digests() -> dict[str, str]:
+    """The same for Visual Hill Climbing: its shared visual system, then one trial per config.
+
+    Ten episodes of the first trial of each config, on the visual system the spec's seed fits
+    (the bytes' SHA-256 is the first entry). Not run by the tests: these trials go through the
+    renderer, ORB and k-means, whose last bits can differ across installs and processors (see
+    geql.experiments.provenance), so the digests are a check for a change of the code on one
+    machine, made before and after it.
+    """
+    import tempfile
+
+    from geql.experiments.shared import VISUAL_SYSTEM, prepare_shared
+    from geql.experiments.store import ResultStore
+
+    spec = load_spec(VISUAL_SPEC)
+    out = {}
+    with tempfile.TemporaryDirectory() as folder:
+        store = ResultStore(Path(folder) / VISUAL_SPEC)
+        store.run_dir.mkdir()
+        shared = prepare_shared(spec, store)
+        out[f"{VISUAL_SPEC}/{VISUAL_SYSTEM}"] = shared[VISUAL_SYSTEM][:16]
+        for job in RunPlan(spec, "quick", 1, VISUAL_EPISODES).jobs():
+            returns = np.asarray(
+                run_trial(job.with_shared(store.run_dir, shared))["return"], dtype=np.float64
+            )
+            digest = hashlib.sha256(returns.tobytes()).hexdigest()[:16]
+            out[f"{VISUAL_SPEC}/{job.config}/{job.trial}"] = f"{digest} {returns.sum():.6f}"
+    return out
+
+
 def main(argv: list[str]) -> int:
-    if argv[1:] == ["write"]:
-        GOLDEN.write_text(json.dumps(digests(), indent=1, sort_keys=True) + "\n")
+    args = argv[1:]
+    visual = "--visual" in args
+    args = [a for a in args if a != "--visual"]
+    path, compute = (GOLDEN_VISUAL, visual_digests) if visual else (GOLDEN, digests)
+    if args == ["write"]:
+        path.write_text(json.dumps(compute(), indent=1, sort_keys=True) + "\n")
         return 0
-    if argv[1:] == ["check"]:
-        expected, actual = json.loads(GOLDEN.read_text()), digests()
+    if args == ["check"]:
+        expected, actual = json.loads(path.read_text()), compute()
         changed = sorted(k for k in expected if actual.get(k) != expected[k])
         for key in changed:
             print(f"changed: {key}: {expected[key]} -> {actual.get(key)}")
         return 1 if changed or set(actual) != set(expected) else 0
-    print("usage: golden_trials.py write|check", file=sys.stderr)
+    print("usage: golden_trials.py write|check [--visual]", file=sys.stderr)
     return 2
 
 

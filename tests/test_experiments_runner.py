@@ -226,3 +226,33 @@ def test_a_second_writer_on_the_same_folder_is_refused(tmp_path, backend):
         ).completed
         == 3
     )
+
+
+def test_trials_record_their_software_and_the_report_names_it(tmp_path, backend):
+    plan = make_plan(toy_spec(), "quick", trials=2)
+    run_dir = tmp_path / "run"
+    run_experiment(plan, run_dir, backend, progress=False, trial_fn=fake_trial)
+    store, h = ResultStore(run_dir), plan.spec_hash
+    _, identity = store.read_trial_record("rmax", 0, 10, h)
+    assert identity["environment"]["numpy"] == np.__version__
+    software = next(line for line in report_lines(run_dir) if line.startswith("- software:"))
+    assert f"numpy {np.__version__}" in software and "environments" not in software
+
+    # One trial from another install, one written before trials recorded it: both named.
+    columns, identity = store.read_trial_record("rmax", 1, 10, h)
+    identity["environment"]["numpy"] = "0.0.test"
+    meta = {k: v for k, v in identity.items() if k not in ("config", "trial", "columns")}
+    store.write_trial("rmax", 1, columns, meta)
+    columns, identity = store.read_trial_record("tabular-iauu", 0, 10, h)
+    meta = {k: v for k, v in identity.items() if k not in ("config", "trial", "columns")}
+    del meta["environment"]
+    store.write_trial("tabular-iauu", 0, columns, meta)
+    software = next(line for line in report_lines(run_dir) if line.startswith("- software:"))
+    assert "**3 environments**" in software, software
+    assert "numpy 0.0.test" in software and "(1 trials)" in software
+    assert "not recorded (1 trials)" in software
+    assert f"numpy {np.__version__}" in software and "(4 trials)" in software
+
+
+def report_lines(run_dir):
+    return write_report(run_dir).report_path.read_text().splitlines()

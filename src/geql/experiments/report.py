@@ -24,6 +24,7 @@ from geql.experiments.plots import (
     plot_step_profile,
     style_for,
 )
+from geql.experiments.provenance import describe
 from geql.experiments.specs import ExperimentSpec, spec_from_dict
 from geql.experiments.stats import (
     TrialMetrics,
@@ -62,6 +63,9 @@ class LoadedRun:
     missing: dict[str, list[int]]
     corrupt: list[str]
     failures: list[dict[str, Any]]
+    # Each software environment the loaded trials were computed under (provenance.describe,
+    # or None for trials written before geql recorded it) and how many trials it computed.
+    environments: dict[str | None, int] = field(default_factory=dict)
 
 
 def _check_manifest(path: Path, manifest: Any) -> None:
@@ -93,11 +97,12 @@ def load_run(run_dir: str | Path) -> LoadedRun:
     spec = spec_from_dict(manifest["spec"])
     episodes, spec_hash = manifest["episodes"], manifest["spec_hash"]
     results, missing, corrupt = {}, {}, []
+    environments: dict[str | None, int] = {}
     for config in spec.configs:
         trials, rows, extras = [], [], {}
         for trial in range(manifest["trials"]):
             try:
-                columns = store.read_trial(config.name, trial, episodes, spec_hash)
+                columns, identity = store.read_trial_record(config.name, trial, episodes, spec_hash)
             except FileNotFoundError:
                 missing.setdefault(config.name, []).append(trial)
                 continue
@@ -107,13 +112,17 @@ def load_run(run_dir: str | Path) -> LoadedRun:
                 continue
             trials.append(trial)
             rows.append(columns["return"])
+            environment = identity.get("environment")
+            key = describe(environment) if isinstance(environment, dict) else None
+            environments[key] = environments.get(key, 0) + 1
             for name, values in columns.items():
                 if name != "return":  # length and wall_time feed the compute table
                     extras.setdefault(name, []).append(values)
         returns = np.stack(rows) if rows else np.zeros((0, episodes))
         stacked = {k: np.stack(v) for k, v in extras.items() if len(v) == len(rows)}
         results[config.name] = ConfigResults(config.name, trials, returns, stacked)
-    return LoadedRun(manifest, spec, results, missing, corrupt, store.read_failures())
+    failures = store.read_failures()
+    return LoadedRun(manifest, spec, results, missing, corrupt, failures, environments)
 
 
 @dataclass
@@ -377,6 +386,23 @@ def _p(value: float) -> str:
     return f"{value:.2e}" if value < 1e-3 else f"{value:.3f}"
 
 
+def _software_line(environments: dict[str | None, int]) -> str:
+    """Under which software and processor the trials ran (several: a resumed or mixed run)."""
+    known = {k: n for k, n in environments.items() if k is not None}
+    unknown = environments.get(None, 0)
+    if not known:
+        return "- software: not recorded (trials written before geql recorded it)"
+    if len(known) == 1 and not unknown:
+        return f"- software: {next(iter(known))}"
+    parts = [f"{name} ({n} trials)" for name, n in sorted(known.items(), key=lambda kv: -kv[1])]
+    if unknown:
+        parts.append(f"not recorded ({unknown} trials)")
+    return (
+        f"- software: **{len(parts)} environments** (a run resumed or spread over machines; "
+        "trees can turn last-bit differences into other runs): " + "; ".join(parts)
+    )
+
+
 def _render(
     run: LoadedRun,
     metrics: dict[str, TrialMetrics],
@@ -395,6 +421,7 @@ def _render(
         f"{spec.env_kwargs or ''}",
         f"- spec hash `{manifest['spec_hash'][:16]}`, geql {manifest['geql_version']}, "
         f"root seed {manifest['root_seed']} ({manifest['seeding']})",
+        _software_line(run.environments),
         f"- written {time.strftime('%Y-%m-%d %H:%M:%S')}",
         "",
         "## Figure",

@@ -345,7 +345,11 @@ def _execute(
                         job.config,
                         job.trial,
                         outcome.columns,
-                        {**meta, "spawn_key": list(job.spawn_key)},
+                        {
+                            **meta,
+                            "spawn_key": list(job.spawn_key),
+                            **({"environment": outcome.environment} if outcome.environment else {}),
+                        },
                     )
                     summary.completed += 1
                     bar.update(1)

@@ -12,7 +12,9 @@ Every file is written atomically: a temp file in the same folder, flushed and fs
 the whole old file or the whole new one. A trial file carries its own identity (spec hash,
 config, trial index, column list) in the Parquet key-value metadata and CRC page checksums, so a
 truncated, corrupt or foreign file is detected, moved aside as ``*.corrupt`` and never read as
-data.
+data. The metadata also names the software and processor of the worker that computed the trial
+(``environment``, see :mod:`geql.experiments.provenance`); it is a record, not part of the
+identity, so a run resumed after an upgrade keeps its trials and its report says so.
 """
 
 from __future__ import annotations
@@ -209,6 +211,12 @@ class ResultStore:
         Checked: Parquet structure and page CRCs, the identity metadata (spec hash, config,
         trial), the column list, the core columns' presence and dtypes, and one row per episode.
         """
+        return self.read_trial_record(config, trial, episodes, spec_hash)[0]
+
+    def read_trial_record(
+        self, config: str, trial: int, episodes: int, spec_hash: str
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """A trial's columns and its identity metadata (with the worker's ``environment``)."""
         path = self.trial_path(config, trial)
         try:
             data = path.read_bytes()
@@ -234,7 +242,7 @@ class ResultStore:
                 problems.append(f"column {name!r} is missing or not {np.dtype(dtype)}")
         if problems:
             raise CorruptFileError(f"{path}: " + "; ".join(problems))
-        return columns
+        return columns, identity
 
     def quarantine(self, config: str, trial: int) -> Path:
         """Move a bad trial file aside as ``*.corrupt`` (numbered if one exists) and say where."""

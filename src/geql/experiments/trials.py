@@ -73,6 +73,8 @@ class TrialOutcome:
     columns: dict[str, np.ndarray] | None
     error: str | None
     seconds: float
+    # The worker's software and processor (geql.experiments.provenance), stored with the trial.
+    environment: dict[str, str] | None = None
 
 
 TrialFn = Callable[[TrialJob], dict[str, np.ndarray]]
@@ -179,6 +181,8 @@ def _load_visual_system(path: str, sha256: str | None):  # noqa: ANN202 - a Visu
 
 def run_chunk(trial_fn: TrialFn, jobs: list[TrialJob]) -> list[TrialOutcome]:
     """Run several trials in one task; a failing trial is reported, the others still run."""
+    from geql.experiments.provenance import software_environment
+
     outcomes = []
     for job in jobs:
         start = time.perf_counter()
@@ -189,7 +193,14 @@ def run_chunk(trial_fn: TrialFn, jobs: list[TrialJob]) -> list[TrialOutcome]:
         except Exception:  # noqa: BLE001 - a trial's failure is data for the retry logic
             columns, error = None, traceback.format_exc(limit=8)
         outcomes.append(
-            TrialOutcome(job.config, job.trial, columns, error, time.perf_counter() - start)
+            TrialOutcome(
+                job.config,
+                job.trial,
+                columns,
+                error,
+                time.perf_counter() - start,
+                software_environment(),
+            )
         )
     return outcomes
 

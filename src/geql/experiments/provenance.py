@@ -1,0 +1,72 @@
+"""Which software and processor computed a trial, recorded beside its numbers.
+
+Seeds fix what a trial does; they do not fix the floating-point arithmetic under it. Two
+installs of the same geql can give trials that differ in the last bits, and boosted trees turn
+a last-bit difference in a split's gain into another split and then another run: Visual Hill
+Climbing's paper-preset tree rows moved between the 2026-12-16 and 2026-12-17 reports although
+the code of the 16th reproduces the 17th's trials bit for bit on the 17th's machine. So every
+trial file records the environment of the worker that computed it (on Ray, each machine its
+own), and the report says under which environments its trials ran, so such a move can be told
+apart from a change of the code.
+"""
+
+from __future__ import annotations
+
+import functools
+import platform
+from collections.abc import Mapping
+from importlib import metadata
+
+# The packages whose arithmetic can reach a trial's numbers (for opencv, the first installed).
+PACKAGES = ("numpy", "numba", "llvmlite", "scikit-learn", "scipy", "gymnasium")
+OPENCV = (
+    "opencv-python-headless",
+    "opencv-python",
+    "opencv-contrib-python-headless",
+    "opencv-contrib-python",
+)
+
+
+def _version(name: str) -> str | None:
+    try:
+        return metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def cpu_model() -> str:
+    """The processor's model name (Linux's ``/proc/cpuinfo``), else what ``platform`` says."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as handle:
+            for line in handle:
+                key, _, value = line.partition(":")
+                if key.strip() == "model name" and value.strip():
+                    return value.strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine() or "unknown"
+
+
+@functools.lru_cache(maxsize=1)
+def software_environment() -> dict[str, str]:
+    """The Python, platform, processor and :data:`PACKAGES` versions of the running process."""
+    found = {"python": platform.python_version()}
+    for name in PACKAGES:
+        found[name] = _version(name) or "not installed"
+    found["opencv"] = next(
+        (f"{version} ({name})" for name in OPENCV if (version := _version(name))),
+        "not installed",
+    )
+    found["platform"] = f"{platform.system()}-{platform.machine()}"
+    found["cpu"] = cpu_model()
+    return dict(found)
+
+
+def describe(environment: Mapping[str, object]) -> str:
+    """One line: ``numpy 2.4.6, numba 0.68.1, ...; Python 3.11.9, Linux-x86_64, <cpu>``."""
+    skip = {"python", "platform", "cpu"}
+    packages = ", ".join(f"{k} {v}" for k, v in environment.items() if k not in skip)
+    where = ", ".join(
+        str(environment[k]) for k in ("python", "platform", "cpu") if k in environment
+    )
+    return f"{packages}; Python {where}" if "python" in environment else packages
