@@ -52,6 +52,11 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "geql with last episode only": {"min_transitions": 0},
     "geql with 10000 transitions": {"min_transitions": 10_000},
     "geql with one round per episode": {"steps_per_tree": 0},
+    "geql with a round per 25 steps": {"steps_per_tree": 25},
+    "geql with a round per 25 steps and target every 40": {
+        "steps_per_tree": 25,
+        "target_every": 40,
+    },
     "geql with per-action trees only": {"action_encoding": "per_action"},
     "geql with 3-step targets": {"n_step": 3},
     "geql with uncorrected 5-step targets": {"n_step": 5, "n_step_cut": "none"},
@@ -67,6 +72,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "geql with balanced rounds": {"balance_rounds": True},
     "geql with target tolerance 0.5": {"target_tolerance": 0.5},
     "geql with the period warmed up over 60 rounds": {"target_warmup": 60},
+    # geql's third defaults (geql-v3: a round per 50 steps).
+    "geql-v3": {"preset": "geql-v3"},
     # geql's second defaults (geql-v2: no L2 penalty), what most of the README's tables ran.
     "geql-v2": {"preset": "geql-v2"},
     "geql-v2 with uncorrected 5-step targets": {
@@ -186,7 +193,7 @@ def main() -> None:
     parser.add_argument(
         "--nchain", action="store_true", help="add n-Chain's greedy return after 1,500 steps"
     )
-    current = [name for name in VARIANTS if not name.startswith(("geql-v1", "geql-v2"))]
+    current = [name for name in VARIANTS if not name.startswith(("geql-v1", "geql-v2", "geql-v3"))]
     parser.add_argument("--variants", default=",".join(current), help="comma-separated names")
     args = parser.parse_args()
     names = [n.strip() for n in args.variants.split(",") if n.strip()]

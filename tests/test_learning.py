@@ -64,9 +64,9 @@ def test_cartpole_default_booster_learns() -> None:
         agent = geql.make_agent(gym.make("CartPole-v1"), seed=seed)
         last_100.append(agent.learn(300)[-100:].mean())
     # The target: a mean of at least 195 over the last 100 of 300 episodes. Measured
-    # 295 / 327 / 485 on these seeds, 311 over seeds 0-9 and 40-49 (geql-v2, without the L2
-    # penalty: 311 too; benchmarks/ablation_defaults.py); geql-v1 got 165 over seeds 0-19, the
-    # paper preset 10.
+    # 261 / 308 / 241 on these seeds, 289 over seeds 0-9 and 40-49 (geql-v3, a round per 50
+    # steps: 311, and geql-v2 311; benchmarks/ablation_defaults.py); geql-v1 got 165 over seeds
+    # 0-19, the paper preset 10.
     assert np.mean(last_100) >= 195 and min(last_100) > 150, last_100
     greedy = evaluate_greedy(agent, gym.make("CartPole-v1"), 5, seed=99)
     assert greedy.mean() > 150, greedy

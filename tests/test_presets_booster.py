@@ -59,7 +59,7 @@ def test_paper_preset_is_algorithm_1_step_by_step() -> None:
 
 
 def test_presets_are_complete_and_overridable() -> None:
-    assert set(PRESETS) == {"paper", "geql", "geql-v1", "geql-v2"}
+    assert set(PRESETS) == {"paper", "geql", "geql-v1", "geql-v2", "geql-v3"}
     assert set(PAPER) == set(GEQL_V1) <= set(geql.DEFAULTS)
     for name, bundle in PRESETS.items():
         plain = {k for k in bundle if "." not in k}
@@ -85,6 +85,10 @@ def test_presets_are_complete_and_overridable() -> None:
     assert booster.q_function.l2 == 10.0 and "l2_regularization" not in linear.config
     v2 = geql.make_agent("CartPole-v1", "booster", seed=0, preset="geql-v2")
     assert (v2.config["l2_regularization"], v2.config["target_every"]) == (0.0, 20)
+    # A round per 35 steps is the current defaults' alone; geql-v3 keeps one per 50.
+    assert booster.config["steps_per_tree"] == GEQL["steps_per_tree"] == 35
+    v3 = geql.make_agent("CartPole-v1", "booster", seed=0, preset="geql-v3")
+    assert (v3.config["steps_per_tree"], v3.config["l2_regularization"]) == (50, 10.0)
     with pytest.raises(ConfigError, match="unknown preset 'fast'"):
         geql.make_agent("geql/Blackjack-v0", preset="fast")
     with pytest.raises(ConfigError, match="unknown preset"):

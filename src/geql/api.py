@@ -241,8 +241,9 @@ def make_agent(
     ``featurizer`` is a :class:`~geql.featurizers.Featurizer`, a registered name, or ``None`` for
     the default one of the observation space. ``preset`` names a bundle of hyperparameters in
     :mod:`geql.presets`: ``"geql"`` (geql's measured defaults), ``"paper"`` (Algorithm 1 with the
-    paper's constants), ``"geql-v1"`` (geql's first defaults, better in short runs) or
-    ``"geql-v2"`` (the defaults before the L2-penalized leaves);
+    paper's constants), ``"geql-v1"`` (geql's first defaults, better in short runs),
+    ``"geql-v2"`` (the defaults before the L2-penalized leaves) or ``"geql-v3"`` (the defaults
+    before a round per 35 steps);
     ``hyperparameters`` override it, and each must be a parameter of one of the chosen components
     (their dataclasses in :mod:`geql.registry` say which, with ranges).
     ``visual_system`` (a :class:`~geql.visual_system.VisualSystem`) gives the paper's shared

@@ -6,8 +6,8 @@ A preset fills in every hyperparameter it names; keyword arguments passed to
 ``alpha_t = 0.15 / (1 + 0.04 t)``, gamma 0.95). ``"geql"`` (the default) is geql's own
 recommendation, chosen by ``benchmarks/ablation_defaults.py`` across CartPole, Acrobot and
 Blackjack; the README's hyperparameter table gives both and what each change bought.
-``"geql-v1"`` and ``"geql-v2"`` are geql's first and second defaults, kept so that the results
-run with them stay reproducible (the specs that were run with one name it).
+``"geql-v1"``, ``"geql-v2"`` and ``"geql-v3"`` are geql's first, second and third defaults, kept
+so that the results run with them stay reproducible (the specs that were run with one name it).
 
 A key ``"<method>.<name>"`` sets ``name`` for one approximator (or standalone agent) only: the
 booster's step size is not the tabular learner's.
@@ -67,11 +67,17 @@ GEQL_V2: dict[str, Any] = GEQL_V1 | {
     "booster.alpha0": 0.2,
 }
 
-# geql's defaults: v2 with the booster's leaves L2-penalized (lambda 10 samples: a leaf of a few
-# noisy residuals is shrunk towards 0, one of thousands barely moves). Each entry's effect is one
-# row of the ablation tables in the README.
-GEQL: dict[str, Any] = GEQL_V2 | {
+# geql's third defaults (v3): v2 with the booster's leaves L2-penalized (lambda 10 samples: a leaf
+# of a few noisy residuals is shrunk towards 0, one of thousands barely moves).
+GEQL_V3: dict[str, Any] = GEQL_V2 | {
     "booster.l2_regularization": 10.0,
+}
+
+# geql's defaults: v3 with a boosting round per 35 env steps instead of 50, so the frozen target
+# (every 20 rounds) is refreshed every 700 steps instead of 1,000: Acrobot's value propagates in
+# fewer steps. Each entry's effect is one row of the ablation tables in the README.
+GEQL: dict[str, Any] = GEQL_V3 | {
+    "steps_per_tree": 35,
 }
 
 PRESETS = MappingProxyType(
@@ -80,6 +86,7 @@ PRESETS = MappingProxyType(
         "geql": MappingProxyType(GEQL),
         "geql-v1": MappingProxyType(GEQL_V1),
         "geql-v2": MappingProxyType(GEQL_V2),
+        "geql-v3": MappingProxyType(GEQL_V3),
     }
 )
 DEFAULT_PRESET = "geql"

@@ -293,3 +293,6 @@ register("preset", "geql-v1", "geql.presets:GEQL_V1", "geql's first defaults (no
 register(
     "preset", "geql-v2", "geql.presets:GEQL_V2", "geql's second defaults (no L2-penalized leaves)"
 )
+register(
+    "preset", "geql-v3", "geql.presets:GEQL_V3", "geql's third defaults (a round per 50 steps)"
+)

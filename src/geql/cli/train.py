@@ -140,8 +140,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=DEFAULT_PRESET,
         choices=registry.names("preset"),
         help="hyperparameter bundle: geql (measured defaults), paper (Algorithm 1 with the "
-        "paper's constants), geql-v1 (geql's first defaults, for short runs) or geql-v2 (the "
-        "defaults before L2-penalized leaves); --set overrides single values",
+        "paper's constants), geql-v1 (geql's first defaults, for short runs), geql-v2 (the "
+        "defaults before L2-penalized leaves) or geql-v3 (before a round per 35 steps); --set "
+        "overrides single values",
     )
     train.add_argument("--episodes", "-n", type=positive_int, default=500)
     train.add_argument("--seed", "-s", type=seed_int, default=0)
