@@ -327,3 +327,24 @@ def test_declared_per_step_values_are_stored_and_read_back(tmp_path):
     figure = run_dir / "state-profile.png"
     assert figure.stat().st_size > 1000
     assert "![state profile](state-profile.png)" in (run_dir / "report.md").read_text()
+
+
+def test_a_resume_under_another_install_is_noted_and_reported(tmp_path, capsys):
+    out = tmp_path / "results"
+    args = [*NCHAIN, "--trials", "2", "--episodes", "5", "--out", str(out)]
+    assert main(args) == 0
+    run_dir = out / "nchain-quick"
+    assert "note:" not in capsys.readouterr().err
+    # Stand in for trials written by an older numpy: rewrite one finished trial's record.
+    store, h = ResultStore(run_dir), load_spec("nchain").spec_hash(5)
+    columns, identity = store.read_trial_record("rmax", 0, 5, h)
+    identity["environment"]["numpy"] = "0.0.test"
+    meta = {k: v for k, v in identity.items() if k not in ("config", "trial", "columns")}
+    store.write_trial("rmax", 0, columns, meta)
+    assert main([*NCHAIN, "--trials", "3", "--episodes", "5", "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "5 trial(s) run, 10 already done" in captured.out
+    assert "computed under 2 software environments" in captured.err
+    assert main(["report", str(run_dir)]) == 0
+    header = (run_dir / "report.md").read_text().split("## Figure")[0]
+    assert "**2 environments**" in header and "numpy 0.0.test" in header and "(1 trials)" in header

@@ -91,6 +91,13 @@ def _run_one(spec_name: str, args: argparse.Namespace, backend) -> int:
         f"{summary.corrupt} corrupt file(s) recomputed, {len(summary.failed)} failed "
         f"({summary.seconds:.1f} s, {summary.tasks} task(s)) -> {run_dir}"
     )
+    if len(summary.environments) > 1:
+        print(
+            f"note: this run's trials were computed under {len(summary.environments)} software "
+            "environments (a resume after an upgrade, or unlike machines); the report's header "
+            "lists them, and boosted trees can turn last-bit differences into other runs",
+            file=sys.stderr,
+        )
     for failure in summary.failed:
         last = str(failure["error"]).strip().splitlines()[-1:] or [""]
         print(

@@ -187,6 +187,17 @@ class RunSummary:
     seconds: float = 0.0
     backup: Path | None = None
     tasks: int = 0
+    # The software environments (provenance.describe; None: not recorded) of the run's trials,
+    # those found done and those computed now, with their counts: more than one after a
+    # resume under another install, or on a cluster of unlike machines.
+    environments: dict[str | None, int] = field(default_factory=dict)
+
+    def note_environment(self, environment: Any) -> None:
+        """Count one trial under ``environment`` (a trial's recorded dict, or None)."""
+        from geql.experiments.provenance import describe
+
+        key = describe(environment) if isinstance(environment, dict) else None
+        self.environments[key] = self.environments.get(key, 0) + 1
 
 
 class _ChunkSizer:
@@ -251,14 +262,21 @@ def run_experiment(
         ]
         pending: deque[TrialJob] = deque()
         corrupt = 0
+        found: list[Any] = []
         for job in jobs:
-            status = store.check_trial(job.config, job.trial, plan.episodes, plan.spec_hash)
+            status, identity = store.check_trial_record(
+                job.config, job.trial, plan.episodes, plan.spec_hash
+            )
             corrupt += status == "corrupt"
             if status != "ok":
                 pending.append(job)
+            else:
+                found.append((identity or {}).get("environment"))
         summary = RunSummary(
             Path(run_dir), len(jobs), len(jobs) - len(pending), 0, corrupt, backup=backup
         )
+        for environment in found:
+            summary.note_environment(environment)
         meta = {"spec_hash": plan.spec_hash, "spec_name": plan.spec.name}
         _execute(
             store,
@@ -352,6 +370,7 @@ def _execute(
                         },
                     )
                     summary.completed += 1
+                    summary.note_environment(outcome.environment)
                     bar.update(1)
     finally:
         bar.set_postfix(running=0, failed=len(summary.failed))

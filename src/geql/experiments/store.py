@@ -257,14 +257,20 @@ class ResultStore:
 
     def check_trial(self, config: str, trial: int, episodes: int, spec_hash: str) -> str:
         """``"ok"``, ``"missing"`` or ``"corrupt"`` (a corrupt file is quarantined)."""
+        return self.check_trial_record(config, trial, episodes, spec_hash)[0]
+
+    def check_trial_record(
+        self, config: str, trial: int, episodes: int, spec_hash: str
+    ) -> tuple[str, dict[str, Any] | None]:
+        """:meth:`check_trial`'s status and, for a good file, its identity metadata."""
         try:
-            self.read_trial(config, trial, episodes, spec_hash)
+            _, identity = self.read_trial_record(config, trial, episodes, spec_hash)
         except FileNotFoundError:
-            return "missing"
+            return "missing", None
         except CorruptFileError:
             self.quarantine(config, trial)
-            return "corrupt"
-        return "ok"
+            return "corrupt", None
+        return "ok", identity
 
     def remove_temp_files(self) -> int:
         """Delete temp files left by a killed writer (never a finished file); returns how many."""
