@@ -62,6 +62,12 @@ def software_environment() -> dict[str, str]:
     return dict(found)
 
 
+def tally(counts: dict[str | None, int], environment: object) -> None:
+    """Count one trial in ``counts`` under its recorded environment (None: not recorded)."""
+    key = describe(environment) if isinstance(environment, Mapping) else None
+    counts[key] = counts.get(key, 0) + 1
+
+
 def describe(environment: Mapping[str, object]) -> str:
     """One line: ``numpy 2.4.6, numba 0.68.1, ...; Python 3.11.9, Linux-x86_64, <cpu>``."""
     skip = {"python", "platform", "cpu"}

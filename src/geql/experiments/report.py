@@ -24,7 +24,7 @@ from geql.experiments.plots import (
     plot_step_profile,
     style_for,
 )
-from geql.experiments.provenance import describe
+from geql.experiments.provenance import tally
 from geql.experiments.specs import ExperimentSpec, spec_from_dict
 from geql.experiments.stats import (
     TrialMetrics,
@@ -112,9 +112,7 @@ def load_run(run_dir: str | Path) -> LoadedRun:
                 continue
             trials.append(trial)
             rows.append(columns["return"])
-            environment = identity.get("environment")
-            key = describe(environment) if isinstance(environment, dict) else None
-            environments[key] = environments.get(key, 0) + 1
+            tally(environments, identity.get("environment"))
             for name, values in columns.items():
                 if name != "return":  # length and wall_time feed the compute table
                     extras.setdefault(name, []).append(values)

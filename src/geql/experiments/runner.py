@@ -194,10 +194,9 @@ class RunSummary:
 
     def note_environment(self, environment: Any) -> None:
         """Count one trial under ``environment`` (a trial's recorded dict, or None)."""
-        from geql.experiments.provenance import describe
+        from geql.experiments.provenance import tally
 
-        key = describe(environment) if isinstance(environment, dict) else None
-        self.environments[key] = self.environments.get(key, 0) + 1
+        tally(self.environments, environment)
 
 
 class _ChunkSizer:
