@@ -11,7 +11,7 @@ the current ones) it prints, measured in one run with the same seeds:
   it ends with (``geql.envs.blackjack.policy_value``; the optimum is -0.0431);
 - with ``--nchain`` (the current defaults' rows), n-Chain: the greedy return (20 episodes of 50
   steps) after a budget of 1,500 env steps, ``benchmarks/compare_sb3.py``'s short run, where a
-  run holds only 30 boosting rounds.
+  run holds only 30 boosting rounds (60 under the current defaults' round per 35 steps).
 
 Means over seeds, with the standard error. Epsilon-uniform exploration throughout.
 

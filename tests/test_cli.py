@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import inspect
 import subprocess
 import sys
 
 import pytest
 
+import geql
 from geql.cli import main
 
 
@@ -78,6 +80,14 @@ def test_corrupt_model_file_is_refused_and_kept(tmp_path) -> None:
     assert model.read_bytes() == b"PK\x03\x04 truncated"
 
 
+def test_train_explores_as_make_agent_does_by_default(capsys) -> None:
+    """`geql train ENV` and `make_agent(env)` pick the same explorer: the one the defaults were
+    measured with (epsilon-uniform; IAUU is worse on CartPole, Acrobot and Blackjack)."""
+    default = inspect.signature(geql.make_agent).parameters["exploration"].default
+    assert main(["train", "nchain", "-n", "2"]) == 0
+    assert f"agent booster-{default}" in capsys.readouterr().out and default == "uniform"
+
+
 def test_help_lists_every_command() -> None:
     result = _geql("--help")
     for command in ("train", "evaluate", "run", "report", "reproduce", "list", "render", "play"):
@@ -92,6 +102,8 @@ def test_train_with_the_visual_featurizer(capsys) -> None:
         "visual",
         "-a",
         "booster",
+        "-e",
+        "iauu",
         "-n",
         "2",
         "--set",

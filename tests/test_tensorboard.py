@@ -70,7 +70,7 @@ def test_cli_train_and_run_write_one_log_per_run_and_trial(tmp_path) -> None:
     train = [sys.executable, "-m", "geql", "train", "blackjack", "-n", "12"]
     done = subprocess.run([*train, "--tensorboard", str(board)], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
-    assert len(scalars(board / "booster-iauu_1")["rollout/ep_return"]) == 12
+    assert len(scalars(board / "booster-uniform_1")["rollout/ep_return"]) == 12
     run = [sys.executable, "-m", "geql", "run", "nchain", "--scale", "quick", "--trials", "2"]
     run += ["--episodes", "3", "--no-progress", "--out", str(tmp_path / "results")]
     done = subprocess.run([*run, "--tensorboard", str(board)], capture_output=True, text=True)

@@ -134,7 +134,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "env", help="blackjack, nchain, visual-grid, hill-climbing or a Gymnasium id"
     )
     train.add_argument("--approximator", "-a", default="booster", choices=registry.methods())
-    train.add_argument("--exploration", "-e", default="iauu", choices=registry.names("explorer"))
+    train.add_argument(
+        "--exploration",
+        "-e",
+        default="uniform",
+        choices=registry.names("explorer"),
+        help="epsilon-greedy exploration: uniform (the default, as make_agent's) or iauu (the "
+        "paper's count-based exploration over k-means state clusters)",
+    )
     train.add_argument(
         "--preset",
         default=DEFAULT_PRESET,
