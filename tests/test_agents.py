@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -13,6 +15,7 @@ from geql.approximators.batch import BatchTreeQ
 from geql.approximators.booster import BoostedQ
 from geql.approximators.linear import LinearQ
 from geql.approximators.tabular import TabularQ
+from geql.envs.chain import NChainEnv
 from geql.errors import ConfigError, CorruptFileError, EnvironmentMismatchError
 from geql.schedules import HarmonicSchedule
 from geql.transitions import Transitions
@@ -89,6 +92,47 @@ def test_save_load_round_trip(tmp_path, env_factory, approximator, exploration) 
     assert restored.episodes_done_ == 30
     assert restored.name == agent.name
     restored.learn(2)  # a restored agent keeps learning
+
+
+def _rewrite_meta(path, change) -> None:
+    with np.load(path, allow_pickle=False) as data:
+        arrays = {key: data[key] for key in data.files}
+    meta = json.loads(str(arrays["meta"]))
+    change(meta)
+    arrays["meta"] = np.array(json.dumps(meta))
+    np.savez(path, **arrays)
+
+
+def test_a_saved_agent_loads_without_naming_its_env(tmp_path) -> None:
+    # The file records the env's spec: its id, keyword arguments and time limit.
+    env = gym.make("geql/NChain-v0", max_episode_steps=7, slip=0.5)
+    agent = geql.make_agent(env, "tabular", "uniform", seed=2)
+    agent.learn(5)
+    path = tmp_path / "agent.npz"
+    agent.save(path)
+    restored = geql.load(path)
+    assert restored.env.spec.id == "geql/NChain-v0" and restored.env.spec.max_episode_steps == 7
+    assert restored.env.unwrapped.slip == 0.5 and restored.episodes_done_ == 5
+    for obs in range(5):
+        assert restored.predict(obs) == agent.predict(obs)
+    # A file written before the spec was recorded loads by its id.
+    _rewrite_meta(path, lambda meta: meta["env"].pop("spec"))
+    assert (
+        geql.load(path).env.spec.max_episode_steps == gym.spec("geql/NChain-v0").max_episode_steps
+    )
+    # An env without a spec (made directly) records none: the env must then be given.
+    bare = NChainEnv()
+    plain = geql.make_agent(bare, "tabular", "uniform", seed=2)
+    plain.save(path)
+    with pytest.raises(EnvironmentMismatchError, match="does not record the env.*pass the env"):
+        geql.load(path)
+    assert geql.load(path, env=NChainEnv()).predict(0) == plain.predict(0)
+    # A recorded env that cannot be made any more is one clear error, not a traceback.
+    agent.save(path)
+    _rewrite_meta(path, lambda meta: meta["env"].update(spec=meta["env"]["spec"].replace(
+        "geql.envs.chain:NChainEnv", "geql.envs.gone:NChainEnv")))  # fmt: skip
+    with pytest.raises(EnvironmentMismatchError, match="cannot make the env .*geql/NChain-v0"):
+        geql.load(path)
 
 
 def test_learn_returns_array_and_history(tmp_path) -> None:

@@ -42,6 +42,10 @@ def test_train_save_and_evaluate_through_the_console(tmp_path) -> None:
     evaluated = _geql("evaluate", str(model), "blackjack", "-n", "100")
     assert evaluated.returncode == 0, evaluated.stderr
     assert "trained 60 episodes" in evaluated.stdout
+    # Without ENV: the env the file records, the same greedy play.
+    recorded = _geql("evaluate", str(model), "-n", "100")
+    assert recorded.returncode == 0, recorded.stderr
+    assert recorded.stdout == evaluated.stdout and "env geql/Blackjack-v0" in recorded.stdout
 
 
 def test_train_prints_the_same_summary_for_the_same_seed(capsys) -> None:

@@ -17,7 +17,7 @@ import numpy as np
 from gymnasium import spaces
 
 from geql import presets, registry
-from geql.agents.base import Agent, check_same_env, read_agent_file
+from geql.agents.base import Agent, check_same_env, read_agent_file, recorded_env
 from geql.config import defaults, validate
 from geql.errors import ConfigError, CorruptFileError, EnvironmentMismatchError, GeqlError
 from geql.featurizers import Featurizer
@@ -272,14 +272,16 @@ def make_agent(
 
 
 def restore_agent(
-    path: str | os.PathLike[str], env: gym.Env | str, featurizer: Featurizer | None = None
+    path: str | os.PathLike[str],
+    env: gym.Env | str | None = None,
+    featurizer: Featurizer | None = None,
 ) -> Agent:
     """What :meth:`geql.Agent.load` does: rebuild the saved components, put the arrays back."""
     meta, arrays = read_agent_file(path)
-    env = _resolve_env(env)
+    if not isinstance(meta.get("env"), dict) or not isinstance(meta.get("config"), dict):
+        raise CorruptFileError(f"model file {path} has malformed metadata")
+    env = recorded_env(meta["env"], path) if env is None else _resolve_env(env)
     try:
-        if not isinstance(meta.get("env"), dict) or not isinstance(meta.get("config"), dict):
-            raise CorruptFileError(f"model file {path} has malformed metadata")
         check_same_env(meta["env"], env, path)
         config = dict(meta["config"])
         saved_featurizer: Featurizer | str | None = featurizer
@@ -324,9 +326,14 @@ def restore_agent(
 
 
 def load(
-    path: str | os.PathLike[str], env: gym.Env | str, featurizer: Featurizer | None = None
+    path: str | os.PathLike[str],
+    env: gym.Env | str | None = None,
+    featurizer: Featurizer | None = None,
 ) -> Agent:
-    """Restore an agent written by ``agent.save(path)``, acting in ``env`` (``Agent.load``)."""
+    """Restore an agent written by ``agent.save(path)``, acting in ``env`` (``Agent.load``).
+
+    Without ``env``, in a fresh copy of the env the file records (its Gymnasium spec).
+    """
     return Agent.load(path, env, featurizer)
 
 

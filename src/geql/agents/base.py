@@ -36,12 +36,47 @@ FORMAT_VERSION = 2
 
 
 def env_identity(env: gym.Env) -> dict[str, Any]:
-    """What a saved agent records about the env it learned on, to refuse another one."""
+    """What a saved agent records about the env it learned on, to refuse another one.
+
+    ``spec`` is the env's Gymnasium spec as JSON (its id, keyword arguments and time limit), so
+    that a saved agent can be loaded without naming its env; ``None`` when the env has no spec or
+    its arguments are not JSON.
+    """
+    spec = getattr(env, "spec", None)
+    try:
+        spec_json = spec.to_json() if spec is not None else None
+    except (TypeError, ValueError, AttributeError):
+        spec_json = None
     return {
-        "id": getattr(getattr(env, "spec", None), "id", None),
+        "id": getattr(spec, "id", None),
+        "spec": spec_json,
         "observation_space": str(env.observation_space),
         "action_space": str(env.action_space),
     }
+
+
+def recorded_env(saved: dict[str, Any], path: Any) -> gym.Env:
+    """A fresh copy of the env a saved agent learned on, from what its file records.
+
+    The recorded spec (id, keyword arguments, time limit) when there is one, else the id (files
+    written before the spec was recorded); an EnvironmentMismatchError if neither can be made.
+    """
+    from gymnasium.envs.registration import EnvSpec
+
+    import geql.envs  # noqa: F401  (registers the geql/ ids)
+
+    spec, env_id = saved.get("spec"), saved.get("id")
+    if spec is None and env_id is None:
+        raise EnvironmentMismatchError(
+            f"model file {path} does not record the env it was trained on; pass the env"
+        )
+    try:
+        return gym.make(EnvSpec.from_json(spec)) if spec is not None else gym.make(env_id)
+    except Exception as error:  # a missing module or package, changed arguments, ...
+        raise EnvironmentMismatchError(
+            f"cannot make the env model file {path} was trained on ({env_id}): {error}; "
+            "pass the env"
+        ) from error
 
 
 def check_same_env(saved: dict[str, Any], env: gym.Env, path: Any) -> None:
@@ -227,12 +262,17 @@ class Agent(ABC):
 
     @classmethod
     def load(
-        cls, path: str | os.PathLike[str], env: gym.Env | str, featurizer: Featurizer | None = None
+        cls,
+        path: str | os.PathLike[str],
+        env: gym.Env | str | None = None,
+        featurizer: Featurizer | None = None,
     ) -> Agent:
         """Restore an agent written by ``agent.save(path)``, acting in ``env``.
 
         The file's components are rebuilt through the registry with its parameters, its learned
         arrays put back; a file from another env (id or spaces) is refused with a clear error.
+        Without ``env``, a fresh copy of the env the file records (its Gymnasium spec: id,
+        keyword arguments and time limit).
         """
         from geql.api import restore_agent  # the layer that builds agents from the registry
 

@@ -106,9 +106,15 @@ def _train(args: argparse.Namespace) -> int:
 def _evaluate(args: argparse.Namespace) -> int:
     import geql
 
-    env_id = resolve_env_id(args.env)
-    agent = geql.load(args.model, env=gym.make(env_id))
-    greedy = evaluate_greedy(agent, gym.make(env_id), args.episodes, seed=args.seed)
+    if args.env is None:  # the env the file records, as it was made (id, arguments, time limit)
+        agent = geql.load(args.model)
+        env_id = agent.env.spec.id if agent.env.spec is not None else "(unregistered env)"
+        play_env = gym.make(agent.env.spec) if agent.env.spec is not None else agent.env
+    else:
+        env_id = resolve_env_id(args.env)
+        agent = geql.load(args.model, env=gym.make(env_id))
+        play_env = gym.make(env_id)
+    greedy = evaluate_greedy(agent, play_env, args.episodes, seed=args.seed)
     stderr = greedy.std(ddof=1) / np.sqrt(len(greedy)) if len(greedy) > 1 else 0.0
     print(f"env {env_id}  agent {agent.name}  trained {agent.episodes_done_} episodes")
     print(
@@ -189,7 +195,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Load an agent saved by `geql train --save` and play its greedy policy.",
     )
     evaluate.add_argument("model", help="the agent file (.npz)")
-    evaluate.add_argument("env", help="the environment it acts in (short name or Gymnasium id)")
+    evaluate.add_argument(
+        "env",
+        nargs="?",
+        help="the environment it acts in (short name or Gymnasium id; default: the one the file "
+        "records, with the arguments and time limit it was trained under)",
+    )
     evaluate.add_argument("--episodes", "-n", type=positive_int, default=1000)
     evaluate.add_argument("--seed", "-s", type=seed_int, default=0)
     evaluate.set_defaults(handler=_evaluate)
