@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import gymnasium as gym
 import pytest
 
 from geql.cli import main
@@ -34,7 +35,18 @@ def _digest(folder: Path) -> dict[str, str]:
     }
 
 
+# An env whose package is missing, as LunarLander without Box2D.
+if "geql-test/NeedsAPackage-v0" not in gym.registry:
+    gym.register("geql-test/NeedsAPackage-v0", entry_point="no_such_package_xyz:Env")
+
 CASES = {
+    # environments
+    "an env whose package is missing": (
+        ["train", "geql-test/NeedsAPackage-v0", "-n", "1"],
+        "cannot make environment 'geql-test/NeedsAPackage-v0'",
+    ),
+    "a misspelt env, with Gymnasium's hint": (["train", "CartPoel-v1"], "Did you mean"),
+    "an env version that does not exist": (["train", "CartPole-v9"], "versioned environments"),
     # arguments and hyperparameters
     "unknown env": (["train", "no-such-env"], "unknown environment"),
     "hyperparameter not taken": (["train", "blackjack", "--set", "max_dpth=3"], "max_dpth"),

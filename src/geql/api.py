@@ -162,13 +162,18 @@ def all_defaults() -> dict[str, Any]:
     return merged
 
 
-def _resolve_env(env: gym.Env | str) -> gym.Env:
+def make_env(env: gym.Env | str) -> gym.Env:
+    """``env`` itself, or ``gym.make(env)`` for an id (geql's ids registered first).
+
+    An id Gymnasium cannot make (unknown, deprecated, or its package missing, such as Box2D for
+    LunarLander) is one EnvironmentMismatchError with Gymnasium's explanation.
+    """
     if isinstance(env, str):
         import geql.envs  # noqa: F401  (registers the geql/ ids)
 
         try:
             return gym.make(env)
-        except gym.error.Error as error:
+        except (gym.error.Error, ImportError) as error:
             raise EnvironmentMismatchError(f"cannot make environment {env!r}: {error}") from error
     if not isinstance(env, gym.Env):
         raise EnvironmentMismatchError(f"expected a gymnasium.Env or an env id, got {type(env)}")
@@ -260,7 +265,7 @@ def make_agent(
     choice = choose(approximator, exploration, featurizer)
     params = resolve_parameters(choice, preset, hyperparameters)
     choice.agent.check_requirements()  # a missing optional package, before any work
-    env = _resolve_env(env)
+    env = make_env(env)
     seed_seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     config = {
         "preset": preset,
@@ -280,7 +285,7 @@ def restore_agent(
     meta, arrays = read_agent_file(path)
     if not isinstance(meta.get("env"), dict) or not isinstance(meta.get("config"), dict):
         raise CorruptFileError(f"model file {path} has malformed metadata")
-    env = recorded_env(meta["env"], path) if env is None else _resolve_env(env)
+    env = recorded_env(meta["env"], path) if env is None else make_env(env)
     try:
         check_same_env(meta["env"], env, path)
         config = dict(meta["config"])

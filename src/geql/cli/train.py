@@ -23,8 +23,14 @@ def resolve_env_id(name: str) -> str:
     env_id = SHORT_NAMES.get(name, name)
     if env_id not in gym.registry:
         known = ", ".join(sorted(SHORT_NAMES))
+        try:  # Gymnasium's own hint: a newer version, a close name
+            gym.spec(env_id)
+            hint = ""
+        except gym.error.Error as error:
+            hint = f" ({error})"
         raise EnvironmentMismatchError(
-            f"unknown environment {name!r}: use a short name ({known}) or a registered Gymnasium id"
+            f"unknown environment {name!r}{hint}: use a short name ({known}) or a registered "
+            "Gymnasium id"
         )
     return env_id
 
@@ -61,6 +67,7 @@ def parse_settings(pairs: list[str]) -> dict[str, Any]:
 
 def _train(args: argparse.Namespace) -> int:
     import geql
+    from geql.api import make_env
 
     env_id = resolve_env_id(args.env)
     if args.save:
@@ -69,7 +76,7 @@ def _train(args: argparse.Namespace) -> int:
         from geql.tensorboard_log import check_log_root
 
         check_log_root(args.tensorboard)
-    env = gym.make(env_id)
+    env = make_env(env_id)  # a missing package (Box2D, ...) is one line, before any work
     agent = geql.make_agent(
         env,
         args.approximator,
@@ -92,7 +99,7 @@ def _train(args: argparse.Namespace) -> int:
         print(f"first {tail:>4} episodes    {returns[:tail].mean():.4f}")
         print(f"last  {tail:>4} episodes    {returns[-tail:].mean():.4f}")
     if args.eval:
-        greedy = evaluate_greedy(agent, gym.make(env_id), args.eval, seed=args.seed + 10_000)
+        greedy = evaluate_greedy(agent, make_env(env_id), args.eval, seed=args.seed + 10_000)
         stderr = greedy.std(ddof=1) / np.sqrt(len(greedy)) if len(greedy) > 1 else 0.0
         print(
             f"greedy policy return   {greedy.mean():.4f} +- {2 * stderr:.4f} ({args.eval} episodes)"
@@ -105,6 +112,7 @@ def _train(args: argparse.Namespace) -> int:
 
 def _evaluate(args: argparse.Namespace) -> int:
     import geql
+    from geql.api import make_env
 
     if args.env is None:  # the env the file records, as it was made (id, arguments, time limit)
         agent = geql.load(args.model)
@@ -112,8 +120,8 @@ def _evaluate(args: argparse.Namespace) -> int:
         play_env = gym.make(agent.env.spec) if agent.env.spec is not None else agent.env
     else:
         env_id = resolve_env_id(args.env)
-        agent = geql.load(args.model, env=gym.make(env_id))
-        play_env = gym.make(env_id)
+        agent = geql.load(args.model, env=make_env(env_id))
+        play_env = make_env(env_id)
     greedy = evaluate_greedy(agent, play_env, args.episodes, seed=args.seed)
     stderr = greedy.std(ddof=1) / np.sqrt(len(greedy)) if len(greedy) > 1 else 0.0
     print(f"env {env_id}  agent {agent.name}  trained {agent.episodes_done_} episodes")
