@@ -135,6 +135,33 @@ def test_a_saved_agent_loads_without_naming_its_env(tmp_path) -> None:
         geql.load(path)
 
 
+def test_learn_on_a_budget_of_env_steps_finishes_the_episode_that_reaches_it() -> None:
+    agent = geql.make_agent("CartPole-v1", "booster", seed=4)
+    returns = agent.learn(total_timesteps=1_000)
+    lengths = agent.history_.lengths
+    assert sum(lengths) >= 1_000 > sum(lengths[:-1]) and len(returns) == len(lengths)
+    # The same run as a callback that stops at the budget (what the benchmarks did before).
+    twin, seen = geql.make_agent("CartPole-v1", "booster", seed=4), [0]
+
+    def stop_at_budget(record) -> bool:
+        seen[0] += record.length
+        return seen[0] < 1_000
+
+    np.testing.assert_array_equal(twin.learn(10**9, callback=stop_at_budget), returns)
+    more = agent.learn(total_timesteps=200)  # a second call: a fresh budget, the run continues
+    assert sum(agent.history_.lengths[len(returns) :]) >= 200 and len(more) >= 1
+    assert len(agent.learn(total_timesteps=0)) == 0 and len(agent.learn(0)) == 0
+    for bad, message in [
+        ({}, "either episodes or total_timesteps"),
+        ({"episodes": 5, "total_timesteps": 5}, "not both"),
+        ({"total_timesteps": -1}, "total_timesteps must be >= 0"),
+        ({"total_timesteps": 2.5}, "total_timesteps must be an int"),
+        ({"episodes": True}, "episodes must be an int"),
+    ]:
+        with pytest.raises(ValueError, match=message):
+            agent.learn(**bad)
+
+
 def test_learn_returns_array_and_history(tmp_path) -> None:
     agent = geql.make_agent("geql/Blackjack-v0", "booster", "uniform", seed=0)
     seen = []

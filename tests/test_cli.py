@@ -92,6 +92,11 @@ def test_train_explores_as_make_agent_does_by_default(capsys) -> None:
     assert f"agent booster-{default}" in capsys.readouterr().out and default == "uniform"
 
 
+def test_train_on_a_budget_of_env_steps(capsys) -> None:
+    assert main(["train", "nchain", "--steps", "2500"]) == 0  # n-Chain: episodes of 1,000 steps
+    assert "episodes 3  steps 3000" in capsys.readouterr().out
+
+
 def test_help_lists_every_command() -> None:
     result = _geql("--help")
     for command in ("train", "evaluate", "run", "report", "reproduce", "list", "render", "play"):

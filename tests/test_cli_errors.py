@@ -48,6 +48,8 @@ CASES = {
     "a misspelt env, with Gymnasium's hint": (["train", "CartPoel-v1"], "Did you mean"),
     "an env version that does not exist": (["train", "CartPole-v9"], "versioned environments"),
     # arguments and hyperparameters
+    "two budgets": (["train", "nchain", "--steps", "10", "-n", "3"], "not allowed with"),
+    "a budget of no steps": (["train", "nchain", "--steps", "0"], "--steps: must be >= 1"),
     "unknown env": (["train", "no-such-env"], "unknown environment"),
     "hyperparameter not taken": (["train", "blackjack", "--set", "max_dpth=3"], "max_dpth"),
     "NaN hyperparameter": (["train", "blackjack", "--set", "gamma=nan"], "gamma must be finite"),

@@ -120,6 +120,14 @@ def test_sb3_agent_learns_saves_loads_and_logs(tmp_path, monkeypatch) -> None:
     twin = geql.make_agent(env_id, "sb3-dqn", seed=3, policy_input="features", learning_starts=50)
     np.testing.assert_array_equal(twin.learn(6), returns)
     geql.make_agent(env_id, "sb3-ppo", seed=3, n_steps=64).learn(2)
+    # SB3's own budget: SB3 stops at the first rollout past it (DQN collects train_freq steps
+    # at a time), an unfinished last episode left out.
+    budget = geql.make_agent(env_id, "sb3-dqn", seed=3, policy_input="features")
+    finished = budget.learn(total_timesteps=300)
+    chunk = budget.model_.train_freq.frequency
+    assert 300 <= budget.model_.num_timesteps < 300 + chunk
+    assert sum(budget.history_.lengths) <= budget.model_.num_timesteps
+    assert len(finished) == len(budget.history_) > 0
     assert not [p.name for p in scratch.iterdir() if p.name.startswith("SB3-")]
     with pytest.raises(ConfigError, match="needs frames"):
         geql.make_agent(env_id, "sb3-ppo", seed=0, policy_input="pixels")

@@ -79,6 +79,23 @@ def recorded_env(saved: dict[str, Any], path: Any) -> gym.Env:
         ) from error
 
 
+def check_budget(episodes: Any, total_timesteps: Any) -> tuple[int | None, int | None]:
+    """``learn``'s budget, checked: exactly one of a number of episodes or of env steps."""
+    if (episodes is None) == (total_timesteps is None):
+        raise ValueError("give learn() either episodes or total_timesteps (env steps), not both")
+    for name, value in (("episodes", episodes), ("total_timesteps", total_timesteps)):
+        if value is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+            raise ValueError(f"{name} must be an int, got {value!r}")
+        if value < 0:
+            raise ValueError(f"{name} must be >= 0, got {value}")
+    return (
+        None if episodes is None else int(episodes),
+        None if total_timesteps is None else int(total_timesteps),
+    )
+
+
 def check_same_env(saved: dict[str, Any], env: gym.Env, path: Any) -> None:
     """An EnvironmentMismatchError if ``env`` is not the env the saved agent learned on."""
     here = env_identity(env)
@@ -163,32 +180,43 @@ class Agent(ABC):
 
     def learn(
         self,
-        episodes: int,
+        episodes: int | None = None,
         progress_bar: bool = False,
         callback: Callback | None = None,
         tensorboard_log: str | os.PathLike[str] | TensorBoardLog | None = None,
         tb_log_name: str | None = None,
+        *,
+        total_timesteps: int | None = None,
     ) -> np.ndarray:
         """Run ``episodes`` episodes of learning; return their per-episode returns.
 
+        Or, as Stable-Baselines3's ``learn``, a budget of ``total_timesteps`` env steps: geql's
+        agents learn from whole episodes, so they stop at the end of the episode in which the
+        budget is reached (the last one may run past it). Give one of the two.
         The full per-episode record (returns, lengths, wall times, extras) accumulates in
         ``self.history_``. Calling ``learn`` again continues where the last call stopped.
         With ``tensorboard_log`` (a folder), every episode's return, length and the agent's
         ``training_scalars`` go to TensorBoard, in a new run folder ``<tb_log_name>_<k>``
         (default name: the agent's, e.g. ``booster-iauu``); see :mod:`geql.tensorboard_log`.
         """
-        if episodes < 0:
-            raise ValueError(f"episodes must be >= 0, got {episodes}")
+        episodes, total_timesteps = check_budget(episodes, total_timesteps)
         board = self._open_board(tensorboard_log, tb_log_name)
-        self._plan(self.episodes_done_ + episodes)
+        if total_timesteps is None:
+            self._plan(self.episodes_done_ + episodes)
         start = len(self.history_)
         bar = None
         if progress_bar:
             from tqdm.auto import tqdm
 
-            bar = tqdm(total=episodes, desc=self.name, unit="ep")
+            by_steps = total_timesteps is not None
+            bar = tqdm(
+                total=total_timesteps if by_steps else episodes,
+                desc=self.name,
+                unit="step" if by_steps else "ep",
+            )
+        steps = done = 0
         try:
-            for _ in range(episodes):
+            while done < episodes if total_timesteps is None else steps < total_timesteps:
                 began, began_cpu = time.perf_counter(), time.process_time()
                 episode_return, length, info = self._run_episode(self.episodes_done_)
                 record = EpisodeRecord(
@@ -203,11 +231,12 @@ class Agent(ABC):
                 )
                 self.episodes_done_ += 1
                 self.history_.append(record)
+                steps, done = steps + record.length, done + 1
                 if board is not None:
                     scalars = self.training_scalars(record.index)
                     board.episode(record.return_, record.length, scalars)
                 if bar is not None:
-                    bar.update(1)
+                    bar.update(min(record.length, bar.total - bar.n) if total_timesteps else 1)
                     recent = self.history_.returns[-100:]
                     bar.set_postfix(mean_return=f"{np.mean(recent):.3f}", refresh=False)
                 if callback is not None and callback(record) is False:

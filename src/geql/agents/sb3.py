@@ -34,7 +34,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from geql.agents.base import Agent
+from geql.agents.base import Agent, check_budget
 from geql.agents.history import EpisodeRecord, episode_extras
 from geql.config import Interval, hyper
 from geql.errors import ConfigError
@@ -199,20 +199,27 @@ class SB3Agent(Agent):
     # -- learning -----------------------------------------------------------------------------
     def learn(
         self,
-        episodes: int,
+        episodes: int | None = None,
         progress_bar: bool = False,
         callback: Any = None,
         tensorboard_log: Any = None,
         tb_log_name: str | None = None,
+        *,
+        total_timesteps: int | None = None,
     ) -> np.ndarray:
-        """Train the SB3 model for ``episodes`` more episodes (see :meth:`Agent.learn`)."""
+        """Train the SB3 model for ``episodes`` more episodes (see :meth:`Agent.learn`).
+
+        With ``total_timesteps`` instead, SB3's own budget: its schedules (DQN's exploration)
+        are spread over that many env steps, and it stops where SB3 does, at the end of the
+        first rollout that reaches them (DQN collects ``train_freq`` steps at a time), even
+        within an episode (a last, unfinished episode is not in the returns).
+        """
         from stable_baselines3.common.callbacks import BaseCallback
 
-        if episodes < 0:
-            raise ValueError(f"episodes must be >= 0, got {episodes}")
+        episodes, total_timesteps = check_budget(episodes, total_timesteps)
         board = self._open_board(tensorboard_log, tb_log_name)
         start = len(self.history_)
-        if episodes == 0:
+        if not (episodes or total_timesteps):
             return np.empty(0)
         if self.model_ is None:
             self.model_ = self._make_model()
@@ -221,7 +228,7 @@ class SB3Agent(Agent):
         if progress_bar:
             from tqdm.auto import tqdm
 
-            bar = tqdm(total=episodes, desc=self.name, unit="ep")
+            bar = tqdm(total=episodes, desc=self.name, unit="ep")  # episodes, even on a budget
 
         class EpisodeCallback(BaseCallback):
             def _on_training_start(self) -> None:
@@ -254,12 +261,12 @@ class SB3Agent(Agent):
                 self.began, self.began_cpu = time.perf_counter(), time.process_time()
                 self.done += 1
                 stop = callback is not None and callback(record) is False
-                return self.done < episodes and not stop
+                return (episodes is None or self.done < episodes) and not stop
 
         limit = getattr(self.env.spec, "max_episode_steps", None) or STEPS_PER_EPISODE_FALLBACK
         try:
             self.model_.learn(
-                total_timesteps=episodes * int(limit),
+                total_timesteps=episodes * int(limit) if episodes else total_timesteps,
                 callback=EpisodeCallback(),
                 reset_num_timesteps=False,
             )

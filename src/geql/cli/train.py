@@ -11,7 +11,7 @@ import gymnasium as gym
 import numpy as np
 
 from geql.atomic import check_output_path
-from geql.cli.types import non_negative_int, positive_int, seed_int
+from geql.cli.types import non_negative_int, positive_int, seed_int, step_count
 from geql.errors import ConfigError, EnvironmentMismatchError
 from geql.evaluation import evaluate_greedy
 
@@ -87,9 +87,8 @@ def _train(args: argparse.Namespace) -> int:
         **parse_settings(args.set),
     )
     began = time.perf_counter()
-    returns = agent.learn(
-        episodes=args.episodes, progress_bar=args.progress, tensorboard_log=args.tensorboard
-    )
+    budget = {"total_timesteps": args.steps} if args.steps else {"episodes": args.episodes or 500}
+    returns = agent.learn(**budget, progress_bar=args.progress, tensorboard_log=args.tensorboard)
     seconds = time.perf_counter() - began
     tail = max(1, len(returns) // 10)
     print(f"env {env_id}  agent {agent.name}  preset {args.preset}  seed {args.seed}")
@@ -165,7 +164,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "defaults before L2-penalized leaves) or geql-v3 (before a round per 35 steps); --set "
         "overrides single values",
     )
-    train.add_argument("--episodes", "-n", type=positive_int, default=500)
+    budget = train.add_mutually_exclusive_group()
+    budget.add_argument(
+        "--episodes", "-n", type=positive_int, help="episodes to learn from (default: 500)"
+    )
+    budget.add_argument(
+        "--steps",
+        type=step_count,
+        metavar="N",
+        help="instead, a budget of N env steps, as Stable-Baselines3's total_timesteps (geql's "
+        "agents finish the episode that reaches it)",
+    )
     train.add_argument("--seed", "-s", type=seed_int, default=0)
     train.add_argument(
         "--set",

@@ -11,6 +11,7 @@ import math
 from collections.abc import Callable
 
 MAX_EPISODES = 100_000_000
+MAX_STEPS = 10_000_000_000
 MAX_SEED = 2**63 - 1
 
 
@@ -53,3 +54,4 @@ def bounded_float(low: float, high: float) -> Callable[[str], float]:
 positive_int = bounded_int(1, MAX_EPISODES)
 non_negative_int = bounded_int(0, MAX_EPISODES)
 seed_int = bounded_int(0, MAX_SEED)
+step_count = bounded_int(1, MAX_STEPS)
