@@ -131,13 +131,7 @@ def _learn(
     agent = geql.make_agent(
         gym.make(env_id, **env_kwargs), "booster", "uniform", seed=seed, **settings
     )
-    steps = [0]
-
-    def stop_at_budget(record: Any) -> bool:
-        steps[0] += record.length
-        return not (budget and steps[0] >= budget)
-
-    returns = agent.learn(episodes if not budget else 10**9, callback=stop_at_budget)
+    returns = agent.learn(total_timesteps=budget) if budget else agent.learn(episodes)
     return agent, returns
 
 

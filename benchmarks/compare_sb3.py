@@ -126,16 +126,10 @@ def train_geql(task: Task, method: str, seed: int):
     agent = geql.make_agent(
         env, approximator, "uniform", seed=seed, preset=preset, featurizer=task.featurizer(env)
     )
-    steps = [0]
-
-    def stop(record: Any) -> bool:
-        steps[0] += record.length
-        return steps[0] < task.budget
-
     began, began_cpu = time.perf_counter(), time.process_time()
-    agent.learn(10**9, callback=stop)
+    agent.learn(total_timesteps=task.budget)  # to the end of the episode that reaches it
     wall, cpu = time.perf_counter() - began, time.process_time() - began_cpu
-    return agent.predict, env, wall, cpu, steps[0]
+    return agent.predict, env, wall, cpu, int(sum(agent.history_.lengths))
 
 
 def train_sb3(task: Task, method: str, seed: int):
