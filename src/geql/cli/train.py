@@ -114,9 +114,8 @@ def _evaluate(args: argparse.Namespace) -> int:
     from geql.api import make_env
 
     if args.env is None:  # the env the file records, as it was made (id, arguments, time limit)
-        agent = geql.load(args.model)
-        env_id = agent.env.spec.id if agent.env.spec is not None else "(unregistered env)"
-        play_env = gym.make(agent.env.spec) if agent.env.spec is not None else agent.env
+        agent = geql.load(args.model)  # made by gym.make, so it has a spec
+        env_id, play_env = agent.env.spec.id, gym.make(agent.env.spec)
     else:
         env_id = resolve_env_id(args.env)
         agent = geql.load(args.model, env=make_env(env_id))
