@@ -104,3 +104,29 @@ def test_blackjack_regret_splits_the_gap() -> None:
     assert 95 <= total <= 105, done.stdout  # the five kinds are the whole gap (shares rounded)
     done = _run("blackjack_regret.py", "--preset", "nope")
     assert done.returncode == 2 and "unknown preset 'nope'" in done.stderr
+
+
+def test_value_horizon_prints_refreshes_bound_and_values() -> None:
+    done = _run("value_horizon.py", "--tasks", "cartpole", "--seeds", "1", "--budgets", "700,1400")
+    assert done.returncode == 0, done.stderr
+    rows = [line.strip("|").split("|") for line in done.stdout.splitlines()]
+    rows = [[c.strip() for c in row] for row in rows if row[0].strip() == "CartPole-v1"]
+    assert [row[1] for row in rows] == ["700", "1,400"]
+    refreshes = [int(row[2]) for row in rows]
+    assert 0 < refreshes[0] < refreshes[1], rows
+    for row, k in zip(rows, refreshes, strict=True):
+        assert float(row[3]) == round((1 - 0.99 ** (k + 1)) / 0.01, 1), row
+    # The model's belief at the start state is near its horizon's bound (CartPole pays 1 a
+    # step), far below what the greedy policy is worth once it balances.
+    assert all(float(row[4]) < float(row[3]) + 2.0 for row in rows), rows
+
+
+def test_value_horizon_refuses_bad_input_before_training() -> None:
+    for args, message in (
+        (("--budgets", "2000,1000"), "budgets must increase"),
+        (("--settings", '{"n_stepp": 2}'), "unknown hyperparameter"),
+        (("--settings", "[1]"), "must be a JSON object"),
+        (("--tasks", "pong"), "unknown tasks"),
+    ):
+        done = _run("value_horizon.py", *args)
+        assert done.returncode == 2 and message in done.stderr, (args, done.stderr)

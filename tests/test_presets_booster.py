@@ -362,6 +362,24 @@ def test_target_period_warms_up_from_one_round() -> None:
     assert q._target_trees == q.n_trees and q._refreshed_at == 1
 
 
+def test_target_refreshes_count_the_backups_and_bound_the_values_horizon() -> None:
+    # A chain of reward 1 per step that never ends, one round per step, a target refreshed
+    # every 5 rounds: after k refreshes the values span at most k + 1 steps ahead.
+    gamma = 0.9
+    q = BoostedQ(1, 1, gamma=gamma, alpha=HarmonicSchedule(1.0, 0.0), steps_per_tree=1,
+                 target_every=5)  # fmt: skip
+    assert "target_refreshes" in q.scalars(0)
+    for _ in range(6):
+        q.update(_batch([0, 0], [0, 0], [1, 1], [0, 0], [False, False]), t=0)
+    assert q._rounds == 12 and q.target_refreshes_ == 2
+    assert q.scalars(0)["target_refreshes"] == 2.0
+    bound = (1 - gamma ** (q.target_refreshes_ + 1)) / (1 - gamma)
+    assert q.values_row(np.zeros(1))[0] == pytest.approx(bound)  # exact fits: at the bound
+    assert bound < 1 / (1 - gamma) - 7  # far below the true value, 10
+    # Without a frozen target there is nothing to count.
+    assert "target_refreshes" not in BoostedQ(1, 1).scalars(0)
+
+
 def test_balanced_rounds_buy_the_same_work_per_step_while_the_buffer_fills() -> None:
     def rounds_after(episodes: list[int], **settings) -> list[int]:
         q = BoostedQ(1, 1, alpha=HarmonicSchedule(0.1, 0.0), steps_per_tree=50, **settings)

@@ -36,6 +36,7 @@ def test_learn_logs_every_episode_and_a_second_learn_continues_the_step_axis(tmp
         "train/epsilon",
         "train/step_size",
         "train/trees",
+        "train/target_refreshes",
     }
     steps = np.cumsum(agent.history_.lengths)
     assert [s for s, _ in logged["rollout/ep_return"]] == list(steps)

@@ -7,7 +7,8 @@ env steps so far as the step (SB3's x-axis, so both sit in one TensorBoard):
 - ``rollout/ep_return`` and ``rollout/ep_length``: the episode's return and length;
 - ``train/<name>`` for what the agent reports (``Agent.training_scalars``): ``epsilon`` (the
   exploration rate), ``step_size`` (the approximator's alpha_t), ``trees`` (how many small trees
-  the model reads), RMax's ``known_pairs``.
+  the model reads), the booster's ``target_refreshes`` under a frozen target (the Bellman
+  backups so far, which bound how many steps ahead its values see), RMax's ``known_pairs``.
 
 Every run writes into a folder of its own, never into an existing one: ``learn`` takes the next
 free ``DIR/<name>_<k>`` as SB3 does, an experiment trial ``DIR/<config>/trial-<n>`` (or

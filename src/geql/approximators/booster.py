@@ -328,6 +328,9 @@ class BoostedQ(QFunction):
         self._rounds = 0
         self._seen_transitions = 0
         self.trees_fitted_ = 0  # every small tree ever fit, distilled or not
+        # Times the frozen target became Q: each is one Bellman backup, so from Q = 0 the values
+        # span at most this many steps ahead (see ``scalars``).
+        self.target_refreshes_ = 0
         self._target_trees = 0
         self._cache: dict[str, np.ndarray] | None = None
         self._lone_next: np.ndarray | None = None  # see _extend_cache
@@ -405,8 +408,18 @@ class BoostedQ(QFunction):
         return self.ensemble_.predict_row(x) + self.base_.predict_row(x)
 
     def scalars(self, t: int) -> dict[str, float]:
-        """The step size of episode ``t``'s trees and how many small trees the model reads."""
-        return {"step_size": self.alpha(t), "trees": float(self.ensemble_.n_trees)}
+        """Episode ``t``'s step size, the trees the model reads and the target's refreshes.
+
+        ``target_refreshes`` is reported under a frozen target only. Each refresh is one
+        Bellman backup: starting from Q = 0, after ``k`` refreshes the values see at most
+        ``k + 1`` steps ahead (``|Q| <= r_max (1 - gamma**(k + 1)) / (1 - gamma)``), so a task
+        whose decisions pay off ``d`` steps later needs about ``d`` refreshes
+        (``benchmarks/value_horizon.py``).
+        """
+        scalars = {"step_size": self.alpha(t), "trees": float(self.ensemble_.n_trees)}
+        if self.target_every or self.target_per_episode:
+            scalars["target_refreshes"] = float(self.target_refreshes_)
+        return scalars
 
     # -- learning -----------------------------------------------------------------------------
     def update(self, batch: Transitions, t: int) -> None:
@@ -699,6 +712,7 @@ class BoostedQ(QFunction):
     def _refresh_target(self) -> None:
         """The frozen target becomes the current ``Q`` (its trees: all there are now)."""
         self._target_trees = self.ensemble_.n_trees
+        self.target_refreshes_ += 1
         self._cache["T2"] = self._cache["Q2"].copy()
         self._cache.pop("T2max", None)
         self._refreshed_at = self._rounds
