@@ -329,7 +329,7 @@ class BoostedQ(QFunction):
         self._seen_transitions = 0
         self.trees_fitted_ = 0  # every small tree ever fit, distilled or not
         # Times the frozen target became Q: each is one Bellman backup, so from Q = 0 the values
-        # span at most this many steps ahead (see ``scalars``).
+        # span at most one step more than this ahead (see ``scalars``).
         self.target_refreshes_ = 0
         self._target_trees = 0
         self._cache: dict[str, np.ndarray] | None = None
