@@ -9,7 +9,11 @@ trains the booster (default preset unless ``--settings``), then, over greedy epi
 fresh start states, prints the mean of ``max_a Q(s0, a)`` (what the model believes), the greedy
 policy's actual discounted return from ``s0`` (what it is worth, with the agent's gamma) and
 the refreshes so far. A believed value at the bound, far from the actual one, says the run is
-limited by backups, not by data or the trees' fit.
+limited by backups, not by data or the trees' fit. Two more columns: the greedy policy's
+undiscounted return (mean ± standard error over seeds), and how far the model's ``max_a Q(s,
+a)`` exceeds the discounted return that actually followed ``s`` over the last 30 states of the
+episodes that terminated (not cut by the time limit): on CartPole a positive value there means
+the model does not see the failure coming.
 
     python benchmarks/value_horizon.py [--tasks cartpole,acrobot] [--budgets 30000,60000]
         [--seeds 3] [--settings '{"steps_per_tree": 17}']
@@ -31,6 +35,7 @@ from geql.errors import ConfigError
 
 TASKS = {"cartpole": "CartPole-v1", "acrobot": "Acrobot-v1"}
 EPISODES = 10
+TAIL = 30  # states before an episode's end whose beliefs are checked against what followed
 
 
 def budgets_type(text: str) -> list[int]:
@@ -53,21 +58,43 @@ def settings_type(text: str) -> dict:
     return settings
 
 
-def believed_and_actual(agent, env: gym.Env, seed: int, gamma: float) -> tuple[float, float]:
-    """Mean ``max_a Q(s0, a)`` and mean discounted greedy return over fresh episodes."""
-    believed, actual = [], []
+def believed_and_actual(agent, env: gym.Env, seed: int, gamma: float) -> dict[str, float]:
+    """What the model believes against what its greedy policy earns, over fresh episodes.
+
+    ``believed`` and ``actual``: mean ``max_a Q(s0, a)`` and mean discounted return from the
+    start state; ``greedy``: the mean undiscounted return; ``before_end``: the mean of
+    ``max_a Q(s, a)`` minus the discounted return that followed ``s``, over the last ``TAIL``
+    states of every episode that terminated (not one cut by the time limit, whose return after
+    the cut is unknown); NaN if none did. A positive ``before_end`` on CartPole means the model
+    does not see the failure coming.
+    """
+    believed, actual, greedy, before_end = [], [], [], []
     obs, _ = env.reset(seed=seed)
     for _ in range(EPISODES):
-        believed.append(float(np.max(agent.action_values(obs))))
-        total, discount, done = 0.0, 1.0, False
+        values, rewards, done, terminated = [], [], False, False
         while not done:
-            obs, reward, terminated, truncated, _ = env.step(agent.predict(obs))
-            total += discount * float(reward)
-            discount *= gamma
+            q = agent.action_values(obs)
+            values.append(float(np.max(q)))
+            obs, reward, terminated, truncated, _ = env.step(int(np.argmax(q)))
+            rewards.append(float(reward))
             done = terminated or truncated
-        actual.append(total)
+        to_go = np.zeros(len(rewards))
+        following = 0.0
+        for t in range(len(rewards) - 1, -1, -1):
+            following = rewards[t] + gamma * following
+            to_go[t] = following
+        believed.append(values[0])
+        actual.append(float(to_go[0]))
+        greedy.append(float(np.sum(rewards)))
+        if terminated:
+            before_end.extend(np.asarray(values[-TAIL:]) - to_go[-TAIL:])
         obs, _ = env.reset()
-    return float(np.mean(believed)), float(np.mean(actual))
+    return {
+        "believed": float(np.mean(believed)),
+        "actual": float(np.mean(actual)),
+        "greedy": float(np.mean(greedy)),
+        "before_end": float(np.mean(before_end)) if before_end else float("nan"),
+    }
 
 
 def main() -> None:
@@ -86,10 +113,13 @@ def main() -> None:
         except ConfigError as error:
             parser.error(str(error))
     print(f"settings {args.settings or 'none (default preset)'}; seeds 0-{args.seeds - 1}")
-    print("| task | env steps | target refreshes | bound | max_a Q(s0, a) | greedy disc. return |")
-    print("|---|---:|---:|---:|---:|---:|")
+    print(
+        "| task | env steps | target refreshes | bound | max_a Q(s0, a) | greedy disc. return "
+        f"| greedy return | Q - return, last {TAIL} steps |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for task in tasks:
-        rows: dict[int, list[tuple[float, float, float]]] = {b: [] for b in args.budgets}
+        rows: dict[int, list[dict[str, float]]] = {b: [] for b in args.budgets}
         for seed in range(args.seeds):
             env = gym.make(TASKS[task])
             agent = geql.make_agent(env, "booster", "uniform", seed=seed, **args.settings)
@@ -99,16 +129,28 @@ def main() -> None:
                 done = int(sum(agent.history_.lengths))
                 if budget > done:
                     agent.learn(total_timesteps=budget - done)
-                believed, actual = believed_and_actual(agent, probe, 1000 + seed, gamma)
-                rows[budget].append((agent.q_function.target_refreshes_, believed, actual))
+                row = believed_and_actual(agent, probe, 1000 + seed, gamma)
+                rows[budget].append(row | {"refreshes": agent.q_function.target_refreshes_})
         for budget, values in rows.items():
-            refreshes, believed, actual = np.mean(values, axis=0)
-            bound = (1 - gamma ** (refreshes + 1)) / (1 - gamma)
+            mean = {key: _nanmean([v[key] for v in values]) for key in values[0]}
+            bound = (1 - gamma ** (mean["refreshes"] + 1)) / (1 - gamma)
+            before_end = "" if np.isnan(mean["before_end"]) else f"{mean['before_end']:+.1f}"
+            greedy = f"{mean['greedy']:.1f}"
+            if len(values) > 1:  # one seed has no standard error
+                spread = np.std([v["greedy"] for v in values], ddof=1)
+                greedy += f" ± {spread / np.sqrt(len(values)):.1f}"
             print(
-                f"| {TASKS[task]} | {budget:,} | {refreshes:.0f} | {bound:.1f} | "
-                f"{believed:.1f} | {actual:.1f} |",
+                f"| {TASKS[task]} | {budget:,} | {mean['refreshes']:.0f} | {bound:.1f} | "
+                f"{mean['believed']:.1f} | {mean['actual']:.1f} | {greedy} | "
+                f"{before_end} |",
                 flush=True,
             )
+
+
+def _nanmean(values: list[float]) -> float:
+    """The mean of the values that are not NaN; NaN if none is."""
+    finite = [v for v in values if not np.isnan(v)]
+    return float(np.mean(finite)) if finite else float("nan")
 
 
 if __name__ == "__main__":

@@ -119,6 +119,10 @@ def test_value_horizon_prints_refreshes_bound_and_values() -> None:
     # The model's belief at the start state is near its horizon's bound (CartPole pays 1 a
     # step), far below what the greedy policy is worth once it balances.
     assert all(float(row[4]) < float(row[3]) + 2.0 for row in rows), rows
+    # The greedy return, and the belief before a failure ("" if every episode hit the limit).
+    for row in rows:
+        assert 8 <= float(row[6].split(" ± ")[0]) <= 500, row
+        assert row[7] == "" or abs(float(row[7])) < 100, row
 
 
 def test_value_horizon_refuses_bad_input_before_training() -> None:
