@@ -45,6 +45,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "paper": {"preset": "paper"},
     # The current defaults and one change from them at a time.
     "geql": {},
+    # The preset for rewards long after the decisions (Acrobot): a round per 17 steps, gamma 0.995.
+    "geql-long-horizon": {"preset": "geql-long-horizon"},
     "geql without the frozen target": {"target_every": 0},
     "geql with alpha 0.1": {"alpha0": 0.1},
     "geql with gamma 0.95": {"gamma": 0.95},

@@ -122,7 +122,11 @@ def greedy_returns(policy: Callable[[Any], int], env: gym.Env, episodes: int, se
 def train_geql(task: Task, method: str, seed: int):
     env = task.make()
     approximator = "linear" if method == "geql linear" else "booster"
-    preset = {"geql paper preset": "paper", "geql-v1 preset": "geql-v1"}.get(method, "geql")
+    preset = {
+        "geql paper preset": "paper",
+        "geql-v1 preset": "geql-v1",
+        "geql long-horizon preset": "geql-long-horizon",
+    }.get(method, "geql")
     agent = geql.make_agent(
         env, approximator, "uniform", seed=seed, preset=preset, featurizer=task.featurizer(env)
     )
@@ -158,6 +162,7 @@ WARM_UP_STEPS = 2048  # past DQN's learning_starts and one PPO rollout: every co
 METHODS = {
     "geql default preset": train_geql,
     "geql-v1 preset": train_geql,
+    "geql long-horizon preset": train_geql,
     "geql paper preset": train_geql,
     "geql linear": train_geql,
     "sb3 dqn": train_sb3,

@@ -72,6 +72,20 @@ def test_cartpole_default_booster_learns() -> None:
     assert greedy.mean() > 150, greedy
 
 
+def test_long_horizon_preset_swings_acrobot_up() -> None:
+    """Acrobot's reward comes about 100 steps after the decisions that earn it: the long-horizon
+    preset's greedy policy after 30,000 env steps (as benchmarks/compare_sb3.py evaluates it)."""
+    greedy = []
+    for seed in range(3):
+        env = gym.make("Acrobot-v1")
+        agent = geql.make_agent(env, "booster", "uniform", seed=seed, preset="geql-long-horizon")
+        agent.learn(total_timesteps=30_000)
+        greedy.append(evaluate_greedy(agent, env, 20, seed=1000 + seed).mean())
+    # Measured -85.7 / -100.3 / -91.0 (-90.5 +- 1.5 over seeds 0-9; SB3 DQN -86.5 +- 4.0); the
+    # default preset -104.2 / -106.6 / -100.4 (-106.1 +- 1.4), a random policy -500.
+    assert np.mean(greedy) > -100 and min(greedy) > -115, greedy
+
+
 def test_nchain_rmax_beats_iauu_beats_uniform() -> None:
     seeds = range(200)
     chain = {"env_kwargs": {"max_episode_steps": 100}}

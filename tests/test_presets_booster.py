@@ -59,7 +59,14 @@ def test_paper_preset_is_algorithm_1_step_by_step() -> None:
 
 
 def test_presets_are_complete_and_overridable() -> None:
-    assert set(PRESETS) == {"paper", "geql", "geql-v1", "geql-v2", "geql-v3"}
+    assert set(PRESETS) == {
+        "paper",
+        "geql",
+        "geql-long-horizon",
+        "geql-v1",
+        "geql-v2",
+        "geql-v3",
+    }
     assert set(PAPER) == set(GEQL_V1) <= set(geql.DEFAULTS)
     for name, bundle in PRESETS.items():
         plain = {k for k in bundle if "." not in k}
@@ -89,6 +96,12 @@ def test_presets_are_complete_and_overridable() -> None:
     assert booster.config["steps_per_tree"] == GEQL["steps_per_tree"] == 35
     v3 = geql.make_agent("CartPole-v1", "booster", seed=0, preset="geql-v3")
     assert (v3.config["steps_per_tree"], v3.config["l2_regularization"]) == (50, 10.0)
+    # The long-horizon preset: the defaults with twice the rounds per step and gamma 0.995.
+    long = geql.make_agent("CartPole-v1", "booster", seed=0, preset="geql-long-horizon")
+    assert (long.config["steps_per_tree"], long.config["gamma"]) == (17, 0.995)
+    assert {k: v for k, v in long.config.items() if k not in ("steps_per_tree", "gamma")} == {
+        k: v for k, v in booster.config.items() if k not in ("steps_per_tree", "gamma", "preset")
+    } | {"preset": "geql-long-horizon"}
     with pytest.raises(ConfigError, match="unknown preset 'fast'"):
         geql.make_agent("geql/Blackjack-v0", preset="fast")
     with pytest.raises(ConfigError, match="unknown preset"):

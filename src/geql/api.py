@@ -246,7 +246,8 @@ def make_agent(
     ``featurizer`` is a :class:`~geql.featurizers.Featurizer`, a registered name, or ``None`` for
     the default one of the observation space. ``preset`` names a bundle of hyperparameters in
     :mod:`geql.presets`: ``"geql"`` (geql's measured defaults), ``"paper"`` (Algorithm 1 with the
-    paper's constants), ``"geql-v1"`` (geql's first defaults, better in short runs),
+    paper's constants), ``"geql-long-horizon"`` (for rewards that come a hundred or more steps
+    after the decisions, as Acrobot's), ``"geql-v1"`` (geql's first defaults, better in short runs),
     ``"geql-v2"`` (the defaults before the L2-penalized leaves) or ``"geql-v3"`` (the defaults
     before a round per 35 steps);
     ``hyperparameters`` override it, and each must be a parameter of one of the chosen components

@@ -6,6 +6,8 @@ A preset fills in every hyperparameter it names; keyword arguments passed to
 ``alpha_t = 0.15 / (1 + 0.04 t)``, gamma 0.95). ``"geql"`` (the default) is geql's own
 recommendation, chosen by ``benchmarks/ablation_defaults.py`` across CartPole, Acrobot and
 Blackjack; the README's hyperparameter table gives both and what each change bought.
+``"geql-long-horizon"`` is the defaults for tasks whose rewards come a hundred or more steps
+after the decisions that earn them (Acrobot): more backups per step and a longer discount.
 ``"geql-v1"``, ``"geql-v2"`` and ``"geql-v3"`` are geql's first, second and third defaults, kept
 so that the results run with them stay reproducible (the specs that were run with one name it).
 
@@ -80,10 +82,21 @@ GEQL: dict[str, Any] = GEQL_V3 | {
     "steps_per_tree": 35,
 }
 
+# For tasks whose rewards come a hundred or more steps after the decisions that earn them
+# (Acrobot): the defaults with twice the rounds per step (a frozen-target refresh, one Bellman
+# backup, every 340 steps instead of 700) and a longer discount horizon, gamma 0.995. Acrobot's
+# greedy return at 30,000 steps -90.5 instead of -106.1; CartPole's, whose greedy policy is best
+# after about 50 backups, 268 instead of 394. The README's section on Stable-Baselines3 has both.
+GEQL_LONG_HORIZON: dict[str, Any] = GEQL | {
+    "steps_per_tree": 17,
+    "gamma": 0.995,
+}
+
 PRESETS = MappingProxyType(
     {
         "paper": MappingProxyType(PAPER),
         "geql": MappingProxyType(GEQL),
+        "geql-long-horizon": MappingProxyType(GEQL_LONG_HORIZON),
         "geql-v1": MappingProxyType(GEQL_V1),
         "geql-v2": MappingProxyType(GEQL_V2),
         "geql-v3": MappingProxyType(GEQL_V3),

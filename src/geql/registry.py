@@ -289,6 +289,12 @@ register(
 )
 register("preset", "paper", "geql.presets:PAPER", "Algorithm 1 with the paper's constants")
 register("preset", "geql", "geql.presets:GEQL", "geql's measured defaults")
+register(
+    "preset",
+    "geql-long-horizon",
+    "geql.presets:GEQL_LONG_HORIZON",
+    "geql's defaults for rewards long after the decisions (Acrobot)",
+)
 register("preset", "geql-v1", "geql.presets:GEQL_V1", "geql's first defaults (no frozen target)")
 register(
     "preset", "geql-v2", "geql.presets:GEQL_V2", "geql's second defaults (no L2-penalized leaves)"

@@ -159,7 +159,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=DEFAULT_PRESET,
         choices=registry.names("preset"),
         help="hyperparameter bundle: geql (measured defaults), paper (Algorithm 1 with the "
-        "paper's constants), geql-v1 (geql's first defaults, for short runs), geql-v2 (the "
+        "paper's constants), geql-long-horizon (for rewards long after the decisions, as "
+        "Acrobot's), geql-v1 (geql's first defaults, for short runs), geql-v2 (the "
         "defaults before L2-penalized leaves) or geql-v3 (before a round per 35 steps); --set "
         "overrides single values",
     )
