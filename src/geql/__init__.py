@@ -14,6 +14,7 @@ from geql import envs as envs  # noqa: E402  (registers the geql/ environment id
 from geql.agents.base import Agent  # noqa: E402
 from geql.agents.history import EpisodeHistory, EpisodeRecord  # noqa: E402
 from geql.api import APPROXIMATORS, DEFAULTS, EXPLORATIONS, load, make_agent  # noqa: E402
+from geql.callbacks import EvalCallback  # noqa: E402
 from geql.envs import ENV_IDS  # noqa: E402
 from geql.evaluation import evaluate_greedy  # noqa: E402
 from geql.registry import register  # noqa: E402
@@ -28,6 +29,7 @@ __all__ = [
     "Agent",
     "EpisodeHistory",
     "EpisodeRecord",
+    "EvalCallback",
     "__version__",
     "evaluate_greedy",
     "load",

@@ -65,6 +65,9 @@ def parse_settings(pairs: list[str]) -> dict[str, Any]:
     return settings
 
 
+EVAL_EVERY_EPISODES = 10  # greedy episodes per evaluation of --eval-every
+
+
 def _train(args: argparse.Namespace) -> int:
     import geql
     from geql.api import make_env
@@ -72,6 +75,10 @@ def _train(args: argparse.Namespace) -> int:
     env_id = resolve_env_id(args.env)
     if args.save:
         check_output_path(args.save, "--save")  # fail before training, not after it
+    if args.save_best and not args.eval_every:
+        raise ConfigError("--save-best needs --eval-every N: the best of which evaluations?")
+    if args.save_best:
+        check_output_path(args.save_best, "--save-best")
     if args.tensorboard:
         from geql.tensorboard_log import check_log_root
 
@@ -86,9 +93,26 @@ def _train(args: argparse.Namespace) -> int:
         preset=args.preset,
         **parse_settings(args.set),
     )
+    callback = None
+    if args.eval_every:
+        from geql.callbacks import EvalCallback
+
+        callback = EvalCallback(
+            agent,
+            make_env(env_id),
+            eval_freq=args.eval_every,
+            n_eval_episodes=EVAL_EVERY_EPISODES,
+            seed=args.seed + 20_000,
+            best_model_save_path=args.save_best,
+        )
     began = time.perf_counter()
     budget = {"total_timesteps": args.steps} if args.steps else {"episodes": args.episodes or 500}
-    returns = agent.learn(**budget, progress_bar=args.progress, tensorboard_log=args.tensorboard)
+    returns = agent.learn(
+        **budget,
+        progress_bar=args.progress,
+        tensorboard_log=args.tensorboard,
+        callback=callback,
+    )
     seconds = time.perf_counter() - began
     tail = max(1, len(returns) // 10)
     print(f"env {env_id}  agent {agent.name}  preset {args.preset}  seed {args.seed}")
@@ -97,6 +121,13 @@ def _train(args: argparse.Namespace) -> int:
         print(f"mean return            {returns.mean():.4f}")
         print(f"first {tail:>4} episodes    {returns[:tail].mean():.4f}")
         print(f"last  {tail:>4} episodes    {returns[-tail:].mean():.4f}")
+    if callback is not None and callback.best is not None:
+        best = callback.best
+        saved = f"; saved to {args.save_best}" if args.save_best else ""
+        print(
+            f"best greedy return     {best.mean:.4f} at {best.steps} steps "
+            f"(of {len(callback.evaluations)} evaluations, {best.episodes} episodes each{saved})"
+        )
     if args.eval:
         greedy = evaluate_greedy(agent, make_env(env_id), args.eval, seed=args.seed + 10_000)
         stderr = greedy.std(ddof=1) / np.sqrt(len(greedy)) if len(greedy) > 1 else 0.0
@@ -196,6 +227,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=0,
         metavar="N",
         help="afterwards, play N episodes with the greedy policy",
+    )
+    train.add_argument(
+        "--eval-every",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help=f"every N env steps, play {EVAL_EVERY_EPISODES} greedy episodes on a separate env "
+        "and report the best evaluation",
+    )
+    train.add_argument(
+        "--save-best",
+        metavar="PATH",
+        help="save the agent at its best evaluation (with --eval-every), as it trains",
     )
     train.add_argument("--save", metavar="PATH", help="save the trained agent (.npz)")
     train.add_argument("--progress", action="store_true", help="show a progress bar")
