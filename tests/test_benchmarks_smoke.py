@@ -134,3 +134,22 @@ def test_value_horizon_refuses_bad_input_before_training() -> None:
     ):
         done = _run("value_horizon.py", *args)
         assert done.returncode == 2 and message in done.stderr, (args, done.stderr)
+
+
+def test_keep_best_prints_the_final_and_the_kept_policy() -> None:
+    done = _run("keep_best.py", "--seeds", "1", "--budget", "2000", "--eval-every", "1000")
+    assert done.returncode == 0, done.stderr
+    rows = [line for line in done.stdout.splitlines() if line.startswith("| ")]
+    final = next(r for r in rows if r.startswith("| final, after 2,000 steps |"))
+    kept = next(r for r in rows if r.startswith("| best kept by EvalCallback |"))
+    for row in (final, kept):
+        assert 8 <= float(row.split("|")[2].split("±")[0]) <= 500, row
+    assert int(kept.split("|")[3].strip().replace(",", "")) >= 1000, kept  # found at
+    assert "evaluation env steps per seed:" in done.stdout
+    for args, message in (
+        (("--budget", "100", "--eval-every", "1000"), "past --budget"),
+        (("--preset", "nope"), "unknown preset 'nope'"),
+        (("--seeds", "0"), "must be >= 1"),
+    ):
+        done = _run("keep_best.py", *args)
+        assert done.returncode == 2 and message in done.stderr, (args, done.stderr)
