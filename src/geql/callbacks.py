@@ -39,7 +39,8 @@ class EvalCallback:
     """Evaluate ``agent``'s greedy policy on ``eval_env`` every ``eval_freq`` env steps.
 
     Evaluations fall at the end of the first episode that reaches each multiple of
-    ``eval_freq`` (geql's agents learn from whole episodes). Each plays ``n_eval_episodes``
+    ``eval_freq`` (geql's agents learn from whole episodes; an episode that passes several
+    multiples gets one evaluation). Each plays ``n_eval_episodes``
     episodes from ``eval_env.reset(seed=seed)``, the same start states every time, so two
     evaluations differ only by the policy. ``evaluations`` lists them; ``best`` is the one with
     the highest mean (the earliest on a tie). With ``best_model_save_path`` every new best is
