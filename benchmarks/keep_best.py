@@ -50,12 +50,8 @@ def main() -> None:
     parser.add_argument("--first-seed", type=bounded_int(0, 2**31), default=0)
     parser.add_argument("--budget", type=step_count, default=100_000)
     parser.add_argument("--eval-every", type=step_count, default=5_000)
-    parser.add_argument("--preset", default="geql")
+    parser.add_argument("--preset", default="geql", choices=registry.names("preset"))
     args = parser.parse_args()
-    if args.preset not in registry.names("preset"):
-        parser.error(
-            f"unknown preset {args.preset!r}; choose one of {list(registry.names('preset'))}"
-        )
     if args.eval_every > args.budget:
         parser.error(
             f"--eval-every {args.eval_every} is past --budget {args.budget}: no evaluation"

@@ -148,7 +148,7 @@ def test_keep_best_prints_the_final_and_the_kept_policy() -> None:
     assert "evaluation env steps per seed:" in done.stdout
     for args, message in (
         (("--budget", "100", "--eval-every", "1000"), "past --budget"),
-        (("--preset", "nope"), "unknown preset 'nope'"),
+        (("--preset", "nope"), "invalid choice: 'nope'"),
         (("--seeds", "0"), "must be >= 1"),
     ):
         done = _run("keep_best.py", *args)

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -63,7 +60,8 @@ def test_reward_threshold_stops_learning_and_a_continued_run_counts_on() -> None
         ({"eval_freq": 0}, "eval_freq must be an integer >= 1"),
         ({"eval_freq": True}, "eval_freq must be an integer >= 1"),
         ({"n_eval_episodes": 2.5}, "n_eval_episodes must be an integer >= 1"),
-        ({"reward_threshold": float("nan")}, "reward_threshold must be finite"),
+        ({"reward_threshold": float("nan")}, "reward_threshold must be a finite number"),
+        ({"reward_threshold": "high"}, "reward_threshold must be a finite number"),
         ({"best_model_save_path": "/nonexistent-folder/best.npz"}, "does not exist"),
     ],
 )
@@ -72,32 +70,14 @@ def test_bad_settings_are_one_line_errors(kwargs, message) -> None:
         geql.EvalCallback(_agent(), gym.make("CartPole-v1"), **kwargs)
 
 
-def _geql(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "geql", *args], capture_output=True, text=True, timeout=300
+def test_verbose_prints_each_evaluation_and_marks_a_new_best(capsys) -> None:
+    agent = _agent()
+    callback = geql.EvalCallback(
+        agent, gym.make("CartPole-v1"), eval_freq=500, n_eval_episodes=2, verbose=True
     )
-
-
-def test_cli_keeps_the_best_evaluation_and_refuses_bad_input_first(tmp_path) -> None:
-    best = tmp_path / "best.npz"
-    trained = _geql(
-        "train", "CartPole-v1", "--steps", "3000", "--seed", "1",
-        "--eval-every", "1000", "--save-best", str(best),
-    )  # fmt: skip
-    assert trained.returncode == 0, trained.stderr
-    line = next(x for x in trained.stdout.splitlines() if x.startswith("best greedy return"))
-    assert "of 3 evaluations, 10 episodes each; saved to" in line, line
-    mean = float(line.split()[3])
-    # The evaluations play from seed + 20,000: `geql evaluate` on the same seed replays the best.
-    replay = _geql("evaluate", str(best), "-n", "10", "--seed", "20001")
-    assert replay.returncode == 0, replay.stderr
-    assert f"greedy policy return   {mean:.4f}" in replay.stdout, (line, replay.stdout)
-    for args, message in (
-        (("--save-best", str(tmp_path / "x.npz")), "--save-best needs --eval-every"),
-        (("--eval-every", "100", "--save-best", str(tmp_path / "no" / "x.npz")), "does not exist"),
-        (("--eval-every", "0"), "must be >= 1"),
-    ):
-        done = _geql("train", "CartPole-v1", "--steps", "100000", *args)
-        assert done.returncode == 2 and message in done.stderr, (args, done.stderr)
-        assert len(done.stderr.strip().splitlines()) == 1
-    assert not (tmp_path / "x.npz").exists()
+    agent.learn(total_timesteps=1500, callback=callback)
+    lines = [x for x in capsys.readouterr().out.splitlines() if x.startswith("eval at ")]
+    assert len(lines) == len(callback.evaluations) >= 2
+    assert lines[0].endswith("new best")  # the first evaluation is the best so far
+    for line, evaluation in zip(lines, callback.evaluations, strict=True):
+        assert line.startswith(f"eval at {evaluation.steps} steps: {evaluation.mean:.4f}")

@@ -162,3 +162,28 @@ def test_play_records_a_saved_visual_agent(tmp_path) -> None:
 
     full, half = iio.imread(gif, index=0), iio.imread(small, index=0)
     assert half.shape[:2] == (full.shape[0] // 2, full.shape[1] // 2)
+
+
+def test_cli_keeps_the_best_evaluation_and_refuses_bad_input_first(tmp_path) -> None:
+    best = tmp_path / "best.npz"
+    trained = _geql(
+        "train", "CartPole-v1", "--steps", "3000", "--seed", "1",
+        "--eval-every", "1000", "--save-best", str(best),
+    )  # fmt: skip
+    assert trained.returncode == 0, trained.stderr
+    line = next(x for x in trained.stdout.splitlines() if x.startswith("best greedy return"))
+    assert "of 3 evaluations, 10 episodes each; saved to" in line, line
+    mean = float(line.split()[3])
+    # The evaluations play from seed + 20,000: `geql evaluate` on the same seed replays the best.
+    replay = _geql("evaluate", str(best), "-n", "10", "--seed", "20001")
+    assert replay.returncode == 0, replay.stderr
+    assert f"greedy policy return   {mean:.4f}" in replay.stdout, (line, replay.stdout)
+    for args, message in (
+        (("--save-best", str(tmp_path / "x.npz")), "--save-best needs --eval-every"),
+        (("--eval-every", "100", "--save-best", str(tmp_path / "no" / "x.npz")), "does not exist"),
+        (("--eval-every", "0"), "must be >= 1"),
+    ):
+        done = _geql("train", "CartPole-v1", "--steps", "100000", *args)
+        assert done.returncode == 2 and message in done.stderr, (args, done.stderr)
+        assert len(done.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "x.npz").exists()
