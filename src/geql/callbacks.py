@@ -64,9 +64,12 @@ class EvalCallback:
         for name, value in (("eval_freq", eval_freq), ("n_eval_episodes", n_eval_episodes)):
             if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
                 raise ConfigError(f"EvalCallback: {name} must be an integer >= 1, got {value!r}")
-        if reward_threshold is not None and not np.isfinite(reward_threshold):
+        number = isinstance(reward_threshold, int | float | np.number)
+        if reward_threshold is not None and (
+            isinstance(reward_threshold, bool) or not number or not np.isfinite(reward_threshold)
+        ):
             raise ConfigError(
-                f"EvalCallback: reward_threshold must be finite, got {reward_threshold!r}"
+                f"EvalCallback: reward_threshold must be a finite number, got {reward_threshold!r}"
             )
         if best_model_save_path is not None:
             check_output_path(best_model_save_path, "best_model_save_path")
