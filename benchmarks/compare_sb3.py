@@ -17,7 +17,10 @@ steps, about 100 episodes; greedy over 3 episodes).
 
     pip install -e '.[compare]'
     python benchmarks/compare_sb3.py [--seeds 3] [--first-seed 0] [--tasks cartpole,acrobot]
-        [--methods ...]
+        [--methods ...] [--settings '{"double_q": true}'] [--budget 60000]
+
+``--settings`` passes keyword arguments to every geql method (over its preset), so a variant of
+the defaults is measured on exactly this protocol; ``--budget`` replaces every task's budget.
 
 After the table, Welch's t-test over seeds of the first method listed against each other one.
 """
@@ -36,8 +39,9 @@ from gymnasium import spaces
 
 import geql
 import geql.envs  # noqa: F401  (registers the geql/ ids)
-from geql.cli.types import bounded_int, positive_int
+from geql.cli.types import bounded_int, json_object, positive_int, step_count
 from geql.envs.blackjack import policy_value
+from geql.errors import ConfigError
 from geql.experiments.stats import welch_test
 from geql.featurizers import Featurizer, default_featurizer
 
@@ -66,6 +70,7 @@ class Task:
     zoo: str
     exact: Callable[[Callable[[Any], int]], float] | None = None
     featurizer: Callable[[gym.Env], Featurizer | None] = field(default=lambda env: None)
+    settings: dict[str, Any] = field(default_factory=dict)  # geql's keywords over the preset
 
 
 def _cell_featurizer(env: gym.Env) -> Featurizer:
@@ -119,7 +124,8 @@ def greedy_returns(policy: Callable[[Any], int], env: gym.Env, episodes: int, se
     return float(np.mean(returns))
 
 
-def train_geql(task: Task, method: str, seed: int):
+def _agent_for(task: Task, method: str, seed: int):
+    """The geql method's agent for ``task`` (its preset, then ``task.settings``) and its env."""
     env = task.make()
     approximator = "linear" if method == "geql linear" else "booster"
     preset = {
@@ -128,8 +134,14 @@ def train_geql(task: Task, method: str, seed: int):
         "geql long-horizon preset": "geql-long-horizon",
     }.get(method, "geql")
     agent = geql.make_agent(
-        env, approximator, "uniform", seed=seed, preset=preset, featurizer=task.featurizer(env)
-    )
+        env, approximator, "uniform", seed=seed, preset=preset, featurizer=task.featurizer(env),
+        **task.settings,
+    )  # fmt: skip
+    return agent, env
+
+
+def train_geql(task: Task, method: str, seed: int):
+    agent, env = _agent_for(task, method, seed)
     began, began_cpu = time.perf_counter(), time.process_time()
     agent.learn(total_timesteps=task.budget)  # to the end of the episode that reaches it
     wall, cpu = time.perf_counter() - began, time.process_time() - began_cpu
@@ -178,6 +190,10 @@ def main() -> None:
     )
     parser.add_argument("--tasks", default=",".join(TASKS))
     parser.add_argument("--methods", default=",".join(METHODS))
+    parser.add_argument(
+        "--settings", type=json_object, default={}, help="keyword arguments for the geql methods"
+    )
+    parser.add_argument("--budget", type=step_count, help="env steps for every task")
     args = parser.parse_args()
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
@@ -191,7 +207,18 @@ def main() -> None:
             import stable_baselines3  # noqa: F401
         except ImportError:
             parser.error("the sb3 methods need the optional extra: pip install -e '.[compare]'")
+    geql_methods = [m for m in methods if METHODS[m] is train_geql]
+    if args.settings and not geql_methods:
+        parser.error("--settings applies to the geql methods, and none is listed")
+    for key in tasks:  # a bad setting fails here, before any training
+        for method in geql_methods:
+            try:
+                _agent_for(replace(TASKS[key], settings=args.settings), method, 0)
+            except (ConfigError, TypeError) as error:
+                parser.error(f"--settings for {method}: {error}")
     seeds = range(args.first_seed, args.first_seed + args.seeds)
+    if args.settings:
+        print(f"geql settings over each preset: {args.settings}")
     print(
         f"{args.seeds} seeds per method ({seeds[0]}-{seeds[-1]}); one thread; "
         "greedy return mean ± standard error"
@@ -202,7 +229,9 @@ def main() -> None:
     print("|---|---|---:|---:|---:|---:|")
     scores_of: dict[str, dict[str, list[float]]] = {}
     for key in tasks:
-        task = TASKS[key]
+        task = replace(TASKS[key], settings=args.settings)
+        if args.budget:
+            task = replace(task, budget=args.budget)
         for method in methods:
             # Untimed: the first run in a process pays for loading numba's kernels or torch's
             # start-up, which would otherwise land on seed 0's wall time.

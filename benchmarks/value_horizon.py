@@ -24,13 +24,12 @@ Seeds 0.. train; the greedy episodes start from seed ``1000 + seed`` (as compare
 from __future__ import annotations
 
 import argparse
-import json
 
 import gymnasium as gym
 import numpy as np
 
 import geql
-from geql.cli.types import positive_int
+from geql.cli.types import json_object, positive_int
 from geql.errors import ConfigError
 
 TASKS = {"cartpole": "CartPole-v1", "acrobot": "Acrobot-v1"}
@@ -46,16 +45,6 @@ def budgets_type(text: str) -> list[int]:
     if not budgets or any(b < 1 for b in budgets) or budgets != sorted(set(budgets)):
         raise argparse.ArgumentTypeError(f"budgets must increase and be >= 1, got {text!r}")
     return budgets
-
-
-def settings_type(text: str) -> dict:
-    try:
-        settings = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise argparse.ArgumentTypeError(f"settings must be a JSON object: {error}") from None
-    if not isinstance(settings, dict):
-        raise argparse.ArgumentTypeError(f"settings must be a JSON object, got {text!r}")
-    return settings
 
 
 def believed_and_actual(agent, env: gym.Env, seed: int, gamma: float) -> dict[str, float]:
@@ -102,7 +91,7 @@ def main() -> None:
     parser.add_argument("--tasks", default=",".join(TASKS))
     parser.add_argument("--budgets", type=budgets_type, default=[30_000, 60_000])
     parser.add_argument("--seeds", type=positive_int, default=3)
-    parser.add_argument("--settings", type=settings_type, default={})
+    parser.add_argument("--settings", type=json_object, default={})
     args = parser.parse_args()
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
     if not tasks or any(t not in TASKS for t in tasks):

@@ -50,6 +50,31 @@ def test_compare_refuses_unknown_names_before_running() -> None:
     assert done.returncode == 2 and "must be >= 0, got -1" in done.stderr
 
 
+def test_compare_settings_reach_the_geql_methods_and_are_checked_first() -> None:
+    common = ("compare_sb3.py", "--seeds", "1", "--tasks", "blackjack",
+              "--methods", "geql default preset")  # fmt: skip
+    plain = _run(*common)
+    # The paper's decaying step size on top of the default preset: a different run.
+    varied = _run(*common, "--settings", '{"alpha_decay": 0.04}')
+    shorter = _run(*common, "--budget", "300")
+    for done in (plain, varied, shorter):
+        assert done.returncode == 0, done.stderr
+    assert "geql settings over each preset: {'alpha_decay': 0.04}" in varied.stdout
+    row = lambda out: [ln for ln in out.splitlines() if ln.startswith("| Blackjack |")]  # noqa: E731
+    assert len(row(plain.stdout)) == 1
+    assert row(plain.stdout) != row(varied.stdout) and row(plain.stdout) != row(shorter.stdout)
+    for bad, message in (
+        ('{"advantage_learning": 1.5}', "advantage_learning must be in [0, 1)"),
+        ('{"nope": 1}', "unknown hyperparameter(s) ['nope']"),
+        ("[1]", "expected a JSON object"),
+    ):
+        done = _run(*common, "--settings", bad)
+        assert done.returncode == 2 and message in done.stderr, done.stderr
+        assert "| Blackjack |" not in done.stdout
+    done = _run(*common, "--budget", "0")
+    assert done.returncode == 2 and "must be >= 1, got 0" in done.stderr
+
+
 def test_compare_with_stable_baselines3() -> None:
     pytest.importorskip("stable_baselines3", reason="the [compare] extra is not installed")
     done = _run("compare_sb3.py", "--seeds", "1", "--tasks", "nchain", "--methods", "sb3 dqn")
@@ -129,7 +154,7 @@ def test_value_horizon_refuses_bad_input_before_training() -> None:
     for args, message in (
         (("--budgets", "2000,1000"), "budgets must increase"),
         (("--settings", '{"n_stepp": 2}'), "unknown hyperparameter"),
-        (("--settings", "[1]"), "must be a JSON object"),
+        (("--settings", "[1]"), "expected a JSON object"),
         (("--tasks", "pong"), "unknown tasks"),
     ):
         done = _run("value_horizon.py", *args)

@@ -393,6 +393,40 @@ def test_target_refreshes_count_the_backups_and_bound_the_values_horizon() -> No
     assert "target_refreshes" not in BoostedQ(1, 1).scalars(0)
 
 
+@pytest.mark.parametrize("target_every", [0, 5])
+def test_advantage_learning_keeps_the_greedy_values_and_stretches_the_gaps(
+    target_every: int,
+) -> None:
+    # Two states (feature 0 and 1), two actions. At 0: action 0 pays 1 and ends, action 1 pays
+    # 0 and moves to 1. At 1: action 0 pays 2, action 1 pays 0, both end. Q*: Q(0) = (1, 1.8),
+    # Q(1) = (2, 0), gaps 0.8 and 2. Every episode holds the four transitions, so each depth-2
+    # per-action tree fits its two rows exactly and the update converges to the operator's fixed
+    # point: Q-learning's Q*, or with advantage learning beta the same greedy values and each
+    # gap stretched 1 / (1 - beta) times.
+    gamma = 0.9
+    batch = _batch([0, 0, 1, 1], [0, 1, 0, 1], [1, 0, 2, 0], [0, 1, 1, 1],
+                   [True, False, True, True])  # fmt: skip
+
+    def fixed_point(beta: float) -> np.ndarray:
+        q = BoostedQ(2, 1, gamma=gamma, alpha=HarmonicSchedule(0.5, 0.0),
+                     target_every=target_every, advantage_learning=beta)  # fmt: skip
+        for t in range(400):
+            q.update(batch, t)
+        return q.values(np.array([[0.0], [1.0]]))
+
+    np.testing.assert_allclose(fixed_point(0.0), [[1.0, 1.8], [2.0, 0.0]], atol=1e-9)
+    np.testing.assert_allclose(fixed_point(0.5), [[0.2, 1.8], [2.0, -2.0]], atol=1e-9)
+    np.testing.assert_allclose(fixed_point(0.75), [[-1.4, 1.8], [2.0, -6.0]], atol=1e-9)
+
+
+@pytest.mark.parametrize("beta", [-0.1, 1.0, 1.5, True])
+def test_advantage_learning_outside_zero_to_one_is_a_config_error(beta: object) -> None:
+    with pytest.raises(ConfigError, match="advantage_learning"):
+        BoostedQ(2, 1, advantage_learning=beta)
+    with pytest.raises(ConfigError, match="advantage_learning"):
+        geql.make_agent("CartPole-v1", "booster", seed=0, advantage_learning=beta)
+
+
 def test_balanced_rounds_buy_the_same_work_per_step_while_the_buffer_fills() -> None:
     def rounds_after(episodes: list[int], **settings) -> list[int]:
         q = BoostedQ(1, 1, alpha=HarmonicSchedule(0.1, 0.0), steps_per_tree=50, **settings)
@@ -454,8 +488,8 @@ def test_row_max_and_argmax_are_numpys_with_ties_to_the_first_action() -> None:
     ],
 )
 def test_new_rows_values_in_one_pass_equal_separate_predictions(settings: dict) -> None:
-    """``Q(X)``, ``Q(X2)`` and the target at ``X2`` of a new episode, read in one pass over the
-    trees with each state evaluated once, are the three separate predictions to the last bit,
+    """``Q(X)``, ``Q(X2)`` and the target at ``X2`` and ``X`` of a new episode, read in one pass
+    over the trees with each state evaluated once, are the four separate predictions to the bit,
     also where ``X2[i]`` is not ``X[i + 1]`` (a skipped step) and where it is ``-0.0`` for 0."""
     rng = np.random.default_rng(5)
     q = BoostedQ(3, 2, alpha=HarmonicSchedule(0.3, 0.0), seed=1, steps_per_tree=2, **settings)
@@ -469,11 +503,12 @@ def test_new_rows_values_in_one_pass_equal_separate_predictions(settings: dict) 
         batch = Transitions(
             X[:-1], rng.integers(0, 3, n), rng.normal(size=n), X2, np.zeros(n, bool)
         )
-        Q, Q2, T2 = q._batch_values(batch)
+        Q, Q2, T2, T = q._batch_values(batch)
         np.testing.assert_array_equal(Q, q.values(batch.X))
         np.testing.assert_array_equal(Q2, q.values(batch.X2))
-        target = q._values_of(batch.X2, 0, q._target_trees, True) + q._base_values(batch.X2)
-        np.testing.assert_array_equal(T2, target)
+        for values, states in ((T2, batch.X2), (T, batch.X)):
+            target = q._values_of(states, 0, q._target_trees, True) + q._base_values(states)
+            np.testing.assert_array_equal(values, target)
         q.update(batch, t)
     if settings.get("max_trees"):
         assert q.base_ is not None

@@ -45,6 +45,11 @@ measured in ``benchmarks/ablation_defaults.py``:
   is ``sum / (count + lambda)`` instead of the mean, so a leaf fit on a few noisy residuals is
   shrunk towards 0 while one on thousands barely moves, and a split is chosen by the penalized
   gain (``TreeEnsemble.fit_tree``). Invariant to the reward scale, as the rest of the update.
+- ``advantage_learning``: Baird's advantage learning operator (Bellemare et al. 2016, "Increasing
+  the action gap"): every target loses ``beta * (max_b T(s, b) - T(s, a))``, where ``T`` is the
+  frozen target (or ``Q`` without one) at the row's own state. The greedy values keep their fixed
+  point and every other action's gap to it is stretched ``1 / (1 - beta)`` times, so a greedy
+  choice survives approximation errors of that many times the true gap.
 - ``max_trees``: once the ensemble holds this many small trees, its oldest half (with anything
   distilled before) is distilled into ``base_``, a fixed-size boosted model of deeper trees fit
   to those trees' values on a reservoir sample of the states seen so far, so a run of 100,000
@@ -160,6 +165,12 @@ class BoosterParams(StepSizeParams):
         "L2 penalty on leaf values, in samples: a leaf is sum / (count + lambda) (0: the mean)",
         interval=Interval(0, 10**8),
     )
+    advantage_learning: float = hyper(
+        0.0,
+        "advantage learning: targets lose beta * (max_b T(s, b) - T(s, a)), stretching the "
+        "action gaps 1 / (1 - beta) times (0: Q-learning)",
+        interval=Interval(0, 1, "left"),
+    )
 
     def check(self, where: str) -> None:
         """Cross-field rules (the schedule's, Double-Q's need of a target, the bins)."""
@@ -255,6 +266,7 @@ class BoostedQ(QFunction):
         balance_rounds: bool = False,
         target_tolerance: float = 0.0,
         l2_regularization: float = 0.0,
+        advantage_learning: float = 0.0,
         reservoir_size: int = 5000,
         seed: int | np.random.SeedSequence | None = None,
     ) -> None:
@@ -320,6 +332,9 @@ class BoostedQ(QFunction):
             raise ConfigError(f"max_bins must be 0 or in [2, {MAX_BINS}], got {max_bins}")
         self.max_bins = int(max_bins)
         self.l2 = as_penalty(l2_regularization)
+        if isinstance(advantage_learning, bool) or not 0.0 <= advantage_learning < 1.0:
+            raise ConfigError(f"advantage_learning must be in [0, 1), got {advantage_learning!r}")
+        self.advantage_learning = float(advantage_learning)
         self._bins: FeatureBins | None = None
         self._binned_at = 0  # transitions seen when the cuts were last placed
         self.reservoir_size = int(reservoir_size)
@@ -370,6 +385,7 @@ class BoostedQ(QFunction):
             balance_rounds=params.balance_rounds,
             target_tolerance=params.target_tolerance,
             l2_regularization=params.l2_regularization,
+            advantage_learning=params.advantage_learning,
             seed=context.seed_sequence(5),
         )
 
@@ -464,7 +480,7 @@ class BoostedQ(QFunction):
         data = self._recent.add(batch)
         n_trees = self.ensemble_.n_trees
         follows = _follows(batch)
-        Q, Q2, T2 = self._batch_values(batch, follows)
+        Q, Q2, T2, T = self._batch_values(batch, follows)
         new = {
             "left": np.arange(len(batch) - 1, -1, -1, dtype=np.float64),
             "Q": Q,
@@ -472,6 +488,8 @@ class BoostedQ(QFunction):
             "T2": T2,
             "follows": follows,
         }
+        if self.advantage_learning and (self.target_every or self.target_per_episode):
+            new["T"] = T  # the frozen target at each row's own state
         if self._bins is not None:
             new["codes"] = self._bins.codes(self._split_features(batch))
         kept = len(data) - len(batch)
@@ -496,13 +514,14 @@ class BoostedQ(QFunction):
 
     def _batch_values(
         self, batch: Transitions, follows: np.ndarray | None = None
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``Q`` at ``X`` and ``X2`` and the frozen target at ``X2``, in one pass over the trees.
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``Q`` at ``X`` and ``X2`` and the frozen target at ``X2`` and ``X``, in one pass.
 
         The target is the distilled part (fixed between distillations, each of which refreshes
         the target) and the ensemble's first trees, read on the way. Within an episode ``X2[i]``
         is ``X[i + 1]``: each distinct state is evaluated once. Equal to ``values(X)``,
-        ``values(X2)`` and the target's values computed apart, to the last bit. ``follows`` is
+        ``values(X2)`` and the target's values computed apart, to the last bit (one pass over
+        the trees gives both, so the target at ``X`` costs nothing more). ``follows`` is
         ``_follows(batch)`` when the caller has it already.
         """
         X, X2 = batch.X, batch.X2
@@ -524,7 +543,7 @@ class BoostedQ(QFunction):
         if self.base_ is not None:
             values += base
         target += base
-        return values[:n], values[at], target[at]
+        return values[:n], values[at], target[at], target[:n]
 
     def _slide_order(self, batch: Transitions, kept: int) -> None:
         """Keep ``self._order``, the stable sort of every column of the buffer, up to date.
@@ -627,6 +646,22 @@ class BoostedQ(QFunction):
         chosen = row_argmax(cache["Q2"])
         return cache["T2"][np.arange(len(chosen)), chosen]
 
+    def _action_gaps(self) -> np.ndarray:
+        """``max_b T(s, b) - T(s, a)`` at every row: how far its action is below the greedy one.
+
+        ``T`` is the frozen target, fixed between refreshes and new episodes (taken once, as the
+        next values), or the current ``Q`` without one.
+        """
+        cache = self._cache
+        frozen = self.target_every or self.target_per_episode
+        if frozen and "gaps" in cache:
+            return cache["gaps"]
+        T = cache["T"] if frozen else cache["Q"]
+        gaps = row_max(T) - T[np.arange(len(T)), self._data.A]
+        if frozen:
+            cache["gaps"] = gaps
+        return gaps
+
     def _boost_round(self, alpha_t: float) -> None:
         data, cache = self._data, self._cache
         rows = np.arange(len(data))
@@ -639,6 +674,8 @@ class BoostedQ(QFunction):
             targets = n_step_targets(
                 data, cache["left"], greedy_next, self._next_values(), self.gamma, self.n_step, cut
             )
+        if self.advantage_learning:
+            targets -= self.advantage_learning * self._action_gaps()
         residuals = targets - cache["Q"][rows, data.A]
         self._note_residual(residuals)
         groups = self._groups
@@ -715,6 +752,9 @@ class BoostedQ(QFunction):
         self.target_refreshes_ += 1
         self._cache["T2"] = self._cache["Q2"].copy()
         self._cache.pop("T2max", None)
+        if self.advantage_learning:
+            self._cache["T"] = self._cache["Q"].copy()
+            self._cache.pop("gaps", None)
         self._refreshed_at = self._rounds
         self._fit_closely = False
 

@@ -7,6 +7,7 @@ fails at once instead of allocating terabytes or running forever.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from collections.abc import Callable
 
@@ -50,6 +51,19 @@ def bounded_float(low: float, high: float) -> Callable[[str], float]:
     parse.__name__ = "number"
     return parse
 
+
+def json_object(text: str) -> dict:
+    """An argparse type for a JSON object (keyword arguments such as an agent's settings)."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise argparse.ArgumentTypeError(f"expected a JSON object: {error}") from None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(f"expected a JSON object, got {text!r}")
+    return value
+
+
+json_object.__name__ = "JSON object"
 
 positive_int = bounded_int(1, MAX_EPISODES)
 non_negative_int = bounded_int(0, MAX_EPISODES)
