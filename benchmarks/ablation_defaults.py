@@ -74,6 +74,16 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "geql with balanced rounds": {"balance_rounds": True},
     "geql with target tolerance 0.5": {"target_tolerance": 0.5},
     "geql with the period warmed up over 60 rounds": {"target_warmup": 60},
+    "geql with advantage learning 0.9": {"advantage_learning": 0.9},
+    "geql with persistent advantage learning 0.9": {
+        "advantage_learning": 0.9,
+        "persistent_advantage": True,
+    },
+    "geql with persistent advantage learning 0.9 and a round per 17 steps": {
+        "advantage_learning": 0.9,
+        "persistent_advantage": True,
+        "steps_per_tree": 17,
+    },
     # geql's third defaults (geql-v3: a round per 50 steps).
     "geql-v3": {"preset": "geql-v3"},
     # geql's second defaults (geql-v2: no L2 penalty), what most of the README's tables ran.

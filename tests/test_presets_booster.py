@@ -419,12 +419,49 @@ def test_advantage_learning_keeps_the_greedy_values_and_stretches_the_gaps(
     np.testing.assert_allclose(fixed_point(0.75), [[-1.4, 1.8], [2.0, -6.0]], atol=1e-9)
 
 
+@pytest.mark.parametrize("target_every", [0, 5])
+def test_persistent_advantage_learning_stops_at_what_keeping_the_action_earns(
+    target_every: int,
+) -> None:
+    # Persistent advantage learning: no target below r + gamma T(s', a). In the task above both
+    # non-greedy actions end the episode, so keeping them earns their reward exactly and the
+    # fixed point is Q* whatever beta; where the non-greedy action loops back (one state: action
+    # 0 pays 0 and stays, action 1 pays 1 and ends; Q* = (0.9, 1)), repeating it earns
+    # 0.9 * Q(0, 0), less than the advantage-learning target, which therefore stands:
+    # 1 - 0.1 / (1 - beta).
+    def fixed_point(batch: Transitions, beta: float, states: list[float]) -> np.ndarray:
+        q = BoostedQ(2, 1, gamma=0.9, alpha=HarmonicSchedule(0.5, 0.0), target_every=target_every,
+                     advantage_learning=beta, persistent_advantage=True)  # fmt: skip
+        for t in range(400):
+            q.update(batch, t)
+        return q.values(np.array(states).reshape(-1, 1))
+
+    ends = _batch([0, 0, 1, 1], [0, 1, 0, 1], [1, 0, 2, 0], [0, 1, 1, 1], [True, False, True, True])
+    for beta in (0.5, 0.9):
+        np.testing.assert_allclose(
+            fixed_point(ends, beta, [0, 1]), [[1.0, 1.8], [2.0, 0.0]], atol=1e-9
+        )
+    loops = _batch([0, 0], [0, 1], [0, 1], [0, 0], [False, True])
+    np.testing.assert_allclose(fixed_point(loops, 0.5, [0]), [[0.8, 1.0]], atol=1e-9)
+
+
 @pytest.mark.parametrize("beta", [-0.1, 1.0, 1.5, True])
 def test_advantage_learning_outside_zero_to_one_is_a_config_error(beta: object) -> None:
     with pytest.raises(ConfigError, match="advantage_learning"):
         BoostedQ(2, 1, advantage_learning=beta)
     with pytest.raises(ConfigError, match="advantage_learning"):
         geql.make_agent("CartPole-v1", "booster", seed=0, advantage_learning=beta)
+
+
+@pytest.mark.parametrize(
+    "settings", [{}, {"advantage_learning": 0.0}, {"advantage_learning": 0.5, "n_step": 2}]
+)
+def test_persistent_advantage_without_advantage_learning_is_a_config_error(settings) -> None:
+    message = "persistent_advantage needs advantage_learning > 0 and n_step = 1"
+    with pytest.raises(ConfigError, match=message):
+        BoostedQ(2, 1, persistent_advantage=True, **settings)
+    with pytest.raises(ConfigError, match=message):
+        geql.make_agent("CartPole-v1", "booster", seed=0, persistent_advantage=True, **settings)
 
 
 def test_balanced_rounds_buy_the_same_work_per_step_while_the_buffer_fills() -> None:

@@ -49,7 +49,11 @@ measured in ``benchmarks/ablation_defaults.py``:
   the action gap"): every target loses ``beta * (max_b T(s, b) - T(s, a))``, where ``T`` is the
   frozen target (or ``Q`` without one) at the row's own state. The greedy values keep their fixed
   point and every other action's gap to it is stretched ``1 / (1 - beta)`` times, so a greedy
-  choice survives approximation errors of that many times the true gap.
+  choice survives approximation errors of that many times the true gap. With
+  ``persistent_advantage`` (persistent advantage learning, the same paper) a target is never
+  below ``r + gamma T(s', a)``, what repeating the row's action at the next state is worth: the
+  penalty applies only where the action would be worth changing, and a non-greedy action's value
+  does not sink below what keeping it earns.
 - ``max_trees``: once the ensemble holds this many small trees, its oldest half (with anything
   distilled before) is distilled into ``base_``, a fixed-size boosted model of deeper trees fit
   to those trees' values on a reservoir sample of the states seen so far, so a run of 100,000
@@ -171,6 +175,12 @@ class BoosterParams(StepSizeParams):
         "action gaps 1 / (1 - beta) times (0: Q-learning)",
         interval=Interval(0, 1, "left"),
     )
+    persistent_advantage: bool = hyper(
+        False,
+        "persistent advantage learning: no target below r + gamma T(s', a) (needs "
+        "advantage_learning > 0 and n_step 1)",
+        kind=bool,
+    )
 
     def check(self, where: str) -> None:
         """Cross-field rules (the schedule's, Double-Q's need of a target, the bins)."""
@@ -182,7 +192,11 @@ class BoosterParams(StepSizeParams):
                 f"{where}: double_q needs a frozen target: set target_every >= 1 "
                 "or target_per_episode"
             )
+        if self.persistent_advantage and not (self.advantage_learning and self.n_step == 1):
+            raise ConfigError(f"{where}: {PERSISTENT_NEEDS}")
 
+
+PERSISTENT_NEEDS = "persistent_advantage needs advantage_learning > 0 and n_step = 1"
 
 # How the distilled part of a capped ensemble is fit: deeper trees, a short boosting run.
 DISTILL_DEPTH = 6
@@ -267,6 +281,7 @@ class BoostedQ(QFunction):
         target_tolerance: float = 0.0,
         l2_regularization: float = 0.0,
         advantage_learning: float = 0.0,
+        persistent_advantage: bool = False,
         reservoir_size: int = 5000,
         seed: int | np.random.SeedSequence | None = None,
     ) -> None:
@@ -335,6 +350,9 @@ class BoostedQ(QFunction):
         if isinstance(advantage_learning, bool) or not 0.0 <= advantage_learning < 1.0:
             raise ConfigError(f"advantage_learning must be in [0, 1), got {advantage_learning!r}")
         self.advantage_learning = float(advantage_learning)
+        if persistent_advantage and not (advantage_learning and n_step == 1):
+            raise ConfigError(PERSISTENT_NEEDS)
+        self.persistent_advantage = bool(persistent_advantage)
         self._bins: FeatureBins | None = None
         self._binned_at = 0  # transitions seen when the cuts were last placed
         self.reservoir_size = int(reservoir_size)
@@ -386,6 +404,7 @@ class BoostedQ(QFunction):
             target_tolerance=params.target_tolerance,
             l2_regularization=params.l2_regularization,
             advantage_learning=params.advantage_learning,
+            persistent_advantage=params.persistent_advantage,
             seed=context.seed_sequence(5),
         )
 
@@ -675,7 +694,13 @@ class BoostedQ(QFunction):
                 data, cache["left"], greedy_next, self._next_values(), self.gamma, self.n_step, cut
             )
         if self.advantage_learning:
-            targets -= self.advantage_learning * self._action_gaps()
+            lowered = targets - self.advantage_learning * self._action_gaps()
+            if self.persistent_advantage:  # n_step 1: targets are r + gamma max_a' T(s', a')
+                frozen = self.target_every or self.target_per_episode
+                kept = (cache["T2"] if frozen else cache["Q2"])[rows, data.A]
+                stay = data.R + self.gamma * np.where(data.terminated, 0.0, kept)
+                lowered = np.maximum(lowered, stay)
+            targets = lowered
         residuals = targets - cache["Q"][rows, data.A]
         self._note_residual(residuals)
         groups = self._groups
