@@ -187,3 +187,25 @@ def test_cli_keeps_the_best_evaluation_and_refuses_bad_input_first(tmp_path) -> 
         assert done.returncode == 2 and message in done.stderr, (args, done.stderr)
         assert len(done.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "x.npz").exists()
+
+
+def test_set_reads_true_false_and_null_as_json_writes_them() -> None:
+    from geql.cli.train import parse_settings
+
+    assert parse_settings(["double_q=true", "balance_rounds=false", "x=null"]) == {
+        "double_q": True,
+        "balance_rounds": False,
+        "x": None,
+    }
+    assert parse_settings(["double_q=True", "rho=0.5", "count=all", "truth=trueish"]) == {
+        "double_q": True,
+        "rho": 0.5,
+        "count": "all",
+        "truth": "trueish",
+    }
+    # What the error for a bad boolean asks for is what the command line takes.
+    done = _geql("train", "CartPole-v1", "-n", "2", "--set", "advantage_learning=0.5",
+                 "--set", "persistent_advantage=true")  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    done = _geql("train", "CartPole-v1", "-n", "2", "--set", "double_q=yes")
+    assert done.returncode == 2 and "double_q must be true or false, got 'yes'" in done.stderr

@@ -98,6 +98,7 @@ ACTION_ENCODINGS = ("per_action", "shared", "feature")
 N_STEP_CUTS = ("greedy", "none")
 # Upper bounds far beyond any use, so a typo fails at once instead of running for days.
 AT_LEAST_0, AT_LEAST_1 = Interval(0, 10**8), Interval(1, 10**8)
+PERSISTENT_NEEDS = "persistent_advantage needs advantage_learning > 0 and n_step = 1"
 
 
 @dataclass(frozen=True)
@@ -195,8 +196,6 @@ class BoosterParams(StepSizeParams):
         if self.persistent_advantage and not (self.advantage_learning and self.n_step == 1):
             raise ConfigError(f"{where}: {PERSISTENT_NEEDS}")
 
-
-PERSISTENT_NEEDS = "persistent_advantage needs advantage_learning > 0 and n_step = 1"
 
 # How the distilled part of a capped ensemble is fit: deeper trees, a short boosting run.
 DISTILL_DEPTH = 6
@@ -409,6 +408,11 @@ class BoostedQ(QFunction):
         )
 
     @property
+    def frozen_target(self) -> bool:
+        """Whether targets read a frozen copy of Q (``target_every`` or ``target_per_episode``)."""
+        return bool(self.target_every or self.target_per_episode)
+
+    @property
     def n_trees(self) -> int:
         return self.ensemble_.n_trees
 
@@ -452,7 +456,7 @@ class BoostedQ(QFunction):
         (``benchmarks/value_horizon.py``).
         """
         scalars = {"step_size": self.alpha(t), "trees": float(self.ensemble_.n_trees)}
-        if self.target_every or self.target_per_episode:
+        if self.frozen_target:
             scalars["target_refreshes"] = float(self.target_refreshes_)
         return scalars
 
@@ -507,7 +511,7 @@ class BoostedQ(QFunction):
             "T2": T2,
             "follows": follows,
         }
-        if self.advantage_learning and (self.target_every or self.target_per_episode):
+        if self.advantage_learning and self.frozen_target:
             new["T"] = T  # the frozen target at each row's own state
         if self._bins is not None:
             new["codes"] = self._bins.codes(self._split_features(batch))
@@ -655,7 +659,7 @@ class BoostedQ(QFunction):
     def _next_values(self) -> np.ndarray:
         """``max_a' Q(x2, a')`` as the targets read it: current, frozen target, or Double-Q."""
         cache = self._cache
-        if not (self.target_every or self.target_per_episode):
+        if not self.frozen_target:
             return row_max(cache["Q2"])
         if not self.double_q:
             # Fixed between refreshes and new episodes: taken once, not at every round.
@@ -672,7 +676,7 @@ class BoostedQ(QFunction):
         next values), or the current ``Q`` without one.
         """
         cache = self._cache
-        frozen = self.target_every or self.target_per_episode
+        frozen = self.frozen_target
         if frozen and "gaps" in cache:
             return cache["gaps"]
         T = cache["T"] if frozen else cache["Q"]
@@ -696,8 +700,7 @@ class BoostedQ(QFunction):
         if self.advantage_learning:
             lowered = targets - self.advantage_learning * self._action_gaps()
             if self.persistent_advantage:  # n_step 1: targets are r + gamma max_a' T(s', a')
-                frozen = self.target_every or self.target_per_episode
-                kept = (cache["T2"] if frozen else cache["Q2"])[rows, data.A]
+                kept = (cache["T2"] if self.frozen_target else cache["Q2"])[rows, data.A]
                 stay = data.R + self.gamma * np.where(data.terminated, 0.0, kept)
                 lowered = np.maximum(lowered, stay)
             targets = lowered

@@ -46,8 +46,16 @@ NOT_SETTINGS = {
 }
 
 
+# Written as JSON and YAML (and the errors) write them: true, false, null.
+PLAIN_WORDS = {"true": True, "false": False, "null": None}
+
+
 def parse_settings(pairs: list[str]) -> dict[str, Any]:
-    """Parse ``["rho=0.5", "count=all"]`` into ``{"rho": 0.5, "count": "all"}``."""
+    """Parse ``["rho=0.5", "count=all", "double_q=true"]`` into a dict of settings.
+
+    Python literals, plain numbers (``1e-3``, ``nan``), true / false / null as JSON writes them;
+    anything else is a string: ``{"rho": 0.5, "count": "all", "double_q": True}``.
+    """
     settings: dict[str, Any] = {}
     for pair in pairs:
         key, sep, text = pair.partition("=")
@@ -55,6 +63,9 @@ def parse_settings(pairs: list[str]) -> dict[str, Any]:
             raise ConfigError(f"--set expects KEY=VALUE, got {pair!r}")
         if key in NOT_SETTINGS:
             raise ConfigError(f"--set {key}=... is not a hyperparameter; use {NOT_SETTINGS[key]}")
+        if text in PLAIN_WORDS:
+            settings[key] = PLAIN_WORDS[text]
+            continue
         try:
             settings[key] = ast.literal_eval(text)
         except (ValueError, SyntaxError):
