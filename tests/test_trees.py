@@ -225,6 +225,47 @@ def test_fits_match_a_plain_python_cart_bit_for_bit() -> None:
                 assert value == pytest.approx(expected, abs=1e-12)
 
 
+def test_depth_two_path_equals_the_general_fitter_bit_for_bit() -> None:
+    """The booster's depth-2 path (no partition) against the general segment partitioning.
+
+    An explicit feature order per node (every feature, in order) searches the same splits but
+    takes the general path; every output must agree to the last bit: splits, thresholds, scaled
+    leaves, the training fit and the SSE, over ties, constant targets and features, one-row and
+    two-row fits, a shallower ``fit_depth``, the L2 penalty, with and without a presort.
+    """
+    rng = np.random.default_rng(31)
+    none_float, none_int = np.empty(0), np.empty((0, 0), np.int64)
+    fast_cases = 0
+    for trial in range(600):
+        n = int(rng.choice([1, 2, 3, 5, 13, 80, 700]))
+        n_features = int(rng.integers(1, 5))
+        X = rng.normal(size=(n, n_features))
+        if trial % 3 == 1:
+            X = np.round(X, 1)
+        elif trial % 3 == 2:
+            X = rng.integers(0, 3, size=(n, n_features)).astype(float)
+        y = np.sin(X[:, 0]) + X[:, -1] * X[:, n_features // 2] + 0.1 * rng.normal(size=n)
+        if trial % 5 == 4:
+            y = np.round(y)
+        if trial % 7 == 6:
+            y[:] = 1.0
+        presorted = tree_fit.presort(X) if trial % 4 else none_int
+        l2, fit_depth = [0.0, 10.0, 1.5][trial % 3], [2, 2, 1, 0][trial % 4]
+        scale = [1.0, 0.2][trial % 2]
+        results = []
+        for feature_order in (none_int, np.tile(np.arange(n_features), (3, 1))):
+            feature = np.zeros((1, 3), np.int64)
+            threshold, leaf, pred = np.zeros((1, 3)), np.zeros((1, 4)), np.empty(n)
+            out = tree_fit.fit_tree_kernel(
+                X, y, none_float, presorted, feature_order, n_features, fit_depth, scale,
+                feature, threshold, leaf, 0, pred, l2,
+            )  # fmt: skip
+            results.append([a.tobytes() for a in (feature, threshold, leaf, pred, np.float64(out))])
+        assert results[0] == results[1], trial
+        fast_cases += bool(np.isfinite(threshold).any())
+    assert fast_cases > 300  # most fits split their root, so the depth-2 path ran
+
+
 @pytest.mark.parametrize("l2", [0.5, 4.0])
 def test_l2_regularized_stumps_match_a_brute_force_search(l2: float) -> None:
     """Leaves ``sum(w y) / (sum(w) + l2)``; the split by the penalized gain on centred sums."""

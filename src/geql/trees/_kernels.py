@@ -11,6 +11,11 @@ feature in one contiguous segment; a split stably partitions the segments, so ea
 ``O(n_features * n)``. The best split of a node maximizes ``S_L**2/W_L + S_R**2/W_R`` over all
 features and all midpoints between consecutive distinct values, as scikit-learn's best splitter
 does; ``y`` is centred on the node mean first, which keeps the prefix sums accurate.
+
+The booster's trees (depth 2, unit weights, every feature searched) take a path that partitions
+nothing: both children's splits are searched in one pass over the root's order of each feature
+(``_fit_depth2``). It gives the general path's trees bit for bit in about half the time on a
+30,000-row buffer, whose partitioned copies outgrow the L2 cache.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ from numba import njit
 
 NONFINITE_X = -1.0
 NONFINITE_Y = -2.0
+NO_ROOT_SPLIT = -3.0
 
 
 @njit(cache=True)
@@ -132,6 +138,172 @@ def mirror_empty_subtrees(split, feature_out, threshold_out, leaf_out) -> None:
 
 
 @njit(cache=True)
+def _fit_depth2(xt, y, order, l2, fit_depth, scale, feature_out, threshold_out, leaf_out, pred_out):
+    """``fit_tree_kernel`` for a depth-2 layout, unit weights and every feature searched.
+
+    The same tree, leaves (unscaled), training fit and SSE, bit for bit, without partitioning
+    any feature's order: each child's split is searched in one pass over the parent's order of
+    each feature, the row's side choosing whose sums it adds to (a child's order is the stable
+    partition of its parent's, so its sums are added in the same order), and each child's and
+    leaf's sums are taken over feature 0's order, as the general path takes them. Leaves are
+    written times ``scale``. Returns
+    ``NO_ROOT_SPLIT`` (nothing written) when the root does not split.
+    """
+    n_features, n = xt.shape
+    if n < 2 or fit_depth < 1:
+        return NO_ROOT_SPLIT
+    w_node = 0.0
+    sy = 0.0
+    lo = np.inf
+    hi = -np.inf
+    for i in range(n):
+        s = order[0, i]
+        v = y[s]
+        w_node += 1.0
+        sy += v
+        lo = min(lo, v)
+        hi = max(hi, v)
+    if not hi > lo:
+        return NO_ROOT_SPLIT
+    mean = sy / w_node
+    r = np.empty(n)
+    for i in range(n):
+        r[i] = y[i] - mean
+    f0, p0 = _best_split(
+        xt, np.empty(0), r, order, 0, n, np.empty((0, 0), np.int64), 0, n_features, True, l2
+    )
+    if f0 < 0:
+        return NO_ROOT_SPLIT
+    lo0 = xt[f0, order[f0, p0]]
+    hi0 = xt[f0, order[f0, p0 + 1]]
+    t0 = lo0 / 2.0 + hi0 / 2.0
+    if not lo0 <= t0 < hi0:
+        t0 = lo0
+    side = np.empty(n, np.uint8)  # 0: a row of the left child, 1: of the right child
+    row0 = xt[f0]
+    for i in range(n):
+        side[i] = row0[i] > lo0
+    # Each child's sums over its rows in feature 0's order, as its segment there would give.
+    cw = np.zeros(2)
+    cy = np.zeros(2)
+    clo = np.full(2, np.inf)
+    chi = np.full(2, -np.inf)
+    for i in range(n):
+        s = order[0, i]
+        c = side[s]
+        v = y[s]
+        cw[c] += 1.0
+        cy[c] += v
+        clo[c] = min(clo[c], v)
+        chi[c] = max(chi[c], v)
+    search = np.zeros(2, np.bool_)
+    cmean = np.zeros(2)
+    for c in range(2):
+        search[c] = fit_depth >= 2 and cw[c] >= 2.0 and chi[c] > clo[c]
+        if search[c]:
+            cmean[c] = cy[c] / cw[c]
+    for i in range(n):
+        r[i] = y[i] - cmean[side[i]]
+    cr = np.zeros(2)
+    for i in range(n):
+        s = order[0, i]
+        cr[side[s]] += r[s]
+    best_num = np.full(2, -1.0)
+    best_den = np.ones(2)
+    best_f = np.full(2, -1, np.int64)
+    best_lo = np.zeros(2)
+    best_hi = np.zeros(2)
+    if search[0] or search[1]:
+        w_left = np.zeros(2)
+        s_left = np.zeros(2)
+        last = np.zeros(2)
+        for f in range(n_features):
+            row = xt[f]
+            for c in range(2):
+                w_left[c] = 0.0
+                s_left[c] = 0.0
+            for i in range(n):
+                s = order[f, i]
+                c = side[s]
+                v = row[s]
+                wl = w_left[c]
+                if wl > 0.0 and v > last[c]:
+                    sl = s_left[c]
+                    wr = cw[c] - wl
+                    sr = cr[c] - sl
+                    num = sl * sl * (wr + l2) + sr * sr * (wl + l2)
+                    den = (wl + l2) * (wr + l2)
+                    if num * best_den[c] > best_num[c] * den:
+                        best_num[c] = num
+                        best_den[c] = den
+                        best_f[c] = f
+                        best_lo[c] = last[c]
+                        best_hi[c] = v
+                last[c] = v
+                w_left[c] = wl + 1.0
+                s_left[c] += r[s]
+    split = np.zeros(3, np.bool_)
+    split[0] = True
+    feature_out[0] = f0
+    threshold_out[0] = t0
+    for c in range(2):
+        node = 1 + c
+        if search[c] and best_f[c] >= 0:
+            split[node] = True
+            t = best_lo[c] / 2.0 + best_hi[c] / 2.0
+            if not best_lo[c] <= t < best_hi[c]:
+                t = best_lo[c]
+            feature_out[node] = best_f[c]
+            threshold_out[node] = t
+        else:
+            feature_out[node] = 0
+            threshold_out[node] = np.inf
+    leaf = np.empty(n, np.uint8)
+    counts = np.zeros(4, np.int64)
+    for i in range(n):
+        c = side[i]
+        j = 2 * c
+        if split[1 + c]:
+            j += xt[best_f[c], i] > best_lo[c]
+        leaf[i] = j
+        counts[j] += 1
+    # Each leaf's rows in feature 0's order: its segment, as the general path sums it.
+    fill = np.zeros(4, np.int64)
+    for j in range(1, 4):
+        fill[j] = fill[j - 1] + counts[j - 1]
+    starts = fill.copy()
+    bucket = np.empty(n, np.int64)
+    for i in range(n):
+        s = order[0, i]
+        j = leaf[s]
+        bucket[fill[j]] = s
+        fill[j] += 1
+    sse = 0.0
+    for j in range(4):
+        if counts[j] == 0:
+            leaf_out[j] = 0.0
+            continue
+        w_leaf = 0.0
+        sy = 0.0
+        for i in range(starts[j], starts[j] + counts[j]):
+            s = bucket[i]
+            w_leaf += 1.0
+            sy += y[s]
+        mean = sy / (w_leaf + l2)
+        for i in range(starts[j], starts[j] + counts[j]):
+            s = bucket[i]
+            sse += (y[s] - mean) ** 2
+        leaf_out[j] = mean
+    mirror_empty_subtrees(split, feature_out, threshold_out, leaf_out)
+    if pred_out.shape[0] > 0:
+        for i in range(n):
+            pred_out[i] = leaf_out[leaf[i]]
+    for j in range(4):
+        leaf_out[j] *= scale
+    return sse
+
+
+@njit(cache=True)
 def fit_tree_kernel(
     X: np.ndarray,
     y: np.ndarray,
@@ -189,6 +361,14 @@ def fit_tree_kernel(
         for i in range(n):
             if w[i] > 0.0:
                 m += 1
+    # A depth-2 tree of unit weights searching every feature (the booster's) has its own path.
+    depth2 = unit and n_internal == 3 and feature_order.shape[0] == 0 and max_features >= n_features
+    if depth2 and presorted.shape[0] > 0:
+        sse = _fit_depth2(
+            xt, y, presorted, l2, fit_depth, scale, feature_out, threshold_out, leaf_out, pred_out
+        )
+        if sse != NO_ROOT_SPLIT:
+            return sse
     # Row numbers as int32 and the side of each row as one byte: the fit's working set is what
     # bounds its speed on a large buffer (it outgrows the L2 cache).
     order = np.empty((n_features, m), np.int32)
@@ -217,6 +397,12 @@ def fit_tree_kernel(
             for i in range(m):
                 order[f, i] = members[sub[i]]
 
+    if depth2 and presorted.shape[0] == 0:
+        sse = _fit_depth2(
+            xt, y, order, l2, fit_depth, scale, feature_out, threshold_out, leaf_out, pred_out
+        )
+        if sse != NO_ROOT_SPLIT:
+            return sse
     n_nodes = n_internal + n_leaves
     seg_start = np.zeros(n_nodes, np.int64)
     seg_end = np.zeros(n_nodes, np.int64)
