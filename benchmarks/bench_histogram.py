@@ -5,7 +5,9 @@ Rows:
 - fitting one depth-2 tree to n rows (the size of geql's training window) with 4 features
   (CartPole) and 127 (the visual features): the exact fitter with its sort of every column
   (what the booster pays once per episode), the exact fitter given the sort (what each further
-  round of that episode pays), and the histogram fitter at 256 and 1024 bins given the codes;
+  round of that episode pays; its depth-2 path), the same fit through the general path that
+  partitions every feature's order at each split (what a deeper tree takes; forced by an
+  explicit feature order), and the histogram fitter at 256 and 1024 bins given the codes;
 - the booster under geql's default preset on CartPole-v1 for 30,000 env steps, with exact
   splits and with ``max_bins = 256`` and ``1024``: training wall time.
 
@@ -27,7 +29,7 @@ import geql
 from geql.cli.types import positive_int
 from geql.trees import TreeEnsemble
 from geql.trees._histogram import FeatureBins
-from geql.trees._kernels import presort
+from geql.trees._kernels import fit_tree_kernel, presort
 
 
 def _tree_cases(n: int, n_features: int) -> dict[str, Callable[[], object]]:
@@ -40,6 +42,7 @@ def _tree_cases(n: int, n_features: int) -> dict[str, Callable[[], object]]:
     cases: dict[str, Callable[[], object]] = {
         "exact, sorting the columns": lambda: ensemble.fit_tree(X, y, presorted=presort(X)),
         "exact, given the sort": lambda: ensemble.fit_tree(X, y, presorted=order),
+        "exact, given the sort, general path": lambda: _general_path(X, y, order),
     }
     for bins in (256, 1024):
         binning = FeatureBins(n_features, bins).fit(X)
@@ -48,6 +51,18 @@ def _tree_cases(n: int, n_features: int) -> dict[str, Callable[[], object]]:
             b, c, rows, y
         )
     return cases
+
+
+def _general_path(X: np.ndarray, y: np.ndarray, order: np.ndarray) -> float:
+    """One depth-2 fit through the general path: an explicit feature order per node (every
+    feature, in order) searches the same splits as the depth-2 path, which it makes ineligible."""
+    n_features = X.shape[1]
+    feature, threshold, leaf = np.zeros((1, 3), np.int64), np.zeros((1, 3)), np.zeros((1, 4))
+    every_feature = np.tile(np.arange(n_features), (3, 1))
+    return fit_tree_kernel(
+        X, y, np.empty(0), order, every_feature, n_features, 2, 1.0, feature, threshold, leaf, 0,
+        np.empty(0),
+    )  # fmt: skip
 
 
 def _cartpole(max_bins: int, budget: int = 30_000) -> float:
