@@ -13,7 +13,10 @@ limited by backups, not by data or the trees' fit. Two more columns: the greedy 
 undiscounted return (mean ± standard error over seeds), and how far the model's ``max_a Q(s,
 a)`` exceeds the discounted return that actually followed ``s`` over the last 30 states of the
 episodes that terminated (not cut by the time limit): on CartPole a positive value there means
-the model does not see the failure coming.
+the model does not see the failure coming. The last column: the share of the greedy steps that
+take each episode's most used action (mean over seeds; 1.00 is a policy of one action), and how
+many seeds' greedy policies take one action at 99% or more of their steps (on Acrobot such a
+policy never swings up).
 
     python benchmarks/value_horizon.py [--tasks cartpole,acrobot] [--budgets 30000,60000]
         [--seeds 3] [--settings '{"steps_per_tree": 17}']
@@ -35,6 +38,7 @@ from geql.errors import ConfigError
 TASKS = {"cartpole": "CartPole-v1", "acrobot": "Acrobot-v1"}
 EPISODES = 10
 TAIL = 30  # states before an episode's end whose beliefs are checked against what followed
+ONE_ACTION = 0.99  # a greedy policy taking one action at this share of its steps or more
 
 
 def budgets_type(text: str) -> list[int]:
@@ -55,18 +59,21 @@ def believed_and_actual(agent, env: gym.Env, seed: int, gamma: float) -> dict[st
     ``max_a Q(s, a)`` minus the discounted return that followed ``s``, over the last ``TAIL``
     states of every episode that terminated (not one cut by the time limit, whose return after
     the cut is unknown); NaN if none did. A positive ``before_end`` on CartPole means the model
-    does not see the failure coming.
+    does not see the failure coming. ``top_share``: the mean share of an episode's steps that
+    take its most used action.
     """
-    believed, actual, greedy, before_end = [], [], [], []
+    believed, actual, greedy, before_end, top_share = [], [], [], [], []
     obs, _ = env.reset(seed=seed)
     for _ in range(EPISODES):
-        values, rewards, done, terminated = [], [], False, False
+        values, rewards, actions, done, terminated = [], [], [], False, False
         while not done:
             q = agent.action_values(obs)
             values.append(float(np.max(q)))
-            obs, reward, terminated, truncated, _ = env.step(int(np.argmax(q)))
+            actions.append(int(np.argmax(q)))
+            obs, reward, terminated, truncated, _ = env.step(actions[-1])
             rewards.append(float(reward))
             done = terminated or truncated
+        top_share.append(np.bincount(actions).max() / len(actions))
         to_go = np.zeros(len(rewards))
         following = 0.0
         for t in range(len(rewards) - 1, -1, -1):
@@ -83,6 +90,7 @@ def believed_and_actual(agent, env: gym.Env, seed: int, gamma: float) -> dict[st
         "actual": float(np.mean(actual)),
         "greedy": float(np.mean(greedy)),
         "before_end": float(np.mean(before_end)) if before_end else float("nan"),
+        "top_share": float(np.mean(top_share)),
     }
 
 
@@ -104,9 +112,9 @@ def main() -> None:
     print(f"settings {args.settings or 'none (default preset)'}; seeds 0-{args.seeds - 1}")
     print(
         "| task | env steps | target refreshes | bound | max_a Q(s0, a) | greedy disc. return "
-        f"| greedy return | Q - return, last {TAIL} steps |"
+        f"| greedy return | Q - return, last {TAIL} steps | top action's share (one-action seeds) |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for task in tasks:
         rows: dict[int, list[dict[str, float]]] = {b: [] for b in args.budgets}
         for seed in range(args.seeds):
@@ -128,10 +136,11 @@ def main() -> None:
             if len(values) > 1:  # one seed has no standard error
                 spread = np.std([v["greedy"] for v in values], ddof=1)
                 greedy += f" ± {spread / np.sqrt(len(values)):.1f}"
+            one_action = sum(v["top_share"] >= ONE_ACTION for v in values)
             print(
                 f"| {TASKS[task]} | {budget:,} | {mean['refreshes']:.0f} | {bound:.1f} | "
                 f"{mean['believed']:.1f} | {mean['actual']:.1f} | {greedy} | "
-                f"{before_end} |",
+                f"{before_end} | {mean['top_share']:.2f} ({one_action} of {len(values)}) |",
                 flush=True,
             )
 

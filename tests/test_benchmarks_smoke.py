@@ -148,6 +148,8 @@ def test_value_horizon_prints_refreshes_bound_and_values() -> None:
     for row in rows:
         assert 8 <= float(row[6].split(" ± ")[0]) <= 500, row
         assert row[7] == "" or abs(float(row[7])) < 100, row
+        share, seeds = row[8].split(" (")
+        assert 0.5 <= float(share) <= 1.0 and seeds in ("0 of 1)", "1 of 1)"), row
 
 
 def test_value_horizon_refuses_bad_input_before_training() -> None:
