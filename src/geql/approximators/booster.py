@@ -710,10 +710,13 @@ class BoostedQ(QFunction):
         if groups is None:  # a fresh subsample this round
             rows = np.sort(self._rng.choice(len(data), self.batch_size, replace=False))
             groups = self._row_groups(rows)
-        residuals[rows] = self._clip(residuals[rows])
+        if self.huber_quantile:
+            residuals[rows] = self._clip(residuals[rows])
         first = self.ensemble_.n_trees
         for output, members, X, order in groups:
-            if output < 0:
+            if output < 0 and len(members) == len(residuals):  # every row, in order
+                residuals -= alpha_t * self._fit_shared_tree(X, members, residuals, alpha_t, order)
+            elif output < 0:
                 residuals[members] -= alpha_t * self._fit_shared_tree(
                     X, members, residuals[members], alpha_t, order
                 )
@@ -730,8 +733,6 @@ class BoostedQ(QFunction):
         self._after_round(first)
 
     def _clip(self, residuals: np.ndarray) -> np.ndarray:
-        if not self.huber_quantile:
-            return residuals
         # The negative gradient of the Huber loss, its threshold a quantile of the residuals'
         # sizes (as scikit-learn's Huber boosting): robust to a few huge TD errors, and still
         # invariant to the reward scale.
