@@ -146,8 +146,8 @@ def _fit_depth2(xt, y, order, l2, fit_depth, scale, feature_out, threshold_out, 
     each feature, the row's side choosing whose sums it adds to (a child's order is the stable
     partition of its parent's, so its sums are added in the same order), and each child's and
     leaf's sums are taken over feature 0's order, as the general path takes them. Leaves are
-    written times ``scale``. Returns
-    ``NO_ROOT_SPLIT`` (nothing written) when the root does not split.
+    written times ``scale``. Returns the SSE, or ``NO_ROOT_SPLIT`` (nothing written) when the
+    root does not split.
     """
     n_features, n = xt.shape
     if n < 2 or fit_depth < 1:
