@@ -138,6 +138,45 @@ def mirror_empty_subtrees(split, feature_out, threshold_out, leaf_out) -> None:
 
 
 @njit(cache=True)
+def _midpoint(lo: float, hi: float) -> float:
+    """The threshold between consecutive distinct values ``lo < hi``: their midpoint.
+
+    (Halving a subnormal can round: a midpoint outside [lo, hi) falls back to lo.)
+    """
+    threshold = lo / 2.0 + hi / 2.0
+    if not lo <= threshold < hi:
+        threshold = lo
+    return threshold
+
+
+@njit(cache=True)
+def _leaf_values(y, w, unit, rows, starts, ends, l2, leaf_out) -> float:
+    """Each leaf ``j`` from its rows ``rows[starts[j]:ends[j]]``: ``sum(w y) / (sum(w) + l2)``.
+
+    An empty leaf is 0. Returns the weighted SSE, summed leaf by leaf, each leaf's rows in order.
+    """
+    sse = 0.0
+    for j in range(leaf_out.shape[0]):
+        start = starts[j]
+        end = ends[j]
+        if end == start:
+            leaf_out[j] = 0.0
+            continue
+        w_leaf = 0.0
+        sy = 0.0
+        for i in range(start, end):
+            s = rows[i]
+            w_leaf += 1.0 if unit else w[s]
+            sy += y[s] if unit else w[s] * y[s]
+        mean = sy / (w_leaf + l2)
+        for i in range(start, end):
+            s = rows[i]
+            sse += (y[s] - mean) ** 2 if unit else w[s] * (y[s] - mean) ** 2
+        leaf_out[j] = mean
+    return sse
+
+
+@njit(cache=True)
 def _fit_depth2(xt, y, order, l2, fit_depth, scale, feature_out, threshold_out, leaf_out, pred_out):
     """``fit_tree_kernel`` for a depth-2 layout, unit weights and every feature searched.
 
@@ -176,9 +215,7 @@ def _fit_depth2(xt, y, order, l2, fit_depth, scale, feature_out, threshold_out, 
         return NO_ROOT_SPLIT
     lo0 = xt[f0, order[f0, p0]]
     hi0 = xt[f0, order[f0, p0 + 1]]
-    t0 = lo0 / 2.0 + hi0 / 2.0
-    if not lo0 <= t0 < hi0:
-        t0 = lo0
+    t0 = _midpoint(lo0, hi0)
     side = np.empty(n, np.uint8)  # 0: a row of the left child, 1: of the right child
     row0 = xt[f0]
     for i in range(n):
@@ -250,11 +287,8 @@ def _fit_depth2(xt, y, order, l2, fit_depth, scale, feature_out, threshold_out, 
         node = 1 + c
         if search[c] and best_f[c] >= 0:
             split[node] = True
-            t = best_lo[c] / 2.0 + best_hi[c] / 2.0
-            if not best_lo[c] <= t < best_hi[c]:
-                t = best_lo[c]
             feature_out[node] = best_f[c]
-            threshold_out[node] = t
+            threshold_out[node] = _midpoint(best_lo[c], best_hi[c])
         else:
             feature_out[node] = 0
             threshold_out[node] = np.inf
@@ -278,22 +312,7 @@ def _fit_depth2(xt, y, order, l2, fit_depth, scale, feature_out, threshold_out, 
         j = leaf[s]
         bucket[fill[j]] = s
         fill[j] += 1
-    sse = 0.0
-    for j in range(4):
-        if counts[j] == 0:
-            leaf_out[j] = 0.0
-            continue
-        w_leaf = 0.0
-        sy = 0.0
-        for i in range(starts[j], starts[j] + counts[j]):
-            s = bucket[i]
-            w_leaf += 1.0
-            sy += y[s]
-        mean = sy / (w_leaf + l2)
-        for i in range(starts[j], starts[j] + counts[j]):
-            s = bucket[i]
-            sse += (y[s] - mean) ** 2
-        leaf_out[j] = mean
+    sse = _leaf_values(y, np.empty(0), True, bucket, starts, fill, l2, leaf_out)
     mirror_empty_subtrees(split, feature_out, threshold_out, leaf_out)
     if pred_out.shape[0] > 0:
         for i in range(n):
@@ -451,10 +470,7 @@ def fit_tree_kernel(
             continue
         lo_value = xt[feature, order[feature, pos]]
         hi_value = xt[feature, order[feature, pos + 1]]
-        threshold = lo_value / 2.0 + hi_value / 2.0
-        # (Halving a subnormal can round: a midpoint outside [lo, hi) falls back to lo.)
-        if not lo_value <= threshold < hi_value:
-            threshold = lo_value
+        threshold = _midpoint(lo_value, hi_value)
         split[node] = True
         feature_out[node] = feature
         threshold_out[node] = threshold
@@ -486,26 +502,9 @@ def fit_tree_kernel(
         seg_start[left + 1] = start + n_left
         seg_end[left + 1] = end
 
-    sse = 0.0
-    for j in range(n_leaves):
-        node = n_internal + j
-        start = seg_start[node]
-        end = seg_end[node]
-        if end == start:
-            leaf_out[j] = 0.0
-            continue
-        w_leaf = 0.0
-        sy = 0.0
-        for i in range(start, end):
-            s = order[0, i]
-            w_leaf += 1.0 if unit else w[s]
-            sy += y[s] if unit else w[s] * y[s]
-        mean = sy / (w_leaf + l2)
-        for i in range(start, end):
-            s = order[0, i]
-            sse += (y[s] - mean) ** 2 if unit else w[s] * (y[s] - mean) ** 2
-        leaf_out[j] = mean
-
+    sse = _leaf_values(
+        y, w, unit, order[0], seg_start[n_internal:], seg_end[n_internal:], l2, leaf_out
+    )
     mirror_empty_subtrees(split, feature_out, threshold_out, leaf_out)
 
     for i in range(pred_out.shape[0]):
