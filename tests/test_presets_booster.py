@@ -180,6 +180,8 @@ def test_min_transitions_and_rounds_per_steps() -> None:
         {"action_encoding": "shared", "min_transitions": 30, "l2_regularization": 5.0},
         {"action_encoding": "shared", "max_bins": 16, "l2_regularization": 2.0},
         {"balance_rounds": True, "min_transitions": 60, "steps_per_tree": 3, "target_every": 4},
+        {"action_encoding": "shared", "min_transitions": 30, "huber_quantile": 0.8},
+        {"huber_quantile": 0.7, "batch_size": 20, "min_transitions": 60},
     ],
 )
 def test_cached_values_match_the_model(settings: dict) -> None:
@@ -207,6 +209,20 @@ def test_cached_values_match_the_model(settings: dict) -> None:
                 np.testing.assert_array_equal(order, presort(X))
     if settings.get("max_trees"):
         assert q.base_ is not None and q.n_trees < settings["max_trees"]
+
+
+@pytest.mark.parametrize("encoding", ["per_action", "shared"])
+@pytest.mark.parametrize("quantile", [0.0, 0.5])
+def test_huber_quantile_clips_the_residuals_each_tree_fits(encoding: str, quantile: float) -> None:
+    """From Q = 0 with gamma 0 the residuals are the rewards; the Huber clip caps them at the
+    quantile of their sizes (here the median, 10) and a tree that fits three states exactly,
+    added with step size 1, moves Q to the capped rewards."""
+    q = BoostedQ(2, 1, gamma=0.0, alpha=HarmonicSchedule(1.0, 0.0), action_encoding=encoding,
+                 huber_quantile=quantile)  # fmt: skip
+    q.update(_batch([0, 1, 2], [0] * 3, [1, 10, -20], [0, 1, 2], [True] * 3), t=0)
+    expected = [1, 10, -10] if quantile else [1, 10, -20]
+    values = q.values(np.array([[0.0], [1.0], [2.0]]))
+    np.testing.assert_allclose(values[:, 0], expected)
 
 
 def test_slid_sort_equals_a_fresh_stable_sort_with_many_ties() -> None:
