@@ -162,6 +162,70 @@ def test_learn_on_a_budget_of_env_steps_finishes_the_episode_that_reaches_it() -
             agent.learn(**bad)
 
 
+def _updates_seen(agent) -> list[int]:
+    """The sizes of the batches ``agent``'s Q-function is updated on from now on."""
+    sizes, update = [], agent.q_function.update
+
+    def recording(batch, t):
+        sizes.append(len(batch))
+        return update(batch, t)
+
+    agent.q_function.update = recording
+    return sizes
+
+
+@pytest.mark.parametrize("method", ["booster", "linear", "tabular"])
+def test_an_endless_episode_is_learned_in_segments_and_cut_past_the_budget(
+    method, monkeypatch
+) -> None:
+    import geql.agents.base as base
+
+    monkeypatch.setattr(base, "MAX_OVERRUN", 120)
+    # NChainEnv made directly has no time limit: its one episode never ends by itself.
+    agent = geql.make_agent(NChainEnv(), method, seed=0, segment_steps=100)
+    sizes = _updates_seen(agent)
+    agent.learn(total_timesteps=230)
+    # Cut at the budget plus the overrun (230 + 120), updated after every 100 of its steps.
+    assert list(agent.history_.lengths) == [350] and sizes == [100, 100, 100, 50]
+    whole = geql.make_agent(NChainEnv(), method, seed=0, segment_steps=0)
+    sizes = _updates_seen(whole)
+    whole.learn(total_timesteps=230)
+    assert list(whole.history_.lengths) == [350] and sizes == [350]  # at its end only
+    # Episodes shorter than a segment: one update each, as Algorithm 1.
+    short = geql.make_agent(_nchain(50), method, seed=0, segment_steps=100)
+    sizes = _updates_seen(short)
+    short.learn(3)
+    assert sizes == [50, 50, 50]
+    with pytest.raises(ConfigError, match="segment_steps"):
+        geql.make_agent(_nchain(), method, segment_steps=-1)
+
+
+def test_an_episode_budget_has_no_step_limit_and_rmax_is_cut_past_a_step_budget(
+    monkeypatch,
+) -> None:
+    import geql.agents.base as base
+
+    monkeypatch.setattr(base, "MAX_OVERRUN", 40)
+    agent = geql.make_agent(NChainEnv(), "rmax", seed=0)
+    agent.learn(total_timesteps=25)
+    assert list(agent.history_.lengths) == [65]
+    assert agent._step_limit is None  # nothing left over for a learn() by episodes
+    limited = geql.make_agent(_nchain(30), "booster", seed=0)
+    limited.learn(2)
+    assert list(limited.history_.lengths) == [30, 30]
+
+
+def test_greedy_evaluation_cuts_an_episode_that_never_ends() -> None:
+    class Forward:
+        def predict(self, obs) -> int:
+            return 0  # forward along the chain: 100 at the end, forever, no time limit
+
+    returns = geql.evaluate_greedy(Forward(), NChainEnv(slip=0.0), 2, seed=0, max_steps=30)
+    assert returns.shape == (2,) and np.all(returns == returns[0]) and returns[0] > 0
+    longer = geql.evaluate_greedy(Forward(), NChainEnv(slip=0.0), 1, seed=0, max_steps=60)
+    assert longer[0] > returns[0]
+
+
 def test_learn_returns_array_and_history(tmp_path) -> None:
     agent = geql.make_agent("geql/Blackjack-v0", "booster", "uniform", seed=0)
     seen = []

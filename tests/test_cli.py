@@ -18,6 +18,15 @@ def _geql(*args: str) -> subprocess.CompletedProcess:
     )
 
 
+def test_train_on_an_env_without_a_time_limit_finishes() -> None:
+    # CliffWalking-v1 has no time limit: its first episode, learned in segments, ends when the
+    # goal is found; the greedy evaluation is cut if the policy loops.
+    done = _geql("train", "CliffWalking-v1", "--steps", "2000", "--set", "segment_steps=500",
+                 "--eval", "1")  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "greedy policy return" in done.stdout
+
+
 def test_train_save_and_evaluate_through_the_console(tmp_path) -> None:
     model = tmp_path / "agent.npz"
     trained = _geql(

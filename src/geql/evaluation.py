@@ -12,17 +12,27 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+# Where a greedy episode is cut in an env without a time limit (a policy that loops forever).
+MAX_EVAL_STEPS = 100_000
 
-def evaluate_greedy(agent: Any, env: gym.Env, episodes: int, seed: int) -> np.ndarray:
-    """Returns of ``agent.predict`` (its greedy policy) over ``episodes`` fresh episodes."""
+
+def evaluate_greedy(
+    agent: Any, env: gym.Env, episodes: int, seed: int, max_steps: int = MAX_EVAL_STEPS
+) -> np.ndarray:
+    """Returns of ``agent.predict`` (its greedy policy) over ``episodes`` fresh episodes.
+
+    An episode that has not ended after ``max_steps`` steps (a greedy policy that loops forever
+    in an env without a time limit, such as CliffWalking) is cut there: its return so far.
+    """
     returns = np.empty(episodes)
     obs, _ = env.reset(seed=seed)
     for i in range(episodes):
-        total, done = 0.0, False
+        total, done, steps = 0.0, False, 0
         while not done:
             obs, reward, terminated, truncated, _ = env.step(agent.predict(obs))
             total += float(reward)
-            done = terminated or truncated
+            steps += 1
+            done = terminated or truncated or steps >= max_steps
         returns[i] = total
         obs, _ = env.reset()
     return returns

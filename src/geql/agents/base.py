@@ -33,6 +33,8 @@ from geql.tensorboard_log import TensorBoardLog, check_log_root, fresh_folder
 
 # 2: the env's id and spaces are recorded; fitted state lives in the arrays, not the config.
 FORMAT_VERSION = 2
+# How far past a step budget the last episode may run before it is cut (see Agent.learn).
+MAX_OVERRUN = 10_000
 
 
 def env_identity(env: gym.Env) -> dict[str, Any]:
@@ -136,6 +138,8 @@ class Agent(ABC):
         self._env_seed = int(env_seq.generate_state(1)[0])
         self._env_seeded = False
         self.episodes_done_ = 0
+        # Steps the episode being played may take before it is cut (None: until it ends).
+        self._step_limit: int | None = None
         self.history_ = EpisodeHistory()
         self._episode_info = episode_info_keys(env)
         self.record_step_info(step_info_keys(env))
@@ -192,7 +196,9 @@ class Agent(ABC):
 
         Or, as Stable-Baselines3's ``learn``, a budget of ``total_timesteps`` env steps: geql's
         agents learn from whole episodes, so they stop at the end of the episode in which the
-        budget is reached (the last one may run past it). Give one of the two.
+        budget is reached (the last one may run past it, by at most ``MAX_OVERRUN`` = 10,000
+        steps: an episode still running then, in an env without a time limit, is cut there as a
+        time limit would cut it, truncated). Give one of the two.
         The full per-episode record (returns, lengths, wall times, extras) accumulates in
         ``self.history_``. Calling ``learn`` again continues where the last call stopped.
         With ``tensorboard_log`` (a folder), every episode's return, length and the agent's
@@ -218,6 +224,8 @@ class Agent(ABC):
         try:
             while done < episodes if total_timesteps is None else steps < total_timesteps:
                 began, began_cpu = time.perf_counter(), time.process_time()
+                if total_timesteps is not None:
+                    self._step_limit = total_timesteps - steps + MAX_OVERRUN
                 episode_return, length, info = self._run_episode(self.episodes_done_)
                 record = EpisodeRecord(
                     index=self.episodes_done_,
@@ -242,6 +250,7 @@ class Agent(ABC):
                 if callback is not None and callback(record) is False:
                     break
         finally:
+            self._step_limit = None
             if bar is not None:
                 bar.close()
             if board is not None and board is not tensorboard_log:

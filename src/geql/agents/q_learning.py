@@ -29,10 +29,23 @@ class QLearningParams:
     """What the Q-learning loop itself takes (the approximator and explorer take the rest)."""
 
     gamma: float = hyper(0.95, "discount of the TD targets", interval=Interval(0, 1, "left"))
+    segment_steps: int = hyper(
+        10_000,
+        "an episode longer than this is learned in segments: Q is updated after every this many "
+        "of its steps, not only at its end (0: at its end only)",
+        interval=Interval(0, 10**9),
+        kind=int,
+    )
 
 
 class QLearningAgent(Agent):
-    """Algorithm 1: act with ``Q`` and the explorer for an episode, then update ``Q`` once."""
+    """Algorithm 1: act with ``Q`` and the explorer for an episode, then update ``Q`` once.
+
+    An episode longer than ``segment_steps`` (an env without a time limit whose policy does not
+    reach the goal yet) updates ``Q`` after every ``segment_steps`` of its steps as well, so it
+    learns, and holds at most that many transitions in memory, before it ends. Every episode of
+    the paper's tasks is far shorter, so there this is Algorithm 1's one update per episode.
+    """
 
     Params = QLearningParams
 
@@ -44,10 +57,12 @@ class QLearningAgent(Agent):
         featurizer: Featurizer,
         config: dict[str, Any],
         seed: int | np.random.SeedSequence | None = None,
+        segment_steps: int = 10_000,
     ) -> None:
         super().__init__(env, featurizer, config, seed)
         self.q_function = q_function
         self.explorer = explorer
+        self.segment_steps = int(segment_steps)
 
     @classmethod
     def from_params(cls, params: QLearningParams, context: BuildContext) -> QLearningAgent:
@@ -59,6 +74,7 @@ class QLearningAgent(Agent):
             context.featurizer,
             context.config,
             context.seed,
+            params.segment_steps,
         )
 
     def _plan(self, episodes: int) -> None:
@@ -70,15 +86,21 @@ class QLearningAgent(Agent):
 
     def _run_episode(self, t: int) -> tuple[float, int, dict[str, Any]]:
         Q, featurize, rng = self.q_function, self.featurizer, self.rng
-        X, A, R, X2, terminals = [], [], [], [], []
+        X: list[np.ndarray] = []
+        A: list[int] = []
+        R: list[float] = []
+        X2: list[np.ndarray] = []
+        terminals: list[bool] = []
         obs, info = self._reset_env()  # line 3: s_1 is the start state
         x = featurize(obs)
         total, terminated, truncated = 0.0, False, False
-        steps = 0
+        steps, limit, segment = 0, self._step_limit, self.segment_steps
         while not (terminated or truncated):  # line 4: for i = 1..E
             steps += 1
             action = self.explorer.choose(x, Q.values_row(x), t, rng)  # line 5: Q and IAUU
             obs, reward, terminated, truncated, info = self.env.step(action)  # line 6
+            if limit is not None and steps >= limit:
+                truncated = True  # the step budget's last episode is cut (see Agent.learn)
             x2 = featurize(obs)
             total += float(reward)
             if info.get(ACTION_IGNORED):
@@ -92,16 +114,9 @@ class QLearningAgent(Agent):
             X2.append(x2)
             terminals.append(terminated)
             x = x2
-        if len(A) == 0:
-            return total, steps, info
-        batch = Transitions(
-            X=np.asarray(X, dtype=np.float64),
-            A=np.asarray(A, dtype=np.int64),
-            R=np.asarray(R, dtype=np.float64),
-            X2=np.asarray(X2, dtype=np.float64),
-            terminated=np.asarray(terminals, dtype=np.bool_),
-        )
-        Q.update(batch, t)  # lines 7-8: fit h to Eq. 2's residuals, Q <- Q + alpha_t h
+            if segment and len(A) >= segment and not (terminated or truncated):
+                _update(Q, X, A, R, X2, terminals, t)  # a long episode learns as it goes
+        _update(Q, X, A, R, X2, terminals, t)  # lines 7-8: fit h to Eq. 2's residuals, add it
         return total, steps, info
 
     def action_values(self, obs: Any) -> np.ndarray:
@@ -113,3 +128,27 @@ class QLearningAgent(Agent):
     def _load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         self.q_function.load_arrays(arrays, "q_")
         self.explorer.load_arrays(arrays, "explorer_")
+
+
+def _update(
+    Q: QFunction,
+    X: list[np.ndarray],
+    A: list[int],
+    R: list[float],
+    X2: list[np.ndarray],
+    terminals: list[bool],
+    t: int,
+) -> None:
+    """Update ``Q`` on the transitions gathered (Q <- Q + alpha_t h), then forget them."""
+    if not A:
+        return
+    batch = Transitions(
+        X=np.asarray(X, dtype=np.float64),
+        A=np.asarray(A, dtype=np.int64),
+        R=np.asarray(R, dtype=np.float64),
+        X2=np.asarray(X2, dtype=np.float64),
+        terminated=np.asarray(terminals, dtype=np.bool_),
+    )
+    Q.update(batch, t)
+    for gathered in (X, A, R, X2, terminals):
+        gathered.clear()

@@ -148,9 +148,12 @@ class RMaxAgent(Agent):
         obs, info = self._reset_env()
         s = int(self.featurizer(obs)[0])
         total, length, terminated, truncated = 0.0, 0, False, False
+        limit = self._step_limit
         while not (terminated or truncated):
             action = greedy_action(self.q_[s], self.rng)
             obs, reward, terminated, truncated, info = self.env.step(action)
+            if limit is not None and length + 1 >= limit:
+                truncated = True  # the step budget's last episode is cut (see Agent.learn)
             s2 = int(self.featurizer(obs)[0])
             self._observe(s, action, float(reward), s2, terminated)
             total += float(reward)

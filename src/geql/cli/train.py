@@ -215,7 +215,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         type=step_count,
         metavar="N",
         help="instead, a budget of N env steps, as Stable-Baselines3's total_timesteps (geql's "
-        "agents finish the episode that reaches it)",
+        "agents finish the episode that reaches it, cutting it 10,000 steps past it if it has not "
+        "ended)",
     )
     train.add_argument("--seed", "-s", type=seed_int, default=0)
     train.add_argument(
