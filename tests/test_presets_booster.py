@@ -461,6 +461,38 @@ def test_persistent_advantage_learning_stops_at_what_keeping_the_action_earns(
     np.testing.assert_allclose(fixed_point(loops, 0.5, [0]), [[0.8, 1.0]], atol=1e-9)
 
 
+def test_advantage_learning_warms_up_from_q_learning_to_the_same_fixed_point() -> None:
+    q = BoostedQ(2, 1, advantage_learning=0.8, advantage_warmup=100)
+    betas = {}
+    for rounds in (0, 25, 50, 99, 100, 1000):
+        q._rounds = rounds
+        betas[rounds] = q.advantage_beta()
+    assert betas == pytest.approx({0: 0.0, 25: 0.2, 50: 0.4, 99: 0.792, 100: 0.8, 1000: 0.8})
+    assert BoostedQ(2, 1, advantage_learning=0.8).advantage_beta() == 0.8
+    # The task of the test above: while beta grows the values are between Q-learning's and
+    # advantage learning's; once it is full they reach advantage learning's fixed point.
+    batch = _batch([0, 0, 1, 1], [0, 1, 0, 1], [1, 0, 2, 0], [0, 1, 1, 1],
+                   [True, False, True, True])  # fmt: skip
+
+    def values_after(updates: int, **settings) -> np.ndarray:
+        q = BoostedQ(2, 1, gamma=0.9, alpha=HarmonicSchedule(0.5, 0.0), target_every=5,
+                     **settings)  # fmt: skip
+        for t in range(updates):
+            q.update(batch, t)
+        return q.values(np.array([[0.0], [1.0]]))
+
+    warm = {"advantage_learning": 0.75, "advantage_warmup": 200}
+    full = {"advantage_learning": 0.75}
+    np.testing.assert_allclose(values_after(600, **warm), [[-1.4, 1.8], [2.0, -6.0]], atol=1e-9)
+    midway = values_after(100, **warm)[1, 1]  # beta 0.375 there: the gap half stretched
+    assert values_after(100)[1, 1] > midway > values_after(100, **full)[1, 1]
+    for bad in (-1, True, 2.5):
+        with pytest.raises(ConfigError, match="advantage_warmup"):
+            BoostedQ(2, 1, advantage_learning=0.5, advantage_warmup=bad)
+        with pytest.raises(ConfigError, match="advantage_warmup"):
+            geql.make_agent("CartPole-v1", "booster", advantage_learning=0.5, advantage_warmup=bad)
+
+
 @pytest.mark.parametrize("beta", [-0.1, 1.0, 1.5, True])
 def test_advantage_learning_outside_zero_to_one_is_a_config_error(beta: object) -> None:
     with pytest.raises(ConfigError, match="advantage_learning"):

@@ -53,7 +53,9 @@ measured in ``benchmarks/ablation_defaults.py``:
   ``persistent_advantage`` (persistent advantage learning, the same paper) a target is never
   below ``r + gamma T(s', a)``, what repeating the row's action at the next state is worth: the
   penalty applies only where the action would be worth changing, and a non-greedy action's value
-  does not sink below what keeping it earns.
+  does not sink below what keeping it earns. ``advantage_warmup`` grows beta linearly from 0 over
+  that many rounds, so the first values are Q-learning's and an early leader's stretched gap
+  cannot lock the greedy policy onto one action before there is anything to stretch.
 - ``max_trees``: once the ensemble holds this many small trees, its oldest half (with anything
   distilled before) is distilled into ``base_``, a fixed-size boosted model of deeper trees fit
   to those trees' values on a reservoir sample of the states seen so far, so a run of 100,000
@@ -182,6 +184,13 @@ class BoosterParams(StepSizeParams):
         "advantage_learning > 0 and n_step 1)",
         kind=bool,
     )
+    advantage_warmup: int = hyper(
+        0,
+        "rounds over which advantage learning's beta grows from 0 to advantage_learning "
+        "(0: the full beta from the start)",
+        interval=AT_LEAST_0,
+        kind=int,
+    )
 
     def check(self, where: str) -> None:
         """Cross-field rules (the schedule's, Double-Q's need of a target, the bins)."""
@@ -281,6 +290,7 @@ class BoostedQ(QFunction):
         l2_regularization: float = 0.0,
         advantage_learning: float = 0.0,
         persistent_advantage: bool = False,
+        advantage_warmup: int = 0,
         reservoir_size: int = 5000,
         seed: int | np.random.SeedSequence | None = None,
     ) -> None:
@@ -303,6 +313,7 @@ class BoostedQ(QFunction):
             ("reservoir_size", reservoir_size, 1),
             ("max_bins", max_bins, 0),
             ("target_warmup", target_warmup, 0),
+            ("advantage_warmup", advantage_warmup, 0),
         ):
             if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
                 raise ConfigError(f"{name} must be an integer >= {low}, got {value!r}")
@@ -352,6 +363,7 @@ class BoostedQ(QFunction):
         if persistent_advantage and not (advantage_learning and n_step == 1):
             raise ConfigError(PERSISTENT_NEEDS)
         self.persistent_advantage = bool(persistent_advantage)
+        self.advantage_warmup = int(advantage_warmup)
         self._bins: FeatureBins | None = None
         self._binned_at = 0  # transitions seen when the cuts were last placed
         self.reservoir_size = int(reservoir_size)
@@ -404,6 +416,7 @@ class BoostedQ(QFunction):
             l2_regularization=params.l2_regularization,
             advantage_learning=params.advantage_learning,
             persistent_advantage=params.persistent_advantage,
+            advantage_warmup=params.advantage_warmup,
             seed=context.seed_sequence(5),
         )
 
@@ -698,7 +711,7 @@ class BoostedQ(QFunction):
                 data, cache["left"], greedy_next, self._next_values(), self.gamma, self.n_step, cut
             )
         if self.advantage_learning:
-            lowered = targets - self.advantage_learning * self._action_gaps()
+            lowered = targets - self.advantage_beta() * self._action_gaps()
             if self.persistent_advantage:  # n_step 1: targets are r + gamma max_a' T(s', a')
                 kept = (cache["T2"] if self.frozen_target else cache["Q2"])[rows, data.A]
                 stay = data.R + self.gamma * np.where(data.terminated, 0.0, kept)
@@ -768,6 +781,12 @@ class BoostedQ(QFunction):
             self._residual_at_refresh = size
         elif size <= self.target_tolerance * self._residual_at_refresh:
             self._fit_closely = True
+
+    def advantage_beta(self) -> float:
+        """Advantage learning's beta this round (``advantage_learning`` after the warm-up)."""
+        if not self.advantage_warmup or self._rounds >= self.advantage_warmup:
+            return self.advantage_learning
+        return self.advantage_learning * self._rounds / self.advantage_warmup
 
     def target_period(self) -> int:
         """Rounds between refreshes of the frozen target now (``target_every`` after warm-up)."""
