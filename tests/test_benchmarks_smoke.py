@@ -180,3 +180,18 @@ def test_keep_best_prints_the_final_and_the_kept_policy() -> None:
     ):
         done = _run("keep_best.py", *args)
         assert done.returncode == 2 and message in done.stderr, (args, done.stderr)
+
+
+def test_segment_ablation_prints_a_row_per_setting_and_refuses_bad_segments() -> None:
+    done = _run("ablation_segments.py", "--seeds", "2", "--budget", "1500", "--segments", "300,0")
+    assert done.returncode == 0, done.stderr
+    rows = [line for line in done.stdout.splitlines() if line.startswith("| ") and " s |" in line]
+    assert [row.split("|")[1].strip() for row in rows] == [
+        "booster, `segment_steps=300`",
+        "booster, `segment_steps=0`",
+        "tabular Q-learning (it learns at every step)",
+    ], done.stdout
+    assert all(" of 2 |" in row for row in rows)
+    for bad in ("5,x", "-5", ""):
+        done = _run("ablation_segments.py", "--segments", bad)
+        assert done.returncode == 2 and "--segments" in done.stderr

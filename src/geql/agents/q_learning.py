@@ -30,7 +30,7 @@ class QLearningParams:
 
     gamma: float = hyper(0.95, "discount of the TD targets", interval=Interval(0, 1, "left"))
     segment_steps: int = hyper(
-        10_000,
+        1_000,
         "an episode longer than this is learned in segments: Q is updated after every this many "
         "of its steps, not only at its end (0: at its end only)",
         interval=Interval(0, 10**9),
@@ -57,7 +57,7 @@ class QLearningAgent(Agent):
         featurizer: Featurizer,
         config: dict[str, Any],
         seed: int | np.random.SeedSequence | None = None,
-        segment_steps: int = 10_000,
+        segment_steps: int = 1_000,
     ) -> None:
         super().__init__(env, featurizer, config, seed)
         self.q_function = q_function
