@@ -43,8 +43,10 @@ class QLearningAgent(Agent):
 
     An episode longer than ``segment_steps`` (an env without a time limit whose policy does not
     reach the goal yet) updates ``Q`` after every ``segment_steps`` of its steps as well, so it
-    learns, and holds at most that many transitions in memory, before it ends. Every episode of
-    the paper's tasks is far shorter, so there this is Algorithm 1's one update per episode.
+    learns, and holds at most that many transitions in memory, before it ends. The approximator
+    takes each segment as it takes an episode's batch (the batch learners count it towards
+    ``retrain_every``). Every episode of the paper's tasks is far shorter, so there this is
+    Algorithm 1's one update per episode.
     """
 
     Params = QLearningParams
