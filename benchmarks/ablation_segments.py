@@ -44,9 +44,7 @@ def _segments(text: str) -> list[int]:
     return values
 
 
-def run_row(
-    method: str, segment: int, seeds: int, budget: int, max_eval_steps: int
-) -> tuple[str, list[float]]:
+def run_row(method: str, segment: int, seeds: int, budget: int, max_eval_steps: int) -> str:
     """One table row: ``method`` with ``segment_steps=segment`` on ``seeds`` seeds."""
     greedy, reached, episodes, cpu = [], 0, [], []
     for seed in range(seeds):
@@ -69,7 +67,7 @@ def run_row(
         f"| {label} | {array.mean():.1f} ± {se:.1f} | {reached} of {seeds} | "
         f"{np.mean(episodes):.0f} | {np.mean(cpu):.1f} s |"
     )
-    return row, greedy
+    return row
 
 
 def main() -> None:
@@ -90,8 +88,7 @@ def main() -> None:
     if not args.no_tabular:
         rows.append(("tabular", args.segments[0]))
     for method, segment in rows:
-        row, _ = run_row(method, segment, args.seeds, args.budget, args.max_eval_steps)
-        print(row, flush=True)
+        print(run_row(method, segment, args.seeds, args.budget, args.max_eval_steps), flush=True)
 
 
 if __name__ == "__main__":
