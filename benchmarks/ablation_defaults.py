@@ -84,6 +84,17 @@ VARIANTS: dict[str, dict[str, Any]] = {
         "persistent_advantage": True,
         "steps_per_tree": 17,
     },
+    "geql with a round per 17 steps": {"steps_per_tree": 17},
+    # Policy selection by training returns (windows of 2,000 steps, 3 standard errors).
+    "geql with policy selection": {"selection_steps": 2000},
+    "geql with a round per 17 steps and policy selection": {
+        "steps_per_tree": 17,
+        "selection_steps": 2000,
+    },
+    "geql-long-horizon with policy selection": {
+        "preset": "geql-long-horizon",
+        "selection_steps": 2000,
+    },
     # geql's third defaults (geql-v3: a round per 50 steps).
     "geql-v3": {"preset": "geql-v3"},
     # geql's second defaults (geql-v2: no L2 penalty), what most of the README's tables ran.

@@ -66,6 +66,7 @@ def test_presets_are_complete_and_overridable() -> None:
         "geql-v1",
         "geql-v2",
         "geql-v3",
+        "geql-v4",
     }
     assert set(PAPER) == set(GEQL_V1) <= set(geql.DEFAULTS)
     for name, bundle in PRESETS.items():
@@ -96,6 +97,11 @@ def test_presets_are_complete_and_overridable() -> None:
     assert booster.config["steps_per_tree"] == GEQL["steps_per_tree"] == 35
     v3 = geql.make_agent("CartPole-v1", "booster", seed=0, preset="geql-v3")
     assert (v3.config["steps_per_tree"], v3.config["l2_regularization"]) == (50, 10.0)
+    # Policy selection is the booster's alone (it keeps snapshots); geql-v4 lacks it.
+    assert booster.config["selection_steps"] == GEQL["booster.selection_steps"] == 2000
+    assert booster.selection_steps == 2000 and linear.config["selection_steps"] == 0
+    v4 = geql.make_agent("CartPole-v1", "booster", seed=0, preset="geql-v4")
+    assert (v4.config["selection_steps"], v4.config["steps_per_tree"]) == (0, 35)
     # The long-horizon preset: the defaults with twice the rounds per step and gamma 0.995.
     long = geql.make_agent("CartPole-v1", "booster", seed=0, preset="geql-long-horizon")
     assert (long.config["steps_per_tree"], long.config["gamma"]) == (17, 0.995)

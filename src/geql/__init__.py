@@ -16,7 +16,7 @@ from geql.agents.history import EpisodeHistory, EpisodeRecord  # noqa: E402
 from geql.api import APPROXIMATORS, DEFAULTS, EXPLORATIONS, load, make_agent  # noqa: E402
 from geql.callbacks import EvalCallback  # noqa: E402
 from geql.envs import ENV_IDS  # noqa: E402
-from geql.evaluation import evaluate_greedy  # noqa: E402
+from geql.evaluation import evaluate_greedy, greedy_rollouts  # noqa: E402
 from geql.registry import register  # noqa: E402
 
 __version__ = "0.1.0"
@@ -32,6 +32,7 @@ __all__ = [
     "EvalCallback",
     "__version__",
     "evaluate_greedy",
+    "greedy_rollouts",
     "load",
     "make_agent",
     "register",

@@ -248,8 +248,8 @@ def make_agent(
     :mod:`geql.presets`: ``"geql"`` (geql's measured defaults), ``"paper"`` (Algorithm 1 with the
     paper's constants), ``"geql-long-horizon"`` (for rewards that come a hundred or more steps
     after the decisions, as Acrobot's), ``"geql-v1"`` (geql's first defaults, better in short runs),
-    ``"geql-v2"`` (the defaults before the L2-penalized leaves) or ``"geql-v3"`` (the defaults
-    before a round per 35 steps);
+    ``"geql-v2"`` (the defaults before the L2-penalized leaves), ``"geql-v3"`` (the defaults
+    before a round per 35 steps) or ``"geql-v4"`` (the defaults before policy selection);
     ``hyperparameters`` override it, and each must be a parameter of one of the chosen components
     (their dataclasses in :mod:`geql.registry` say which, with ranges).
     ``visual_system`` (a :class:`~geql.visual_system.VisualSystem`) gives the paper's shared

@@ -7,6 +7,7 @@ CLI and the agents' builders share live here, never in a CLI module.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -16,15 +17,26 @@ import numpy as np
 MAX_EVAL_STEPS = 100_000
 
 
-def evaluate_greedy(
+@dataclass(frozen=True)
+class GreedyRollouts:
+    """What :func:`greedy_rollouts` played: each episode's return and length, and which were cut."""
+
+    returns: np.ndarray
+    lengths: np.ndarray
+    cut: np.ndarray  # bool: the episode had not ended after max_steps steps
+
+
+def greedy_rollouts(
     agent: Any, env: gym.Env, episodes: int, seed: int, max_steps: int = MAX_EVAL_STEPS
-) -> np.ndarray:
-    """Returns of ``agent.predict`` (its greedy policy) over ``episodes`` fresh episodes.
+) -> GreedyRollouts:
+    """``agent.predict`` (its greedy policy) over ``episodes`` fresh episodes.
 
     An episode that has not ended after ``max_steps`` steps (a greedy policy that loops forever
     in an env without a time limit, such as CliffWalking) is cut there: its return so far.
     """
     returns = np.empty(episodes)
+    lengths = np.empty(episodes, dtype=np.int64)
+    cut = np.zeros(episodes, dtype=bool)
     obs, _ = env.reset(seed=seed)
     for i in range(episodes):
         total, done, steps = 0.0, False, 0
@@ -32,10 +44,23 @@ def evaluate_greedy(
             obs, reward, terminated, truncated, _ = env.step(agent.predict(obs))
             total += float(reward)
             steps += 1
-            done = terminated or truncated or steps >= max_steps
-        returns[i] = total
+            ended = terminated or truncated
+            cut[i] = not ended and steps >= max_steps
+            done = ended or cut[i]
+        returns[i], lengths[i] = total, steps
         obs, _ = env.reset()
-    return returns
+    return GreedyRollouts(returns, lengths, cut)
+
+
+def evaluate_greedy(
+    agent: Any, env: gym.Env, episodes: int, seed: int, max_steps: int = MAX_EVAL_STEPS
+) -> np.ndarray:
+    """Returns of ``agent.predict`` (its greedy policy) over ``episodes`` fresh episodes.
+
+    An episode that has not ended after ``max_steps`` steps is cut there (see
+    :func:`greedy_rollouts`, which also says which were).
+    """
+    return greedy_rollouts(agent, env, episodes, seed, max_steps).returns
 
 
 def random_states(

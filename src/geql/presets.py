@@ -8,8 +8,8 @@ recommendation, chosen by ``benchmarks/ablation_defaults.py`` across CartPole, A
 Blackjack; the README's hyperparameter table gives both and what each change bought.
 ``"geql-long-horizon"`` is the defaults for tasks whose rewards come a hundred or more steps
 after the decisions that earn them (Acrobot): more backups per step and a longer discount.
-``"geql-v1"``, ``"geql-v2"`` and ``"geql-v3"`` are geql's first, second and third defaults, kept
-so that the results run with them stay reproducible (the specs that were run with one name it).
+``"geql-v1"`` to ``"geql-v4"`` are geql's first to fourth defaults, kept so that the results run
+with them stay reproducible (the specs that were run with one name it).
 
 A key ``"<method>.<name>"`` sets ``name`` for one approximator (or standalone agent) only: the
 booster's step size is not the tabular learner's.
@@ -75,11 +75,20 @@ GEQL_V3: dict[str, Any] = GEQL_V2 | {
     "booster.l2_regularization": 10.0,
 }
 
-# geql's defaults: v3 with a boosting round per 35 env steps instead of 50, so the frozen target
-# (every 20 rounds) is refreshed every 700 steps instead of 1,000: Acrobot's value propagates in
-# fewer steps. Each entry's effect is one row of the ablation tables in the README.
-GEQL: dict[str, Any] = GEQL_V3 | {
+# geql's fourth defaults (v4): v3 with a boosting round per 35 env steps instead of 50, so the
+# frozen target (every 20 rounds) is refreshed every 700 steps instead of 1,000: Acrobot's value
+# propagates in fewer steps.
+GEQL_V4: dict[str, Any] = GEQL_V3 | {
     "steps_per_tree": 35,
+}
+
+# geql's defaults: v4 with policy selection by training returns for the booster (after learn it
+# acts with the policy that played its best 2,000-step window of training episodes when that
+# window is more than 3 standard errors ahead of the last one; geql.agents.selection): CartPole's
+# greedy policy, which peaks and falls, goes back to its peak. Learning itself is v4's, bit for
+# bit. Each entry's effect is one row of the ablation tables in the README.
+GEQL: dict[str, Any] = GEQL_V4 | {
+    "booster.selection_steps": 2000,
 }
 
 # For tasks whose rewards come a hundred or more steps after the decisions that earn them
@@ -100,6 +109,7 @@ PRESETS = MappingProxyType(
         "geql-v1": MappingProxyType(GEQL_V1),
         "geql-v2": MappingProxyType(GEQL_V2),
         "geql-v3": MappingProxyType(GEQL_V3),
+        "geql-v4": MappingProxyType(GEQL_V4),
     }
 )
 DEFAULT_PRESET = "geql"

@@ -302,3 +302,6 @@ register(
 register(
     "preset", "geql-v3", "geql.presets:GEQL_V3", "geql's third defaults (a round per 50 steps)"
 )
+register(
+    "preset", "geql-v4", "geql.presets:GEQL_V4", "geql's fourth defaults (no policy selection)"
+)

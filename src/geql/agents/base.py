@@ -182,6 +182,12 @@ class Agent(ABC):
     def _plan(self, episodes: int) -> None:  # noqa: B027 - a hook, a no-op unless overridden
         """Hook: told how many episodes ``learn`` is about to run."""
 
+    def _begin_learning(self) -> None:  # noqa: B027 - a hook, a no-op unless overridden
+        """Hook: ``learn`` is about to play its first episode."""
+
+    def _end_learning(self) -> None:  # noqa: B027 - a hook, a no-op unless overridden
+        """Hook: ``learn`` has played its last episode (not called if it raised)."""
+
     def learn(
         self,
         episodes: int | None = None,
@@ -221,6 +227,7 @@ class Agent(ABC):
                 unit="step" if by_steps else "ep",
             )
         steps = done = 0
+        self._begin_learning()
         try:
             while done < episodes if total_timesteps is None else steps < total_timesteps:
                 began, began_cpu = time.perf_counter(), time.process_time()
@@ -249,6 +256,7 @@ class Agent(ABC):
                     bar.set_postfix(mean_return=f"{np.mean(recent):.3f}", refresh=False)
                 if callback is not None and callback(record) is False:
                     break
+            self._end_learning()
         finally:
             self._step_limit = None
             if bar is not None:

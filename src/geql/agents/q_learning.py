@@ -13,8 +13,10 @@ import gymnasium as gym
 import numpy as np
 
 from geql.agents.base import Agent
+from geql.agents.selection import SelectedPolicy, select_episode
 from geql.approximators.base import QFunction
 from geql.config import Interval, hyper
+from geql.errors import ConfigError, CorruptFileError
 from geql.exploration import Explorer
 from geql.featurizers import Featurizer
 from geql.registry import BuildContext
@@ -35,6 +37,21 @@ class QLearningParams:
         "of its steps, not only at its end (0: at its end only)",
         interval=Interval(0, 10**9),
         kind=int,
+    )
+    selection_steps: int = hyper(
+        0,
+        "policy selection by training returns: after learn, act with the policy that played the "
+        "best window of consecutive training episodes holding at least this many env steps, if "
+        "that window is ahead of the last one by more than selection_z standard errors (0: "
+        "always the final model; approximators that keep no snapshots ignore it)",
+        interval=Interval(0, 10**9),
+        kind=int,
+    )
+    selection_z: float = hyper(
+        3.0,
+        "how many standard errors the best window's mean training return must be ahead of the "
+        "last window's for policy selection to keep the best window's policy",
+        interval=Interval(0, 100),
     )
 
 
@@ -60,15 +77,30 @@ class QLearningAgent(Agent):
         config: dict[str, Any],
         seed: int | np.random.SeedSequence | None = None,
         segment_steps: int = 1_000,
+        selection_steps: int = 0,
+        selection_z: float = 3.0,
     ) -> None:
         super().__init__(env, featurizer, config, seed)
         self.q_function = q_function
         self.explorer = explorer
         self.segment_steps = int(segment_steps)
+        self.selection_steps = int(selection_steps)
+        self.selection_z = float(selection_z)
+        # The snapshot of Q that played each episode of history_ (-1: none, or Q changed in it).
+        self._played_by: list[int] = []
+        self.selected_policy_: SelectedPolicy | None = None
+        self._selected_token: int | None = None  # the selected policy's snapshot
+        self._acting_with: int | None = None  # the snapshot predict acts with (None: Q as it is)
+        self._use_selected = True
 
     @classmethod
     def from_params(cls, params: QLearningParams, context: BuildContext) -> QLearningAgent:
         """The registry's builder: the loop around ``context``'s approximator and explorer."""
+        if params.selection_steps and context.q_function.snapshot() is None:
+            raise ConfigError(
+                f"selection_steps needs an approximator that keeps snapshots of its model (the "
+                f"booster); {type(context.q_function).__name__} keeps none"
+            )
         return cls(
             context.env,
             context.q_function,
@@ -77,6 +109,8 @@ class QLearningAgent(Agent):
             context.config,
             context.seed,
             params.segment_steps,
+            params.selection_steps,
+            params.selection_z,
         )
 
     def _plan(self, episodes: int) -> None:
@@ -86,8 +120,46 @@ class QLearningAgent(Agent):
         """The explorer's rate and the approximator's step size and size in episode ``t``."""
         return self.explorer.scalars(t) | self.q_function.scalars(t)
 
+    # -- policy selection ---------------------------------------------------------------------
+    def _begin_learning(self) -> None:
+        self._acting_with = None  # while learning, predict acts with Q as it is
+
+    def _end_learning(self) -> None:
+        """Choose the policy ``predict`` acts with: the final model, or a better one it played."""
+        self.selected_policy_ = self._selected_token = None
+        if self.selection_steps:
+            Q = self.q_function
+            eligible = [token >= 0 and Q.snapshot_valid(token) for token in self._played_by]
+            chosen = select_episode(
+                self.history_.returns, self.history_.lengths, np.array(eligible, dtype=bool),
+                self.selection_steps, self.selection_z,
+            )  # fmt: skip
+            if chosen is not None:
+                offset = self.episodes_done_ - len(self.history_)  # episodes before a load
+                self.selected_policy_ = SelectedPolicy(
+                    episode=chosen.episode + offset, first=chosen.first + offset,
+                    mean=chosen.mean, last_first=chosen.last_first + offset,
+                    last_mean=chosen.last_mean, z=chosen.z,
+                )  # fmt: skip
+                self._selected_token = self._played_by[chosen.episode]
+        self.use_policy("selected" if self._use_selected else "final")
+
+    def use_policy(self, which: str) -> None:
+        """Act (``predict``, ``action_values``) with the ``"selected"`` or the ``"final"`` policy.
+
+        ``"selected"`` (what ``learn`` leaves) is the policy policy selection kept
+        (``selected_policy_``), or the final model when it kept none; ``"final"`` is always the
+        model as learning left it. Learning itself always acts with the model as it is.
+        """
+        if which not in ("selected", "final"):
+            raise ValueError(f"use_policy takes 'selected' or 'final', got {which!r}")
+        self._use_selected = which == "selected"
+        self._acting_with = self._selected_token if self._use_selected else None
+
     def _run_episode(self, t: int) -> tuple[float, int, dict[str, Any]]:
         Q, featurize, rng = self.q_function, self.featurizer, self.rng
+        token = Q.snapshot() if self.selection_steps else None
+        played_by = -1 if token is None else token
         X: list[np.ndarray] = []
         A: list[int] = []
         R: list[float] = []
@@ -118,18 +190,31 @@ class QLearningAgent(Agent):
             x = x2
             if segment and len(A) >= segment and not (terminated or truncated):
                 _update(Q, X, A, R, X2, terminals, t)  # a long episode learns as it goes
+                played_by = -1  # two models played this episode: its return ranks neither
         _update(Q, X, A, R, X2, terminals, t)  # lines 7-8: fit h to Eq. 2's residuals, add it
+        self._played_by.append(played_by)
         return total, steps, info
 
     def action_values(self, obs: Any) -> np.ndarray:
-        return np.asarray(self.q_function.values_row(self.featurizer(obs)), dtype=np.float64)
+        x = self.featurizer(obs)
+        if self._acting_with is None:
+            return np.asarray(self.q_function.values_row(x), dtype=np.float64)
+        return np.asarray(self.q_function.values_row_at(x, self._acting_with), dtype=np.float64)
 
     def _state_arrays(self) -> dict[str, np.ndarray]:
-        return self.q_function.to_arrays("q_") | self.explorer.to_arrays("explorer_")
+        arrays = self.q_function.to_arrays("q_") | self.explorer.to_arrays("explorer_")
+        if self._acting_with is not None:  # a loaded agent acts with the policy this one does
+            arrays["selected_snapshot"] = np.array(self._acting_with, dtype=np.int64)
+        return arrays
 
     def _load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         self.q_function.load_arrays(arrays, "q_")
         self.explorer.load_arrays(arrays, "explorer_")
+        if "selected_snapshot" in arrays:
+            token = int(arrays["selected_snapshot"])
+            if not self.q_function.snapshot_valid(token):
+                raise CorruptFileError(f"saved selected snapshot {token} does not exist")
+            self._selected_token = self._acting_with = token
 
 
 def _update(

@@ -58,6 +58,24 @@ class QFunction(ABC):
         """What to log about the model after episode ``t`` (step size, size; none by default)."""
         return {}
 
+    # -- snapshots: acting later with the model as it was (policy selection) ------------------
+    def snapshot(self) -> int | None:
+        """A token for the model as it is now, to act with later; None if none are kept.
+
+        The Q-learning loop takes one before every episode, so that it can keep the policy that
+        played its best training episodes (``geql.agents.selection``). An approximator that
+        keeps no snapshots (the default) is always acted with as it is.
+        """
+        return None
+
+    def snapshot_valid(self, token: int) -> bool:
+        """Whether the model ``token`` names can still be acted with."""
+        return False
+
+    def values_row_at(self, x: np.ndarray, token: int) -> np.ndarray:
+        """``Q(x, .)`` under the model as it was when ``snapshot`` returned ``token``."""
+        raise NotImplementedError(f"{type(self).__name__} keeps no snapshots")
+
     @abstractmethod
     def to_arrays(self, prefix: str = "") -> dict[str, np.ndarray]:
         """What was learned, as named arrays (saved without pickle)."""

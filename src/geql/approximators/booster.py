@@ -87,7 +87,7 @@ import numpy as np
 
 from geql.approximators.base import EpisodeWindow, QFunction, as_matrix, check_sizes
 from geql.config import Interval, hyper
-from geql.errors import ConfigError
+from geql.errors import ConfigError, CorruptFileError
 from geql.registry import BuildContext
 from geql.schedules import HarmonicSchedule, StepSizeParams
 from geql.transitions import Transitions, row_argmax, row_max
@@ -382,6 +382,10 @@ class BoostedQ(QFunction):
         self._reservoir = np.empty((0, n_features))
         self._seen = 0
         self.base_: TreeEnsemble | None = None  # the distilled oldest trees (with max_trees)
+        # Snapshots (see ``snapshot``): the id of the ensemble's first tree among every tree it
+        # ever held, and the first token still valid (models before a distillation are gone).
+        self._first_tree_id = 0
+        self._valid_from = 0
         if action_encoding != "feature":
             self.ensemble_ = TreeEnsemble(n_features, n_outputs=n_actions, max_depth=max_depth)
         else:
@@ -458,6 +462,32 @@ class BoostedQ(QFunction):
         if self.base_ is None:
             return self.ensemble_.predict_row(x)
         return self.ensemble_.predict_row(x) + self.base_.predict_row(x)
+
+    # -- snapshots ----------------------------------------------------------------------------
+    def snapshot(self) -> int:
+        """The model as it is now: the id, among every tree the ensemble ever held, of its end.
+
+        Trees are only ever appended between distillations, so the model a token names is the
+        ensemble's first ``token - first id`` trees (and the distilled part), read without a
+        copy; a distillation changes the distilled part and the first trees, so every earlier
+        token becomes invalid.
+        """
+        return self._first_tree_id + self.ensemble_.n_trees
+
+    def snapshot_valid(self, token: int) -> bool:
+        return self._valid_from <= token <= self.snapshot()
+
+    def values_row_at(self, x: np.ndarray, token: int) -> np.ndarray:
+        if not self.snapshot_valid(token):
+            raise ValueError(f"snapshot {token} is no longer valid")
+        count = token - self._first_tree_id
+        if self.action_encoding == "feature":
+            values = self._values_of(x.reshape(1, -1), 0, count, True)[0]
+        else:
+            values = self.ensemble_.predict_row(x, count)
+        if self.base_ is not None:
+            values = values + self.base_.predict_row(x)
+        return values
 
     def scalars(self, t: int) -> dict[str, float]:
         """Episode ``t``'s step size, the trees the model reads and the target's refreshes.
@@ -874,6 +904,8 @@ class BoostedQ(QFunction):
             )  # fmt: skip
         self.base_ = base
         ensemble.discard_first(half)
+        self._first_tree_id += half
+        self._valid_from = self.snapshot()
         cache = self._cache
         cache["Q"] += self._base_values(data.X) - before_q
         cache["Q2"] += self._base_values(data.X2) - before_q2
@@ -887,6 +919,7 @@ class BoostedQ(QFunction):
     # -- persistence --------------------------------------------------------------------------
     def to_arrays(self, prefix: str = "") -> dict[str, np.ndarray]:
         arrays = self.ensemble_.to_arrays(f"{prefix}ensemble_")
+        arrays[f"{prefix}snapshot_ids"] = np.array([self._first_tree_id, self._valid_from])
         if self.base_ is not None:
             arrays |= self.base_.to_arrays(f"{prefix}base_")
         return arrays
@@ -903,6 +936,12 @@ class BoostedQ(QFunction):
         if f"{prefix}base_meta" in arrays:
             self.base_ = TreeEnsemble.from_arrays(arrays, f"{prefix}base_")
         self._target_trees = ensemble.n_trees
+        # Files written before snapshots were kept: the loaded model is the only valid one.
+        ids = arrays.get(f"{prefix}snapshot_ids")
+        first, valid = (0, ensemble.n_trees) if ids is None else (int(ids[0]), int(ids[1]))
+        if ids is not None and not (0 <= first and first <= valid <= first + ensemble.n_trees):
+            raise CorruptFileError(f"saved booster snapshot ids {ids.tolist()} are inconsistent")
+        self._first_tree_id, self._valid_from = first, valid
         self._cache = None
         self._bins = None
         self._order = None

@@ -13,7 +13,7 @@ import numpy as np
 from geql.atomic import check_output_path
 from geql.cli.types import non_negative_int, positive_int, seed_int, step_count
 from geql.errors import ConfigError, EnvironmentMismatchError
-from geql.evaluation import evaluate_greedy
+from geql.evaluation import MAX_EVAL_STEPS, GreedyRollouts, greedy_rollouts
 
 
 def resolve_env_id(name: str) -> str:
@@ -132,6 +132,13 @@ def _train(args: argparse.Namespace) -> int:
         print(f"mean return            {returns.mean():.4f}")
         print(f"first {tail:>4} episodes    {returns[:tail].mean():.4f}")
         print(f"last  {tail:>4} episodes    {returns[-tail:].mean():.4f}")
+    selected = getattr(agent, "selected_policy_", None)
+    if selected is not None:
+        print(
+            f"selected policy        episode {selected.episode}'s: episodes {selected.first}-"
+            f"{selected.episode} averaged {selected.mean:.4f}, the last ones "
+            f"{selected.last_mean:.4f} ({selected.z:.1f} standard errors); --eval and --save use it"
+        )
     if callback is not None and callback.best is not None:
         best = callback.best
         saved = f"; saved to {args.save_best}" if args.save_best else ""
@@ -140,11 +147,7 @@ def _train(args: argparse.Namespace) -> int:
             f"(of {len(callback.evaluations)} evaluations, {best.episodes} episodes each{saved})"
         )
     if args.eval:
-        greedy = evaluate_greedy(agent, make_env(env_id), args.eval, seed=args.seed + 10_000)
-        stderr = greedy.std(ddof=1) / np.sqrt(len(greedy)) if len(greedy) > 1 else 0.0
-        print(
-            f"greedy policy return   {greedy.mean():.4f} +- {2 * stderr:.4f} ({args.eval} episodes)"
-        )
+        _print_greedy(greedy_rollouts(agent, make_env(env_id), args.eval, seed=args.seed + 10_000))
     if args.save:
         agent.save(args.save)
         print(f"saved agent to {args.save}")
@@ -162,13 +165,21 @@ def _evaluate(args: argparse.Namespace) -> int:
         env_id = resolve_env_id(args.env)
         agent = geql.load(args.model, env=make_env(env_id))
         play_env = make_env(env_id)
-    greedy = evaluate_greedy(agent, play_env, args.episodes, seed=args.seed)
-    stderr = greedy.std(ddof=1) / np.sqrt(len(greedy)) if len(greedy) > 1 else 0.0
+    rollouts = greedy_rollouts(agent, play_env, args.episodes, seed=args.seed)
     print(f"env {env_id}  agent {agent.name}  trained {agent.episodes_done_} episodes")
-    print(
-        f"greedy policy return   {greedy.mean():.4f} +- {2 * stderr:.4f} ({args.episodes} episodes)"
-    )
+    _print_greedy(rollouts)
     return 0
+
+
+def _print_greedy(rollouts: GreedyRollouts) -> None:
+    """The greedy return's mean and two standard errors, and how many episodes were cut."""
+    greedy = rollouts.returns
+    stderr = greedy.std(ddof=1) / np.sqrt(len(greedy)) if len(greedy) > 1 else 0.0
+    line = f"greedy policy return   {greedy.mean():.4f} +- {2 * stderr:.4f} ({len(greedy)} episodes"
+    cut = int(rollouts.cut.sum())
+    if cut:
+        line += f"; {cut} cut unfinished at {MAX_EVAL_STEPS:,} steps, their returns so far"
+    print(line + ")")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -203,8 +214,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="hyperparameter bundle: geql (measured defaults), paper (Algorithm 1 with the "
         "paper's constants), geql-long-horizon (for rewards long after the decisions, as "
         "Acrobot's), geql-v1 (geql's first defaults, for short runs), geql-v2 (the "
-        "defaults before L2-penalized leaves) or geql-v3 (before a round per 35 steps); --set "
-        "overrides single values",
+        "defaults before L2-penalized leaves), geql-v3 (before a round per 35 steps) or "
+        "geql-v4 (before policy selection); --set overrides single values",
     )
     budget = train.add_mutually_exclusive_group()
     budget.add_argument(

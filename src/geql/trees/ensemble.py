@@ -333,15 +333,23 @@ class TreeEnsemble:
             array[:keep] = array[count : self._n_trees].copy()
         self._n_trees = keep
 
-    def predict_row(self, x: object) -> np.ndarray:
-        """One ``(n_features,)`` row -> ``(n_outputs,)``; the cheapest call for a single state."""
+    def predict_row(self, x: object, n_trees: int | None = None) -> np.ndarray:
+        """One ``(n_features,)`` row -> ``(n_outputs,)``; the cheapest call for a single state.
+
+        With ``n_trees``, only the first ``n_trees`` trees are summed (as :meth:`predict`).
+        """
         if type(x) is not np.ndarray or x.dtype is not _FLOAT64:
             x = np.ascontiguousarray(x, dtype=np.float64)
         if x.shape != (self.n_features,):
             raise ValueError(f"x must have shape ({self.n_features},), got {x.shape}")
+        count = self._n_trees
+        if n_trees is not None:
+            count = int(n_trees)
+            if not 0 <= count <= self._n_trees:
+                raise ValueError(f"n_trees must be in [0, {self._n_trees}], got {n_trees}")
         return predict_one(
             x, self._feature, self._threshold, self._leaf, self._output,
-            self._n_trees, self.max_depth, self._bias,
+            count, self.max_depth, self._bias,
         )  # fmt: skip
 
     def to_arrays(self, prefix: str = "") -> dict[str, np.ndarray]:
