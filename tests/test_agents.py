@@ -224,6 +224,11 @@ def test_greedy_evaluation_cuts_an_episode_that_never_ends() -> None:
     assert returns.shape == (2,) and np.all(returns == returns[0]) and returns[0] > 0
     longer = geql.evaluate_greedy(Forward(), NChainEnv(slip=0.0), 1, seed=0, max_steps=60)
     assert longer[0] > returns[0]
+    rollouts = geql.greedy_rollouts(Forward(), NChainEnv(slip=0.0), 2, seed=0, max_steps=30)
+    np.testing.assert_array_equal(rollouts.returns, returns)
+    assert rollouts.lengths.tolist() == [30, 30] and rollouts.cut.tolist() == [True, True]
+    ended = geql.greedy_rollouts(Forward(), _nchain(20), 2, seed=0, max_steps=30)
+    assert ended.lengths.tolist() == [20, 20] and not ended.cut.any()  # the time limit ends them
 
 
 def test_learn_returns_array_and_history(tmp_path) -> None:

@@ -24,7 +24,9 @@ def test_train_on_an_env_without_a_time_limit_finishes() -> None:
     done = _geql("train", "CliffWalking-v1", "--steps", "2000", "--set", "segment_steps=500",
                  "--eval", "1")  # fmt: skip
     assert done.returncode == 0, done.stderr
-    assert "greedy policy return" in done.stdout
+    # After 2,000 steps this seed's greedy policy walks into a wall: the one episode is cut.
+    assert "greedy policy return   -100000.0000" in done.stdout
+    assert "(1 episodes; 1 cut unfinished at 100,000 steps, their returns so far)" in done.stdout
 
 
 def test_train_save_and_evaluate_through_the_console(tmp_path) -> None:
