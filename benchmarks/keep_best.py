@@ -5,9 +5,11 @@ under the defaults) and falls after (README, "Why CartPole loses to more backups
 the booster (default preset unless ``--preset``) for ``--budget`` env steps on each of
 ``--seeds`` seeds with an ``EvalCallback`` that plays 10 greedy episodes every ``--eval-every``
 steps from fixed start states (seed ``20000 + seed``) and saves each new best; then it plays
-the final agent and the saved best one on 20 fresh episodes (seed ``1000 + seed``, as
-compare_sb3.py), which took no part in choosing the best, and prints both (mean ± standard
-error over seeds), where the best was found, and the env steps the evaluations played.
+the final agent, the policy its policy selection kept (from the training returns alone, no
+evaluation episode; the final model again when it kept none, or under a preset without it)
+and the saved best one on 20 fresh episodes (seed ``1000 + seed``, as compare_sb3.py), which
+took no part in either choice, and prints the three (mean ± standard error over seeds), where
+the best was found, and the env steps the evaluations played.
 
     python benchmarks/keep_best.py [--seeds 10] [--first-seed 0] [--budget 100000]
         [--eval-every 5000] [--preset geql]
@@ -61,7 +63,7 @@ def main() -> None:
         f"{ENV_ID}, preset {args.preset}, {args.budget:,} env steps, an evaluation of "
         f"{EVAL_EPISODES} greedy episodes every {args.eval_every:,}; seeds {seeds[0]}-{seeds[-1]}"
     )
-    final, best, found_at, eval_steps = [], [], [], []
+    final, selected, best, found_at, eval_steps = [], [], [], [], []
     with tempfile.TemporaryDirectory() as folder:
         for seed in seeds:
             agent = geql.make_agent(gym.make(ENV_ID), seed=seed, preset=args.preset)
@@ -77,13 +79,17 @@ def main() -> None:
             )
             agent.learn(total_timesteps=args.budget, callback=callback)
             fresh = gym.make(ENV_ID)
+            agent.use_policy("final")  # the model as learning left it
             final.append(evaluate_greedy(agent, fresh, FRESH_EPISODES, seed=1000 + seed).mean())
+            agent.use_policy("selected")  # by the training returns (the final model if none)
+            selected.append(evaluate_greedy(agent, fresh, FRESH_EPISODES, seed=1000 + seed).mean())
             kept = geql.load(path)
             best.append(evaluate_greedy(kept, fresh, FRESH_EPISODES, seed=1000 + seed).mean())
             found_at.append(callback.best.steps)
             eval_steps.append(probe.steps)
             print(
-                f"seed {seed}: final {final[-1]:.1f}, best kept {best[-1]:.1f} (found at "
+                f"seed {seed}: final {final[-1]:.1f}, selected by the training returns "
+                f"{selected[-1]:.1f}, best kept {best[-1]:.1f} (found at "
                 f"{found_at[-1]:,} steps)",
                 flush=True,
             )
@@ -95,6 +101,7 @@ def main() -> None:
     print("| policy | greedy return, fresh episodes | found at (mean env steps) |")
     print("|---|---:|---:|")
     print(f"| final, after {args.budget:,} steps | {summary(final)} | |")
+    print(f"| selected by the training returns (policy selection) | {summary(selected)} | |")
     print(f"| best kept by EvalCallback | {summary(best)} | {np.mean(found_at):,.0f} |")
     print(f"evaluation env steps per seed: {np.mean(eval_steps):,.0f} (beside the budget)")
 

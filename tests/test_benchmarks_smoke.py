@@ -169,7 +169,8 @@ def test_keep_best_prints_the_final_and_the_kept_policy() -> None:
     rows = [line for line in done.stdout.splitlines() if line.startswith("| ")]
     final = next(r for r in rows if r.startswith("| final, after 2,000 steps |"))
     kept = next(r for r in rows if r.startswith("| best kept by EvalCallback |"))
-    for row in (final, kept):
+    selected = next(r for r in rows if r.startswith("| selected by the training returns"))
+    for row in (final, kept, selected):
         assert 8 <= float(row.split("|")[2].split("±")[0]) <= 500, row
     assert int(kept.split("|")[3].strip().replace(",", "")) >= 1000, kept  # found at
     assert "evaluation env steps per seed:" in done.stdout
@@ -195,3 +196,29 @@ def test_segment_ablation_prints_a_row_per_setting_and_refuses_bad_segments() ->
     for bad in ("5,x", "-5", ""):
         done = _run("ablation_segments.py", "--segments", bad)
         assert done.returncode == 2 and "--segments" in done.stderr
+
+
+def test_selection_ablation_pairs_the_final_and_the_selected_policy() -> None:
+    done = _run("ablation_selection.py", "--seeds", "2", "--tasks", "blackjack,nchain",
+                "--settings", '[{}, {"preset": "geql-long-horizon"}]',
+                "--selection-steps", "100")  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    rows = [
+        line for line in done.stdout.splitlines() if line.startswith("| ") and " of 2 |" in line
+    ]
+    assert [tuple(cell.strip() for cell in row.split("|")[1:3]) for row in rows] == [
+        ("Blackjack", "defaults"),
+        ("Blackjack", '{"preset": "geql-long-horizon"}'),
+        ("n-Chain", "defaults"),
+        ("n-Chain", '{"preset": "geql-long-horizon"}'),
+    ], done.stdout
+    for args, message in (
+        (("--settings", "x"), "not JSON"),
+        (("--settings", "[1]"), "a JSON object or a non-empty list"),
+        (("--settings", '{"selection_steps": -1}'), "selection_steps"),
+        (("--tasks", "nope"), "unknown tasks ['nope']"),
+        (("--selection-z", "-1"), "--selection-z must be in [0, 100]"),
+        (("--seeds", "0"), "must be >= 1"),
+    ):
+        done = _run("ablation_selection.py", *args)
+        assert done.returncode == 2 and message in done.stderr, (args, done.stderr)
