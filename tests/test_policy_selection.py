@@ -171,11 +171,14 @@ def test_the_agent_acts_with_the_selected_snapshot_and_can_switch(monkeypatch, t
     agent.save(tmp_path / "a.npz")
     loaded = geql.load(tmp_path / "a.npz")
     np.testing.assert_array_equal(loaded.action_values(0), agent.action_values(0))
+    assert loaded.selected_policy_ == agent.selected_policy_
+    loaded.use_policy("final")  # the loaded model is the whole final model too
+    np.testing.assert_array_equal(loaded.action_values(0), agent.q_function.values_row(x))
     agent.use_policy("final")
     agent.save(tmp_path / "final.npz")
-    np.testing.assert_array_equal(
-        geql.load(tmp_path / "final.npz").action_values(0), agent.q_function.values_row(x)
-    )
+    final = geql.load(tmp_path / "final.npz")
+    np.testing.assert_array_equal(final.action_values(0), agent.q_function.values_row(x))
+    assert final.selected_policy_ is None
 
 
 def test_segmented_episodes_are_not_eligible(monkeypatch) -> None:

@@ -6,7 +6,7 @@ approximators and explorers it is each of the paper's baselines, run by the same
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import astuple, dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -43,7 +43,7 @@ class QLearningParams:
         "policy selection by training returns: after learn, act with the policy that played the "
         "best window of consecutive training episodes holding at least this many env steps, if "
         "that window is ahead of the last one by more than selection_z standard errors (0: "
-        "always the final model; approximators that keep no snapshots ignore it)",
+        "always the final model; the booster only, as it keeps its earlier models)",
         interval=Interval(0, 10**9),
         kind=int,
     )
@@ -64,6 +64,11 @@ class QLearningAgent(Agent):
     takes each segment as it takes an episode's batch (the batch learners count it towards
     ``retrain_every``). Every episode of the paper's tasks is far shorter, so there this is
     Algorithm 1's one update per episode.
+
+    With ``selection_steps`` (the booster under geql's default preset), ``learn`` ends by
+    choosing the policy ``predict`` acts with from the training returns (policy selection,
+    :mod:`geql.agents.selection`): ``selected_policy_`` says which, ``use_policy`` switches
+    between it and the final model. Learning always acts with Q as it is.
     """
 
     Params = QLearningParams
@@ -205,6 +210,8 @@ class QLearningAgent(Agent):
         arrays = self.q_function.to_arrays("q_") | self.explorer.to_arrays("explorer_")
         if self._acting_with is not None:  # a loaded agent acts with the policy this one does
             arrays["selected_snapshot"] = np.array(self._acting_with, dtype=np.int64)
+            if self.selected_policy_ is not None:
+                arrays["selected_policy"] = np.array(astuple(self.selected_policy_), np.float64)
         return arrays
 
     def _load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
@@ -215,6 +222,12 @@ class QLearningAgent(Agent):
             if not self.q_function.snapshot_valid(token):
                 raise CorruptFileError(f"saved selected snapshot {token} does not exist")
             self._selected_token = self._acting_with = token
+            if "selected_policy" in arrays:
+                episode, first, mean, last_first, last_mean, z = arrays["selected_policy"]
+                self.selected_policy_ = SelectedPolicy(
+                    int(episode), int(first), float(mean), int(last_first), float(last_mean),
+                    float(z),
+                )  # fmt: skip
 
 
 def _update(
