@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import json
+import re
 
 import numpy as np
 import pytest
@@ -237,6 +238,7 @@ def test_trials_record_their_software_and_the_report_names_it(tmp_path, backend)
     assert identity["environment"]["numpy"] == np.__version__
     software = next(line for line in report_lines(run_dir) if line.startswith("- software:"))
     assert f"numpy {np.__version__}" in software and "environments" not in software
+    assert re.search(r", \d+ CPUs(, flags [0-9a-f]{8})?$", software), software  # the host
 
     # One trial from another install, one written before trials recorded it: both named.
     columns, identity = store.read_trial_record("rmax", 1, 10, h)

@@ -13,6 +13,8 @@ apart from a change of the code.
 from __future__ import annotations
 
 import functools
+import hashlib
+import os
 import platform
 from collections.abc import Mapping
 from importlib import metadata
@@ -47,6 +49,29 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine() or "unknown"
 
 
+def cpu_features() -> str:
+    """``"<n> CPUs, flags <digest>"``: what tells apart hosts of one model name.
+
+    Virtual machines often report a bare model name ("AMD EPYC") for hosts whose arithmetic
+    differs in the last bits (Visual Hill Climbing's reports of 2026-12-17 and 2026-12-21, same
+    software and code, apparently came from two such hosts); the instruction-set flags (Linux's
+    ``/proc/cpuinfo``, as a short SHA-256 of their sorted list) and the CPU count the process
+    sees may tell them apart.
+    """
+    count = os.cpu_count() or 0
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as handle:
+            for line in handle:
+                key, _, value = line.partition(":")
+                if key.strip() in ("flags", "Features") and value.strip():
+                    flags = " ".join(sorted(value.split()))
+                    digest = hashlib.sha256(flags.encode()).hexdigest()[:8]
+                    return f"{count} CPUs, flags {digest}"
+    except OSError:
+        pass
+    return f"{count} CPUs"
+
+
 @functools.lru_cache(maxsize=1)
 def software_environment() -> dict[str, str]:
     """The Python, platform, processor and :data:`PACKAGES` versions of the running process."""
@@ -59,6 +84,7 @@ def software_environment() -> dict[str, str]:
     )
     found["platform"] = f"{platform.system()}-{platform.machine()}"
     found["cpu"] = cpu_model()
+    found["cpu_features"] = cpu_features()
     return dict(found)
 
 
@@ -69,10 +95,8 @@ def tally(counts: dict[str | None, int], environment: object) -> None:
 
 
 def describe(environment: Mapping[str, object]) -> str:
-    """One line: ``numpy 2.4.6, numba 0.68.1, ...; Python 3.11.9, Linux-x86_64, <cpu>``."""
-    skip = {"python", "platform", "cpu"}
-    packages = ", ".join(f"{k} {v}" for k, v in environment.items() if k not in skip)
-    where = ", ".join(
-        str(environment[k]) for k in ("python", "platform", "cpu") if k in environment
-    )
+    """One line: ``numpy 2.4.6, ...; Python 3.11.9, Linux-x86_64, <cpu>, <cpu features>``."""
+    where_keys = ("python", "platform", "cpu", "cpu_features")
+    packages = ", ".join(f"{k} {v}" for k, v in environment.items() if k not in where_keys)
+    where = ", ".join(str(environment[k]) for k in where_keys if k in environment)
     return f"{packages}; Python {where}" if "python" in environment else packages
