@@ -220,3 +220,19 @@ def test_set_reads_true_false_and_null_as_json_writes_them() -> None:
     assert done.returncode == 0, done.stderr
     done = _geql("train", "CartPole-v1", "-n", "2", "--set", "double_q=yes")
     assert done.returncode == 2 and "double_q must be true or false, got 'yes'" in done.stderr
+
+
+def test_train_says_which_policy_policy_selection_kept(capsys, monkeypatch) -> None:
+    import geql.agents.q_learning as q_learning
+    from geql.agents.selection import SelectedPolicy
+
+    chosen = SelectedPolicy(episode=2, first=1, mean=9.5, last_first=3, last_mean=1.25, z=4.0)
+    monkeypatch.setattr(q_learning, "select_episode", lambda *args: chosen)
+    assert main(["train", "nchain", "-n", "5"]) == 0  # the default booster selects
+    out = capsys.readouterr().out
+    assert (
+        "selected policy        episode 2's: episodes 1-2 averaged 9.5000, the last ones 1.2500 "
+        "(4.0 standard errors); --eval and --save use it"
+    ) in out
+    assert main(["train", "nchain", "-n", "5", "--set", "selection_steps=0"]) == 0
+    assert "selected policy" not in capsys.readouterr().out  # none kept: nothing said
