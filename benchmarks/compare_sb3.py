@@ -3,7 +3,9 @@
 Methods: GEQL under geql's default preset and under its first defaults (``geql-v1``), GEQL under
 the ``paper`` preset (Algorithm 1 with the paper's constants), linear Q-learning (default preset),
 SB3 DQN with RL Zoo's hyperparameters for the task (CartPole's for the tasks the Zoo does not
-cover) and SB3 PPO with its defaults. Every method trains on one thread for the task's budget of
+cover), SB3 PPO with its defaults and a PPO on NVIDIA's gradient-boosted-trees library GBRL with
+the settings its authors publish (``gbrl ppo``, ``benchmarks/gbrl_ppo.py``: our implementation,
+since theirs is not on PyPI). Every method trains on one thread for the task's budget of
 env steps, then its greedy (deterministic) policy is evaluated. Printed per method: greedy return
 (mean and standard error over seeds), training wall time, training CPU time (what the process
 spent, all its threads, leaving out time spent waiting for a core while other jobs ran) and env
@@ -28,6 +30,7 @@ After the table, Welch's t-test over seeds of the first method listed against ea
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -169,6 +172,31 @@ def train_sb3(task: Task, method: str, seed: int):
     return policy, base, wall, cpu, task.budget
 
 
+def train_gbrl_ppo(task: Task, method: str, seed: int):
+    """Our PPO on GBRL's tree library (``gbrl_ppo.py``), with ``gbrl_sb3``'s published settings
+    for the task (its PPO defaults where it publishes none)."""
+    import torch
+    from gbrl_ppo import DEFAULTS, GBRLPPO, PUBLISHED
+
+    torch.set_num_threads(1)  # gbrl imports torch; its trees' own OpenMP: see gbrl_ppo.py
+
+    def make() -> gym.Env:
+        env = task.make()
+        return FeatureObservation(env, task.featurizer(env))
+
+    model = GBRLPPO(make, PUBLISHED.get(task.name, DEFAULTS), seed)
+    began, began_cpu = time.perf_counter(), time.process_time()
+    model.learn(total_timesteps=task.budget)
+    wall, cpu = time.perf_counter() - began, time.process_time() - began_cpu
+    base = task.make()
+    env = FeatureObservation(base, task.featurizer(base))
+
+    def policy(obs: Any) -> int:
+        return model.predict(env.observation(obs))
+
+    return policy, base, wall, cpu, model.steps
+
+
 WARM_UP_STEPS = 2048  # past DQN's learning_starts and one PPO rollout: every code path runs
 
 METHODS = {
@@ -179,6 +207,7 @@ METHODS = {
     "geql linear": train_geql,
     "sb3 dqn": train_sb3,
     "sb3 ppo": train_sb3,
+    "gbrl ppo": train_gbrl_ppo,
 }
 
 
@@ -207,6 +236,10 @@ def main() -> None:
             import stable_baselines3  # noqa: F401
         except ImportError:
             parser.error("the sb3 methods need the optional extra: pip install -e '.[compare]'")
+    # Looked up, not imported: the library's OpenMP reads its thread count once, when it loads,
+    # and gbrl_ppo.py loads it on one thread.
+    if "gbrl ppo" in methods and importlib.util.find_spec("gbrl") is None:
+        parser.error("gbrl ppo needs the optional extra: pip install -e '.[compare]'")
     geql_methods = [m for m in methods if METHODS[m] is train_geql]
     if args.settings and not geql_methods:
         parser.error("--settings applies to the geql methods, and none is listed")

@@ -75,10 +75,14 @@ def test_compare_settings_reach_the_geql_methods_and_are_checked_first() -> None
     assert done.returncode == 2 and "must be >= 1, got 0" in done.stderr
 
 
-def test_compare_with_stable_baselines3() -> None:
+def test_compare_with_stable_baselines3_and_gbrl() -> None:
     pytest.importorskip("stable_baselines3", reason="the [compare] extra is not installed")
-    done = _run("compare_sb3.py", "--seeds", "1", "--tasks", "nchain", "--methods", "sb3 dqn")
-    assert done.returncode == 0 and "| n-Chain | sb3 dqn |" in done.stdout, done.stderr
+    pytest.importorskip("gbrl", reason="the [compare] extra is not installed")
+    done = _run(
+        "compare_sb3.py", "--seeds", "1", "--tasks", "nchain", "--methods", "sb3 dqn,gbrl ppo"
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "| n-Chain | sb3 dqn |" in done.stdout and "| n-Chain | gbrl ppo |" in done.stdout
 
 
 def test_ablation_runs_one_variant() -> None:
