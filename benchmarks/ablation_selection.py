@@ -10,10 +10,11 @@ same trained agents, so the pairing removes the spread between seeds).
 
     python benchmarks/ablation_selection.py [--seeds 10] [--first-seed 0]
         [--tasks cartpole,acrobot,blackjack,nchain] [--settings '[{}, {"steps_per_tree": 17}]']
-        [--selection-steps 2000] [--selection-z 3]
+        [--selection-steps 2000] [--selection-z 3] [--budget 60000]
 
 Each setting is a JSON object of keyword arguments over the default preset (``"preset"`` names
 another); ``selection_steps`` and ``selection_z`` are set from the flags unless it sets them.
+``--budget`` replaces every task's env-step budget (a longer run, whose policy may have fallen).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from compare_sb3 import TASKS, greedy_returns  # noqa: E402
 
 import geql  # noqa: E402
-from geql.cli.types import bounded_int, positive_int  # noqa: E402
+from geql.cli.types import bounded_int, positive_int, step_count  # noqa: E402
 from geql.errors import ConfigError  # noqa: E402
 
 
@@ -56,9 +57,12 @@ def _score(task, agent, env, seed: int) -> float:
     return greedy_returns(agent.predict, env, task.eval_episodes, 1000 + seed)
 
 
-def run_row(key: str, settings: dict[str, Any], seeds: range) -> str:
-    """One row: ``settings`` on task ``key``, final against selected, over ``seeds``."""
+def run_row(key: str, settings: dict[str, Any], seeds: range, budget: int | None = None) -> str:
+    """One row: ``settings`` on task ``key``, final against selected, over ``seeds`` (the task's
+    budget of env steps, or ``budget``)."""
     task = replace(TASKS[key], settings=settings)
+    if budget:
+        task = replace(task, budget=budget)
     finals, selected, kept = [], [], 0
     for seed in seeds:
         agent, env = _agent(task, settings, seed)
@@ -103,6 +107,7 @@ def main() -> None:
     parser.add_argument("--settings", type=_settings_list, default=[{}])
     parser.add_argument("--selection-steps", type=positive_int, default=2000)
     parser.add_argument("--selection-z", type=float, default=3.0)
+    parser.add_argument("--budget", type=step_count, help="env steps for every task")
     args = parser.parse_args()
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
     unknown = [t for t in tasks if t not in TASKS]
@@ -120,7 +125,8 @@ def main() -> None:
             parser.error(f"--settings {json.dumps(settings)}: {error}")
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     print(
-        f"seeds {seeds[0]}-{seeds[-1]}; windows of {args.selection_steps} env steps, "
+        (f"{args.budget} env steps per task; " if args.budget else "")
+        + f"seeds {seeds[0]}-{seeds[-1]}; windows of {args.selection_steps} env steps, "
         f"z = {args.selection_z}; greedy return mean ± standard error; paired t-test"
     )
     print("| task | setting | final policy | selected policy | kept an earlier one | "
@@ -128,7 +134,7 @@ def main() -> None:
     print("|---|---|---:|---:|---:|---:|---:|")
     for key in tasks:
         for settings in rows:
-            print(run_row(key, settings, seeds), flush=True)
+            print(run_row(key, settings, seeds, args.budget), flush=True)
 
 
 if __name__ == "__main__":

@@ -216,6 +216,14 @@ def test_selection_ablation_pairs_the_final_and_the_selected_policy() -> None:
         ("n-Chain", "defaults"),
         ("n-Chain", '{"preset": "geql-long-horizon"}'),
     ], done.stdout
+    # A budget of its own: a shorter run, a different Blackjack row, said in the header.
+    common = ("ablation_selection.py", "--seeds", "2", "--tasks", "blackjack")
+    plain, short = _run(*common), _run(*common, "--budget", "300")
+    assert plain.returncode == 0 and short.returncode == 0, short.stderr
+    assert short.stdout.startswith("300 env steps per task; seeds 0-1"), short.stdout
+    assert plain.stdout.startswith("seeds 0-1"), plain.stdout
+    row = lambda out: [ln for ln in out.splitlines() if ln.startswith("| Blackjack | defaults |")]  # noqa: E731
+    assert len(row(short.stdout)) == 1 and row(short.stdout) != row(plain.stdout)
     for args, message in (
         (("--settings", "x"), "not JSON"),
         (("--settings", "[1]"), "a JSON object or a non-empty list"),
@@ -223,6 +231,7 @@ def test_selection_ablation_pairs_the_final_and_the_selected_policy() -> None:
         (("--tasks", "nope"), "unknown tasks ['nope']"),
         (("--selection-z", "-1"), "--selection-z must be in [0, 100]"),
         (("--seeds", "0"), "must be >= 1"),
+        (("--budget", "0"), "must be >= 1"),
     ):
         done = _run("ablation_selection.py", *args)
         assert done.returncode == 2 and message in done.stderr, (args, done.stderr)
