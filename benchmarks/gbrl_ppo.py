@@ -125,21 +125,19 @@ def ppo_gradients(
 
 
 class _ReturnScaler:
-    """Rewards divided by the running standard deviation of the discounted return (per env)."""
+    """Rewards divided by the running standard deviation of the discounted return, per env, and
+    clipped at 10: what SB3's ``VecNormalize(norm_obs=False, norm_reward=True)`` does."""
 
     def __init__(self, n_envs: int, gamma: float) -> None:
-        self.gamma, self.ret = gamma, np.zeros(n_envs)
-        self.count, self.mean, self.var = 1e-4, 0.0, 1.0
+        from stable_baselines3.common.running_mean_std import RunningMeanStd
+
+        self.gamma, self.ret, self.stats = gamma, np.zeros(n_envs), RunningMeanStd()
 
     def __call__(self, rewards: np.ndarray, dones: np.ndarray) -> np.ndarray:
         self.ret = self.ret * self.gamma + rewards
-        batch_mean, batch_var, k = self.ret.mean(), self.ret.var(), len(self.ret)
-        delta, total = batch_mean - self.mean, self.count + k
-        self.mean += delta * k / total
-        m2 = self.var * self.count + batch_var * k + delta**2 * self.count * k / total
-        self.var, self.count = m2 / total, total
+        self.stats.update(self.ret)
         self.ret[dones] = 0.0
-        return np.clip(rewards / np.sqrt(self.var + 1e-8), -10.0, 10.0)
+        return np.clip(rewards / np.sqrt(self.stats.var + 1e-8), -10.0, 10.0)
 
 
 class GBRLPPO:
@@ -189,83 +187,84 @@ class GBRLPPO:
         every method of the comparison trains on the same number of env steps; SB3's PPO would
         complete it instead.
         """
-        s, n = self.s, self.s.n_envs
+        n = self.s.n_envs
         first = [env.reset(seed=self.seed + i)[0] for i, env in enumerate(self.envs)]
-        obs = np.stack(first).astype(np.float32)
-        scaler = _ReturnScaler(n, s.gamma)
-        starts = np.ones(n, bool)  # each env's next step begins an episode
+        self._obs = np.stack(first).astype(np.float32)
+        self._starts = np.ones(n, bool)  # each env's next step begins an episode
+        self._scaler = _ReturnScaler(n, self.s.gamma)
         while self.steps < total_timesteps:
-            length = min(s.n_steps, -(-(total_timesteps - self.steps) // n))
-            shape = (length, n)
-            b_obs = np.zeros((*shape, obs.shape[1]), np.float32)
-            b_act = np.zeros(shape, np.int64)
-            b_rew, b_val, b_logp = np.zeros(shape), np.zeros(shape), np.zeros(shape)
-            b_start = np.zeros(shape, bool)
-            for t in range(length):
-                logits, values = self._outputs(obs)
-                prob = _softmax(logits)
-                actions = (self.rng.random((n, 1)) > np.cumsum(prob, axis=1)).sum(axis=1)
-                actions = np.minimum(actions, self.n_actions - 1)
-                b_obs[t], b_act[t], b_val[t], b_start[t] = obs, actions, values, starts
-                b_logp[t] = np.log(prob[np.arange(n), actions] + 1e-12)
-                rewards, dones = np.zeros(n), np.zeros(n, bool)
-                next_obs = obs.copy()
-                bootstrap = []
-                for i, env in enumerate(self.envs):
-                    o, r, terminated, truncated, _ = env.step(int(actions[i]))
-                    rewards[i], dones[i] = r, terminated or truncated
-                    if truncated and not terminated:
-                        bootstrap.append((i, o))
-                    if dones[i]:
-                        o, _ = env.reset()
-                    next_obs[i] = o
-                scaled = scaler(rewards, dones)
-                for i, final in bootstrap:  # a time limit is not a terminal state
-                    v = self._outputs(np.asarray(final, np.float32)[None])[1][0]
-                    scaled[i] += s.gamma * v
-                b_rew[t] = scaled
-                obs, starts = next_obs, dones
-                self.steps += n
-            _, last_values = self._outputs(obs)
-            advantages = np.zeros(shape)
-            gae = np.zeros(n)
-            for t in reversed(range(length)):
-                if t == length - 1:
-                    nonterminal, next_v = ~starts, last_values
-                else:
-                    nonterminal, next_v = ~b_start[t + 1], b_val[t + 1]
-                delta = b_rew[t] + s.gamma * next_v * nonterminal - b_val[t]
-                gae = delta + s.gamma * s.gae_lambda * nonterminal * gae
-                advantages[t] = gae
-            returns = advantages + b_val
-            size = length * n
-            f_obs, f_act, f_logp, f_adv, f_ret = (
-                a.reshape(size, *a.shape[2:]) for a in (b_obs, b_act, b_logp, advantages, returns)
-            )
-            for _ in range(s.n_epochs):
-                order = self.rng.permutation(size)
-                for begin in range(0, size, s.batch_size):
-                    idx = order[begin : begin + s.batch_size]
-                    adv = f_adv[idx]
-                    if len(idx) > 1:
-                        adv = (adv - adv.mean()) / (adv.std() + 1e-8)
-                    x = np.ascontiguousarray(f_obs[idx])
-                    logits, values = self._outputs(x)
-                    g_policy, g_value = ppo_gradients(
-                        logits, values, f_act[idx], f_logp[idx], adv, f_ret[idx], s
-                    )
-                    self.model.step(
-                        x, policy_grads=g_policy, value_grads=g_value,
-                        policy_grad_clip=s.max_policy_grad_norm,
-                        value_grad_clip=s.max_value_grad_norm,
-                    )  # fmt: skip
+            length = min(self.s.n_steps, -(-(total_timesteps - self.steps) // n))
+            self._update(*self._rollout(length))
         return self
+
+    def _rollout(self, length: int) -> tuple[np.ndarray, ...]:
+        """``length`` steps of every env; the rollout flattened, with its GAE advantages and
+        returns: ``(obs, actions, log_probs, advantages, returns)``."""
+        s, n = self.s, self.s.n_envs
+        shape = (length, n)
+        b_obs = np.zeros((*shape, self._obs.shape[1]), np.float32)
+        b_act = np.zeros(shape, np.int64)
+        b_rew, b_val, b_logp = np.zeros(shape), np.zeros(shape), np.zeros(shape)
+        b_start = np.zeros(shape, bool)
+        for t in range(length):
+            logits, values = self._outputs(self._obs)
+            prob = _softmax(logits)
+            actions = (self.rng.random((n, 1)) > np.cumsum(prob, axis=1)).sum(axis=1)
+            actions = np.minimum(actions, self.n_actions - 1)
+            b_obs[t], b_act[t], b_val[t], b_start[t] = self._obs, actions, values, self._starts
+            b_logp[t] = np.log(prob[np.arange(n), actions] + 1e-12)
+            rewards, dones = np.zeros(n), np.zeros(n, bool)
+            next_obs = self._obs.copy()
+            bootstrap = []
+            for i, env in enumerate(self.envs):
+                o, r, terminated, truncated, _ = env.step(int(actions[i]))
+                rewards[i], dones[i] = r, terminated or truncated
+                if truncated and not terminated:
+                    bootstrap.append((i, o))
+                if dones[i]:
+                    o, _ = env.reset()
+                next_obs[i] = o
+            b_rew[t] = self._scaler(rewards, dones)
+            for i, final in bootstrap:  # a time limit is not a terminal state
+                b_rew[t, i] += s.gamma * self._outputs(np.asarray(final, np.float32)[None])[1][0]
+            self._obs, self._starts = next_obs, dones
+            self.steps += n
+        _, next_v = self._outputs(self._obs)
+        nonterminal = ~self._starts
+        advantages = np.zeros(shape)
+        gae = np.zeros(n)
+        for t in reversed(range(length)):
+            delta = b_rew[t] + s.gamma * next_v * nonterminal - b_val[t]
+            gae = delta + s.gamma * s.gae_lambda * nonterminal * gae
+            advantages[t] = gae
+            nonterminal, next_v = ~b_start[t], b_val[t]
+        returns = advantages + b_val
+        size = length * n
+        return tuple(
+            a.reshape(size, *a.shape[2:]) for a in (b_obs, b_act, b_logp, advantages, returns)
+        )
+
+    def _update(self, obs, actions, log_probs, advantages, returns) -> None:
+        """``n_epochs`` passes over the rollout in shuffled minibatches, a boosting round each."""
+        s, size = self.s, len(obs)
+        for _ in range(s.n_epochs):
+            order = self.rng.permutation(size)
+            for begin in range(0, size, s.batch_size):
+                idx = order[begin : begin + s.batch_size]
+                adv = advantages[idx]
+                if len(idx) > 1:
+                    adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+                x = np.ascontiguousarray(obs[idx])
+                logits, values = self._outputs(x)
+                g_policy, g_value = ppo_gradients(
+                    logits, values, actions[idx], log_probs[idx], adv, returns[idx], s
+                )
+                self.model.step(
+                    x, policy_grads=g_policy, value_grads=g_value,
+                    policy_grad_clip=s.max_policy_grad_norm, value_grad_clip=s.max_value_grad_norm,
+                )  # fmt: skip
 
     def predict(self, observation: Any) -> int:
         """The greedy action (the largest logit) for an observation of the envs' kind."""
         x = np.asarray(observation, np.float32).reshape(1, -1)
         return int(np.argmax(self._outputs(x)[0][0]))
-
-    @property
-    def n_trees(self) -> int:
-        return int(self.model.get_num_trees())

@@ -3,6 +3,7 @@ PPO's loss differentiated by torch, and it learns CartPole far past a random pol
 
 from __future__ import annotations
 
+import os
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -63,3 +64,31 @@ def test_learns_cartpole_past_random() -> None:
             total, done = total + reward, terminated or truncated
         returns.append(total)
     assert np.mean(returns) > 60, returns  # a uniformly random policy averages about 22
+
+
+def test_the_library_loads_on_one_thread_and_the_environment_is_put_back(monkeypatch) -> None:
+    pytest.importorskip("gbrl", reason="the [compare] extra is not installed")
+    import types
+
+    import gbrl_ppo
+
+    seen = []
+
+    class Recording(types.ModuleType):  # what the variable is while the library loads
+        def __getattr__(self, name: str):
+            seen.append(os.environ.get("OMP_NUM_THREADS"))
+            return type(name, (), {})
+
+    monkeypatch.setitem(sys.modules, "gbrl.models.actor_critic", Recording("actor_critic"))
+    monkeypatch.setenv("OMP_NUM_THREADS", "7")
+    assert gbrl_ppo._load_actor_critic().__name__ == "ActorCritic"
+    assert seen and set(seen) == {"1"} and os.environ["OMP_NUM_THREADS"] == "7"
+    seen.clear()
+    monkeypatch.delenv("OMP_NUM_THREADS")
+    gbrl_ppo._load_actor_critic()
+    assert seen and set(seen) == {"1"} and "OMP_NUM_THREADS" not in os.environ
+    # A load that fails puts it back too.
+    monkeypatch.setitem(sys.modules, "gbrl.models.actor_critic", None)
+    with pytest.raises(ImportError):
+        gbrl_ppo._load_actor_critic()
+    assert "OMP_NUM_THREADS" not in os.environ
