@@ -171,3 +171,46 @@ def test_featurizers_resolve_by_name() -> None:
     assert resolve_featurizer(custom, space, tabular=False) is custom
     with pytest.raises(EnvironmentMismatchError, match="unknown featurizer 'pixels'"):
         resolve_featurizer("pixels", space, tabular=False)
+
+
+def _episode(rng: np.random.Generator, start: int, n: int, d: int = 3) -> Transitions:
+    X = rng.normal(size=(n, d))
+    return Transitions(
+        X=X,
+        A=np.arange(start, start + n, dtype=np.int64),  # each row's number in the run
+        R=rng.normal(size=n),
+        X2=X + 1.0,
+        terminated=rng.random(n) < 0.5,
+    )
+
+
+@pytest.mark.parametrize("size, min_transitions", [(1, 0), (3, 0), (1, 25), (4, 40), (2, 500)])
+def test_episode_window_is_the_latest_episodes_concatenated(
+    size: int, min_transitions: int
+) -> None:
+    """What ``EpisodeWindow.add`` returns: the shortest run of latest episodes holding ``size``
+    episodes and ``min_transitions`` rows, as concatenating them gives; and a batch it returned
+    keeps its values through every later add (its store grows, moves and drops rows)."""
+    from geql.approximators.base import EpisodeWindow
+
+    rng = np.random.default_rng(size * 1000 + min_transitions)
+    window = EpisodeWindow(size, min_transitions)
+    episodes: list[Transitions] = []
+    returned: list[tuple[Transitions, Transitions]] = []
+    start = 0
+    for n in rng.integers(0, 30, 200):  # empty episodes too
+        episodes.append(_episode(rng, start, int(n)))
+        start += int(n)
+        got = window.add(episodes[-1])
+        k = 1  # the expected window: the fewest latest episodes meeting both bounds
+        while k < len(episodes) and (
+            k < size or sum(len(e) for e in episodes[-k:]) < min_transitions
+        ):
+            k += 1
+        expected = Transitions.concatenate(episodes[-k:])
+        returned.append((got, expected))
+        for name in ("X", "A", "R", "X2", "terminated"):
+            assert np.array_equal(getattr(got, name), getattr(expected, name))
+    for got, expected in returned:  # nothing written since changed what an earlier add gave
+        for name in ("X", "A", "R", "X2", "terminated"):
+            assert np.array_equal(getattr(got, name), getattr(expected, name))

@@ -117,11 +117,22 @@ def saved_array(
     return value
 
 
+FIELDS = ("X", "A", "R", "X2", "terminated")
+
+
 class EpisodeWindow:
     """The most recent episodes a per-episode learner fits on together.
 
     It keeps the shortest run of latest episodes that holds at least ``size`` episodes and at
     least ``min_transitions`` transitions (``min_transitions=0``: exactly the last ``size``).
+
+    The window's transitions live in one contiguous store per field, oldest first: an episode
+    is written once after the newest, the oldest leave by moving the start, and the store is
+    copied only when it is full (into one twice the size of what it keeps), so an episode costs
+    O(its length) amortized however many episodes the window holds (a run of one-step Blackjack
+    hands holds thousands). ``add`` returns views of the store; rows a view shows are never
+    written again (later episodes go after them, a copy goes to a new store), so a returned
+    batch keeps its values.
     """
 
     def __init__(self, size: int, min_transitions: int = 0) -> None:
@@ -131,17 +142,44 @@ class EpisodeWindow:
             raise ConfigError(f"min_transitions must be >= 0, got {min_transitions}")
         self.size = int(size)
         self.min_transitions = int(min_transitions)
-        self._episodes: deque[Transitions] = deque()
+        self._lengths: deque[int] = deque()
         self._count = 0
+        self._store: dict[str, np.ndarray] | None = None
+        self._start = self._end = 0  # the window's rows in the store
 
     def add(self, batch: Transitions) -> Transitions:
         """Remember ``batch``; return the transitions of the window's episodes, oldest first."""
-        self._episodes.append(batch)
+        self._lengths.append(len(batch))
         self._count += len(batch)
-        while len(self._episodes) > self.size and (
-            self._count - len(self._episodes[0]) >= self.min_transitions
+        while len(self._lengths) > self.size and (
+            self._count - self._lengths[0] >= self.min_transitions
         ):
-            self._count -= len(self._episodes.popleft())
-        if len(self._episodes) == 1:
+            dropped = self._lengths.popleft()
+            self._count -= dropped
+            self._start += dropped
+        self._write(batch)
+        if len(self._lengths) == 1:
             return batch
-        return Transitions.concatenate(list(self._episodes))
+        window = slice(self._start, self._end)
+        store = self._store
+        assert store is not None
+        return Transitions(**{name: store[name][window] for name in FIELDS})
+
+    def _write(self, batch: Transitions) -> None:
+        """Append ``batch`` after the newest row (in a larger store when it does not fit)."""
+        n = len(batch)
+        store = self._store
+        if store is None or self._end + n > len(store["A"]):
+            kept = self._end - self._start
+            capacity = max(2 * (kept + n), 64)
+            fresh = {}
+            for name in FIELDS:
+                value = getattr(batch, name)
+                fresh[name] = np.empty((capacity, *value.shape[1:]), dtype=value.dtype)
+                if store is not None:
+                    fresh[name][:kept] = store[name][self._start : self._end]
+            self._store, self._start, self._end = fresh, 0, kept
+            store = fresh
+        for name in FIELDS:
+            store[name][self._end : self._end + n] = getattr(batch, name)
+        self._end += n
