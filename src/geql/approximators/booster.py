@@ -654,7 +654,8 @@ class BoostedQ(QFunction):
         the presort are None and the fit reads the buffer's bin codes.
         """
         data = self._data
-        A = data.A[rows]
+        every = len(rows) == len(data)  # rows are sorted and distinct: then they are all rows
+        A = data.A if every else data.A[rows]
         if self._bins is not None:
             outputs = [0] if self.action_encoding == "feature" else []
             if self.action_encoding == "shared":
@@ -663,8 +664,8 @@ class BoostedQ(QFunction):
             if self.action_encoding != "feature":
                 groups += [(int(a), rows[A == a], None, None) for a in np.unique(A)]
             return groups
-        X_rows = data.X[rows]
-        if self._order is not None and len(rows) == len(data):
+        X_rows = data.X if every else data.X[rows]
+        if self._order is not None and every:
             return self._groups_from_order(X_rows, A)
         if self.action_encoding == "feature":
             X_sa = np.ascontiguousarray(np.hstack([X_rows, self._eye[A]]))
