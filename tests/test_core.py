@@ -214,3 +214,20 @@ def test_episode_window_is_the_latest_episodes_concatenated(
     for got, expected in returned:  # nothing written since changed what an earlier add gave
         for name in ("X", "A", "R", "X2", "terminated"):
             assert np.array_equal(getattr(got, name), getattr(expected, name))
+
+
+def test_episode_window_promotes_types_as_concatenation_would() -> None:
+    """float32 features, then float64 ones: the window holds both exactly, in float64."""
+    from geql.approximators.base import EpisodeWindow
+
+    rng = np.random.default_rng(0)
+    window = EpisodeWindow(1, 10)
+    low = _episode(rng, 0, 6)
+    low = Transitions(low.X.astype(np.float32), low.A, low.R, low.X2.astype(np.float32),
+                      low.terminated)  # fmt: skip
+    window.add(low)
+    high = _episode(rng, 6, 6)
+    got = window.add(high)
+    expected = Transitions.concatenate([low, high])
+    assert got.X.dtype == np.float64 and np.array_equal(got.X, expected.X)
+    assert np.array_equal(got.X2, expected.X2)

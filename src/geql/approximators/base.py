@@ -166,16 +166,26 @@ class EpisodeWindow:
         return Transitions(**{name: store[name][window] for name in FIELDS})
 
     def _write(self, batch: Transitions) -> None:
-        """Append ``batch`` after the newest row (in a larger store when it does not fit)."""
+        """Append ``batch`` after the newest row (in a larger store when it does not fit).
+
+        A field whose values the store's type cannot hold exactly (float64 features after
+        float32 ones) moves the window to a store of the type both promote to, as concatenating
+        them would.
+        """
         n = len(batch)
         store = self._store
-        if store is None or self._end + n > len(store["A"]):
+        promoted = store is not None and any(
+            np.result_type(store[name], getattr(batch, name)) != store[name].dtype
+            for name in FIELDS
+        )
+        if store is None or promoted or self._end + n > len(store["A"]):
             kept = self._end - self._start
             capacity = max(2 * (kept + n), 64)
             fresh = {}
             for name in FIELDS:
                 value = getattr(batch, name)
-                fresh[name] = np.empty((capacity, *value.shape[1:]), dtype=value.dtype)
+                dtype = value.dtype if store is None else np.result_type(store[name], value)
+                fresh[name] = np.empty((capacity, *value.shape[1:]), dtype=dtype)
                 if store is not None:
                     fresh[name][:kept] = store[name][self._start : self._end]
             self._store, self._start, self._end = fresh, 0, kept
