@@ -149,6 +149,8 @@ class EpisodeWindow:
 
     def add(self, batch: Transitions) -> Transitions:
         """Remember ``batch``; return the transitions of the window's episodes, oldest first."""
+        if self.size == 1 and self.min_transitions == 0:
+            return batch  # the window is always the latest episode alone (Algorithm 1's)
         self._lengths.append(len(batch))
         self._count += len(batch)
         while len(self._lengths) > self.size and (
