@@ -231,3 +231,17 @@ def test_episode_window_promotes_types_as_concatenation_would() -> None:
     expected = Transitions.concatenate([low, high])
     assert got.X.dtype == np.float64 and np.array_equal(got.X, expected.X)
     assert np.array_equal(got.X2, expected.X2)
+
+
+def test_episode_window_of_one_episode_is_that_episode() -> None:
+    """Algorithm 1's window (one episode, no row minimum) is the batch itself, whatever the
+    shape of the one before it (an empty episode's features may be flat)."""
+    from geql.approximators.base import EpisodeWindow
+
+    rng = np.random.default_rng(1)
+    window = EpisodeWindow(1, 0)
+    empty = Transitions(np.zeros(0), np.zeros(0, np.int64), np.zeros(0), np.zeros(0),
+                        np.zeros(0, bool))  # fmt: skip
+    assert window.add(empty) is empty
+    batch = _episode(rng, 0, 5)
+    assert window.add(batch) is batch
