@@ -47,6 +47,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "geql": {},
     # The preset for rewards long after the decisions (Acrobot): a round per 17 steps, gamma 0.995.
     "geql-long-horizon": {"preset": "geql-long-horizon"},
+    # The preset for long runs: a round per 17 steps, persistent advantage learning 0.9.
+    "geql-long-run": {"preset": "geql-long-run"},
     "geql without the frozen target": {"target_every": 0},
     "geql with alpha 0.1": {"alpha0": 0.1},
     "geql with gamma 0.95": {"gamma": 0.95},

@@ -1,7 +1,8 @@
 """geql against Stable-Baselines3 DQN and PPO, side by side on the same env-step budgets and seeds.
 
-Methods: GEQL under geql's default preset and under its first defaults (``geql-v1``), GEQL under
-the ``paper`` preset (Algorithm 1 with the paper's constants), linear Q-learning (default preset),
+Methods: GEQL under geql's default preset, under its first defaults (``geql-v1``), under the
+``geql-long-horizon`` and ``geql-long-run`` presets and under the ``paper`` preset (Algorithm 1
+with the paper's constants), linear Q-learning (default preset),
 SB3 DQN with RL Zoo's hyperparameters for the task (CartPole's for the tasks the Zoo does not
 cover), SB3 PPO with its defaults and a PPO on NVIDIA's gradient-boosted-trees library GBRL with
 the settings its authors publish (``gbrl ppo``, ``benchmarks/gbrl_ppo.py``: our implementation,
@@ -135,6 +136,7 @@ def _agent_for(task: Task, method: str, seed: int):
         "geql paper preset": "paper",
         "geql-v1 preset": "geql-v1",
         "geql long-horizon preset": "geql-long-horizon",
+        "geql long-run preset": "geql-long-run",
     }.get(method, "geql")
     agent = geql.make_agent(
         env, approximator, "uniform", seed=seed, preset=preset, featurizer=task.featurizer(env),
@@ -203,6 +205,7 @@ METHODS = {
     "geql default preset": train_geql,
     "geql-v1 preset": train_geql,
     "geql long-horizon preset": train_geql,
+    "geql long-run preset": train_geql,
     "geql paper preset": train_geql,
     "geql linear": train_geql,
     "sb3 dqn": train_sb3,

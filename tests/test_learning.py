@@ -86,6 +86,23 @@ def test_long_horizon_preset_swings_acrobot_up() -> None:
     assert np.mean(greedy) > -100 and min(greedy) > -115, greedy
 
 
+def test_long_run_preset_keeps_its_cartpole_policy() -> None:
+    """Under the defaults CartPole's greedy policy peaks after about 50 target refreshes and falls
+    as more accumulate; the long-run preset's final policy (no policy selection: the model the
+    run ends with) holds at 60,000 env steps."""
+    greedy = []
+    for seed in range(3):
+        env = gym.make("CartPole-v1")
+        agent = geql.make_agent(
+            env, "booster", "uniform", seed=seed, preset="geql-long-run", selection_steps=0
+        )
+        agent.learn(total_timesteps=60_000)
+        greedy.append(evaluate_greedy(agent, env, 20, seed=1000 + seed).mean())
+    # Measured 491.4 / 483.4 / 452.2; the defaults' final policies, trained as long on the same
+    # seeds, 316.7 / 142.5 / 190.2 (the README's long-run tables: 30 seeds, with selection too).
+    assert np.mean(greedy) > 400 and min(greedy) > 300, greedy
+
+
 def test_nchain_rmax_beats_iauu_beats_uniform() -> None:
     seeds = range(200)
     chain = {"env_kwargs": {"max_episode_steps": 100}}

@@ -63,6 +63,7 @@ def test_presets_are_complete_and_overridable() -> None:
         "paper",
         "geql",
         "geql-long-horizon",
+        "geql-long-run",
         "geql-v1",
         "geql-v2",
         "geql-v3",
@@ -108,6 +109,17 @@ def test_presets_are_complete_and_overridable() -> None:
     assert {k: v for k, v in long.config.items() if k not in ("steps_per_tree", "gamma")} == {
         k: v for k, v in booster.config.items() if k not in ("steps_per_tree", "gamma", "preset")
     } | {"preset": "geql-long-horizon"}
+    # The long-run preset: the defaults with twice the rounds per step and persistent advantage
+    # learning, the booster's alone (linear Q has no frozen target whose gaps it would stretch).
+    run = geql.make_agent("CartPole-v1", "booster", seed=0, preset="geql-long-run")
+    changed = {"steps_per_tree": 17, "advantage_learning": 0.9, "persistent_advantage": True}
+    assert {k: run.config[k] for k in changed} == changed
+    assert {k: v for k, v in run.config.items() if k not in changed} == {
+        k: v for k, v in booster.config.items() if k not in (*changed, "preset")
+    } | {"preset": "geql-long-run"}
+    assert run.q_function.persistent_advantage and run.q_function.advantage_beta() == 0.9
+    linear_run = geql.make_agent("CartPole-v1", "linear", seed=0, preset="geql-long-run")
+    assert "advantage_learning" not in linear_run.config
     with pytest.raises(ConfigError, match="unknown preset 'fast'"):
         geql.make_agent("geql/Blackjack-v0", preset="fast")
     with pytest.raises(ConfigError, match="unknown preset"):

@@ -247,7 +247,9 @@ def make_agent(
     the default one of the observation space. ``preset`` names a bundle of hyperparameters in
     :mod:`geql.presets`: ``"geql"`` (geql's measured defaults), ``"paper"`` (Algorithm 1 with the
     paper's constants), ``"geql-long-horizon"`` (for rewards that come a hundred or more steps
-    after the decisions, as Acrobot's), ``"geql-v1"`` (geql's first defaults, better in short runs),
+    after the decisions, as Acrobot's), ``"geql-long-run"`` (for runs past the defaults' peak of
+    about 50 target refreshes: more backups per step, and a greedy policy that holds as they
+    accumulate), ``"geql-v1"`` (geql's first defaults, better in short runs),
     ``"geql-v2"`` (the defaults before the L2-penalized leaves), ``"geql-v3"`` (the defaults
     before a round per 35 steps) or ``"geql-v4"`` (the defaults before policy selection);
     ``hyperparameters`` override it, and each must be a parameter of one of the chosen components

@@ -8,6 +8,9 @@ recommendation, chosen by ``benchmarks/ablation_defaults.py`` across CartPole, A
 Blackjack; the README's hyperparameter table gives both and what each change bought.
 ``"geql-long-horizon"`` is the defaults for tasks whose rewards come a hundred or more steps
 after the decisions that earn them (Acrobot): more backups per step and a longer discount.
+``"geql-long-run"`` is the defaults for runs that go on past the point where the defaults' greedy
+policy peaks (about 50 target refreshes): twice the backups per step, and persistent advantage
+learning, which keeps the policy as they accumulate.
 ``"geql-v1"`` to ``"geql-v4"`` are geql's first to fourth defaults, kept so that the results run
 with them stay reproducible (the specs that were run with one name it).
 
@@ -101,11 +104,24 @@ GEQL_LONG_HORIZON: dict[str, Any] = GEQL | {
     "gamma": 0.995,
 }
 
+# For long runs, and for tasks that need more backups than CartPole's 50 (Acrobot, n-Chain's short
+# run): the defaults with twice the rounds per step and persistent advantage learning at 0.9
+# (Bellemare et al. 2016: every other action's gap to the greedy one stretched tenfold, no target
+# below what keeping the action earns), which stops the fall of CartPole's greedy policy that more
+# backups bring under the defaults, so the final policy of a long run holds. It costs twice the
+# rounds. The README's "A preset for long runs" has the measurements, against the defaults.
+GEQL_LONG_RUN: dict[str, Any] = GEQL | {
+    "steps_per_tree": 17,
+    "booster.advantage_learning": 0.9,
+    "booster.persistent_advantage": True,
+}
+
 PRESETS = MappingProxyType(
     {
         "paper": MappingProxyType(PAPER),
         "geql": MappingProxyType(GEQL),
         "geql-long-horizon": MappingProxyType(GEQL_LONG_HORIZON),
+        "geql-long-run": MappingProxyType(GEQL_LONG_RUN),
         "geql-v1": MappingProxyType(GEQL_V1),
         "geql-v2": MappingProxyType(GEQL_V2),
         "geql-v3": MappingProxyType(GEQL_V3),

@@ -295,6 +295,12 @@ register(
     "geql.presets:GEQL_LONG_HORIZON",
     "geql's defaults for rewards long after the decisions (Acrobot)",
 )
+register(
+    "preset",
+    "geql-long-run",
+    "geql.presets:GEQL_LONG_RUN",
+    "geql's defaults for long runs: more backups, a policy that holds as they accumulate",
+)
 register("preset", "geql-v1", "geql.presets:GEQL_V1", "geql's first defaults (no frozen target)")
 register(
     "preset", "geql-v2", "geql.presets:GEQL_V2", "geql's second defaults (no L2-penalized leaves)"

@@ -213,7 +213,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         choices=registry.names("preset"),
         help="hyperparameter bundle: geql (measured defaults), paper (Algorithm 1 with the "
         "paper's constants), geql-long-horizon (for rewards long after the decisions, as "
-        "Acrobot's), geql-v1 (geql's first defaults, for short runs), geql-v2 (the "
+        "Acrobot's), geql-long-run (more backups, and a policy that holds as they accumulate), "
+        "geql-v1 (geql's first defaults, for short runs), geql-v2 (the "
         "defaults before L2-penalized leaves), geql-v3 (before a round per 35 steps) or "
         "geql-v4 (before policy selection); --set overrides single values",
     )
