@@ -196,9 +196,12 @@ class ConstantQ(QFunction):
         self.value = float(arrays[f"{prefix}value"])
 
 
-def test_a_new_component_is_one_class_and_one_registration(tmp_path) -> None:
-    if "constant" not in registry.names("approximator"):
-        registry.register("approximator", "constant", f"{__name__}:ConstantQ", "test", color="k")
+def test_a_new_component_is_one_class_and_one_registration(tmp_path, monkeypatch) -> None:
+    # Registered into a copy of the approximator table, which the test's end puts back: a test
+    # that lists every component (the pinned declared defaults) never sees this one.
+    approximators = registry._REGISTRY["approximator"]
+    monkeypatch.setitem(registry._REGISTRY, "approximator", dict(approximators))
+    registry.register("approximator", "constant", f"{__name__}:ConstantQ", "test", color="k")
     with pytest.raises(ConfigError, match="already registered"):
         registry.register("approximator", "constant", f"{__name__}:ConstantQ")
     assert "constant" in registry.methods()
