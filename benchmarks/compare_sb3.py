@@ -6,8 +6,10 @@ with the paper's constants), linear Q-learning (default preset),
 SB3 DQN with RL Zoo's hyperparameters for the task (CartPole's for the tasks the Zoo does not
 cover), SB3 PPO with its defaults and a PPO on NVIDIA's gradient-boosted-trees library GBRL with
 the settings its authors publish (``gbrl ppo``, ``benchmarks/gbrl_ppo.py``: our implementation,
-since theirs is not on PyPI). Every method trains on one thread for the task's budget of
-env steps, then its greedy (deterministic) policy is evaluated. Printed per method: greedy return
+since theirs is not on PyPI), and ``uniform random``, no learning: the env stepped for the budget
+with random actions, whose time is the floor under every method's. Every method trains on one
+thread for the task's budget of env steps, then its greedy (deterministic) policy is evaluated
+(the random one's played: a coin flip per decision). Printed per method: greedy return
 (mean and standard error over seeds), training wall time, training CPU time (what the process
 spent, all its threads, leaving out time spent waiting for a core while other jobs ran) and env
 steps per second of wall time. Each method first runs once, untimed, for 2,048 steps, so no
@@ -199,6 +201,30 @@ def train_gbrl_ppo(task: Task, method: str, seed: int):
     return policy, base, wall, cpu, model.steps
 
 
+def train_random(task: Task, method: str, seed: int):
+    """No learning: the task's env stepped for its budget with uniformly random actions.
+
+    Its time is the floor under every method's (what the env alone costs, on the same loop of
+    ``reset`` and ``step``), and its return the random policy's."""
+    env = task.make()
+    rng = np.random.default_rng(seed)
+    n = int(env.action_space.n)
+    began, began_cpu = time.perf_counter(), time.process_time()
+    env.reset(seed=seed)
+    for _ in range(task.budget):
+        _, _, terminated, truncated, _ = env.step(int(rng.integers(n)))
+        if terminated or truncated:
+            env.reset()
+    wall, cpu = time.perf_counter() - began, time.process_time() - began_cpu
+
+    def policy(obs: Any) -> int:
+        return int(rng.integers(n))
+
+    return policy, env, wall, cpu, task.budget
+
+
+RANDOM_EXACT_EPISODES = 20_000  # an exact task's random policy, estimated (standard error ~0.007)
+
 WARM_UP_STEPS = 2048  # past DQN's learning_starts and one PPO rollout: every code path runs
 
 METHODS = {
@@ -211,6 +237,7 @@ METHODS = {
     "sb3 dqn": train_sb3,
     "sb3 ppo": train_sb3,
     "gbrl ppo": train_gbrl_ppo,
+    "uniform random": train_random,
 }
 
 
@@ -276,7 +303,10 @@ def main() -> None:
             scores_of.setdefault(task.name, {})[method] = scores
             for seed in seeds:
                 policy, env, wall, cpu, steps = METHODS[method](task, method, seed)
-                if task.exact is not None:
+                if METHODS[method] is train_random:  # a stochastic policy: played, not summed
+                    episodes = task.eval_episodes or RANDOM_EXACT_EPISODES
+                    scores.append(greedy_returns(policy, env, episodes, 1000 + seed))
+                elif task.exact is not None:
                     scores.append(task.exact(policy))
                 else:
                     scores.append(greedy_returns(policy, env, task.eval_episodes, 1000 + seed))

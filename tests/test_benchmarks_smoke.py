@@ -41,6 +41,27 @@ def test_compare_geql_methods_print_a_table() -> None:
     assert 0 <= float(tests[0].rsplit("= ", 1)[1]) <= 1, tests[0]
 
 
+def test_compare_uniform_random_is_the_floor_row() -> None:
+    done = _run(
+        "compare_sb3.py", "--seeds", "2", "--tasks", "blackjack,nchain",
+        "--methods", "uniform random",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    rows = {
+        line.split("|")[1].strip(): line.strip("|").split("|")
+        for line in done.stdout.splitlines()
+        if "| uniform random |" in line
+    }
+    assert set(rows) == {"Blackjack", "n-Chain"}, done.stdout
+    # Played, not summed as a deterministic policy: a coin flip per decision is far below
+    # always-stick (-0.1829) on Blackjack, and earns n-Chain's small rewards on every seed.
+    blackjack = float(rows["Blackjack"][2].split("±")[0])
+    assert -0.45 < blackjack < -0.30, rows["Blackjack"]
+    assert float(rows["n-Chain"][2].split("±")[0]) > 0, rows["n-Chain"]
+    # Every step of the budget is taken: steps per second of a positive wall time.
+    assert float(rows["n-Chain"][5].replace(",", "")) > 0, rows["n-Chain"]
+
+
 def test_compare_refuses_unknown_names_before_running() -> None:
     done = _run("compare_sb3.py", "--tasks", "pong")
     assert done.returncode == 2 and "unknown tasks ['pong']" in done.stderr
