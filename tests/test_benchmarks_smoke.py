@@ -53,8 +53,8 @@ def test_compare_uniform_random_is_the_floor_row() -> None:
         if "| uniform random |" in line
     }
     assert set(rows) == {"Blackjack", "n-Chain"}, done.stdout
-    # Played, not summed as a deterministic policy: a coin flip per decision is far below
-    # always-stick (-0.1829) on Blackjack, and earns n-Chain's small rewards on every seed.
+    # The random policy's return: a coin flip per decision is far below always-stick (-0.1829)
+    # on Blackjack (about -0.37), and earns n-Chain's small rewards on every seed.
     blackjack = float(rows["Blackjack"][2].split("±")[0])
     assert -0.45 < blackjack < -0.30, rows["Blackjack"]
     assert float(rows["n-Chain"][2].split("±")[0]) > 0, rows["n-Chain"]
