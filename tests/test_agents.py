@@ -16,7 +16,7 @@ from geql.approximators.booster import BoostedQ
 from geql.approximators.linear import LinearQ
 from geql.approximators.tabular import TabularQ
 from geql.envs.chain import NChainEnv
-from geql.errors import ConfigError, CorruptFileError, EnvironmentMismatchError
+from geql.errors import ConfigError, CorruptFileError, EnvironmentMismatchError, UnsafeFileError
 from geql.schedules import HarmonicSchedule
 from geql.transitions import Transitions
 
@@ -127,11 +127,18 @@ def test_a_saved_agent_loads_without_naming_its_env(tmp_path) -> None:
     with pytest.raises(EnvironmentMismatchError, match="does not record the env.*pass the env"):
         geql.load(path)
     assert geql.load(path, env=NChainEnv()).predict(0) == plain.predict(0)
-    # A recorded env that cannot be made any more is one clear error, not a traceback.
+    # A stored entry point other than the registered one is refused, never imported.
     agent.save(path)
     _rewrite_meta(path, lambda meta: meta["env"].update(spec=meta["env"]["spec"].replace(
         "geql.envs.chain:NChainEnv", "geql.envs.gone:NChainEnv")))  # fmt: skip
-    with pytest.raises(EnvironmentMismatchError, match="cannot make the env .*geql/NChain-v0"):
+    with pytest.raises(UnsafeFileError, match="entry_point 'geql.envs.gone:NChainEnv'"):
+        geql.load(path)
+    # A recorded env that cannot be made any more (its package gone) is one clear error.
+    if "geql-test/Gone-v0" not in gym.registry:
+        gym.register("geql-test/Gone-v0", entry_point="geql.envs.gone:NChainEnv")
+    agent.save(path)
+    _rewrite_meta(path, lambda meta: meta["env"].update(id="geql-test/Gone-v0", spec=None))
+    with pytest.raises(EnvironmentMismatchError, match="cannot make the env .*geql-test/Gone-v0"):
         geql.load(path)
 
 

@@ -314,10 +314,13 @@ def restore_agent(
         raise CorruptFileError(f"model file {path} lacks the setting {error}") from error
     except (TypeError, ValueError, IndexError, AttributeError) as error:
         raise CorruptFileError(f"model file {path} has malformed metadata ({error})") from error
-    try:
-        n_features, episodes_done = int(meta["n_features"]), int(meta["episodes_done"])
-    except (KeyError, TypeError, ValueError) as error:
-        raise CorruptFileError(f"model file {path} has malformed metadata ({error})") from error
+    n_features, episodes_done = meta.get("n_features"), meta.get("episodes_done")
+    for name, value, least in (("n_features", n_features, 1), ("episodes_done", episodes_done, 0)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < least:
+            raise CorruptFileError(
+                f"model file {path} has malformed metadata ({name} = {value!r}, "
+                f"expected an integer >= {least})"
+            )
     if agent.featurizer.n_features != n_features:
         raise EnvironmentMismatchError(
             f"model file {path} was trained on {n_features} features, but this env's "

@@ -17,3 +17,11 @@ class EnvironmentMismatchError(GeqlError, ValueError):
 
 class CorruptFileError(GeqlError, OSError):
     """A model or results file is missing, truncated or not what it claims to be."""
+
+
+class UnsafeFileError(CorruptFileError):
+    """A file names code to import or call (an entry point, a module) that geql will not run.
+
+    Raised before anything the file names is imported: a model file's env spec must name what
+    is registered in this process; see the trust model in docs/security.md.
+    """

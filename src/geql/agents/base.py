@@ -27,6 +27,7 @@ from geql.agents.history import (
 )
 from geql.atomic import atomic_savez
 from geql.envs.capabilities import episode_info_keys, step_info_keys
+from geql.envs.recorded import make_recorded_env
 from geql.errors import CorruptFileError, EnvironmentMismatchError
 from geql.featurizers import Featurizer
 from geql.tensorboard_log import TensorBoardLog, check_log_root, fresh_folder
@@ -44,6 +45,8 @@ def env_identity(env: gym.Env) -> dict[str, Any]:
     that a saved agent can be loaded without naming its env; ``None`` when the env has no spec or
     its arguments are not JSON.
     """
+    while isinstance(env, StepInfoRecorder):  # the agent's own recorder, added again on load
+        env = env.env
     spec = getattr(env, "spec", None)
     try:
         spec_json = spec.to_json() if spec is not None else None
@@ -60,25 +63,17 @@ def env_identity(env: gym.Env) -> dict[str, Any]:
 def recorded_env(saved: dict[str, Any], path: Any) -> gym.Env:
     """A fresh copy of the env a saved agent learned on, from what its file records.
 
-    The recorded spec (id, keyword arguments, time limit) when there is one, else the id (files
-    written before the spec was recorded); an EnvironmentMismatchError if neither can be made.
+    The recorded spec (id, keyword arguments, time limit, Gymnasium wrappers) is data: the env is
+    rebuilt from the spec registered under its id, and a file whose spec names other code is
+    refused before anything is imported (:mod:`geql.envs.recorded`).
     """
-    from gymnasium.envs.registration import EnvSpec
+    return make_recorded_env(
+        saved.get("spec"), saved.get("id"), f"model file {path}", _OWN_WRAPPERS
+    )
 
-    import geql.envs  # noqa: F401  (registers the geql/ ids)
 
-    spec, env_id = saved.get("spec"), saved.get("id")
-    if spec is None and env_id is None:
-        raise EnvironmentMismatchError(
-            f"model file {path} does not record the env it was trained on; pass the env"
-        )
-    try:
-        return gym.make(EnvSpec.from_json(spec)) if spec is not None else gym.make(env_id)
-    except Exception as error:  # a missing module or package, changed arguments, ...
-        raise EnvironmentMismatchError(
-            f"cannot make the env model file {path} was trained on ({env_id}): {error}; "
-            "pass the env"
-        ) from error
+# Files written before env_identity skipped the agent's step-info recorder still list it.
+_OWN_WRAPPERS = frozenset({f"{StepInfoRecorder.__module__}:{StepInfoRecorder.__name__}"})
 
 
 def check_budget(episodes: Any, total_timesteps: Any) -> tuple[int | None, int | None]:
@@ -331,19 +326,35 @@ class Agent(ABC):
 
 
 def read_agent_file(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """The metadata and arrays of a saved agent, or a CorruptFileError naming the problem."""
+    """The metadata and arrays of a saved agent, or a CorruptFileError naming the problem.
+
+    Only numeric and string arrays are read (``allow_pickle=False``): nothing in the file is
+    unpickled, imported or called here.
+    """
     path = Path(path)
+    if path.is_dir():
+        raise CorruptFileError(f"model file {path} is a directory, not a model file")
     if not path.is_file():
         raise CorruptFileError(f"model file {path} does not exist")
+    try:
+        with open(path, "rb") as handle:
+            magic = handle.read(4)
+    except OSError as error:
+        raise CorruptFileError(f"cannot read model file {path}: {error.strerror}") from error
+    if magic not in _ZIP_MAGICS:  # a .npy, a text file, a truncated download
+        raise CorruptFileError(
+            f"model file {path} is corrupt or not a geql model (not an .npz archive)"
+        )
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {key: data[key] for key in data.files}
         meta = json.loads(str(arrays.pop("meta")))
     except KeyError as error:
         raise CorruptFileError(f"model file {path} has no metadata: not a geql agent") from error
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as error:
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError, RecursionError) as error:
+        reason = "nested too deeply" if isinstance(error, RecursionError) else error
         raise CorruptFileError(
-            f"model file {path} is corrupt or not a geql agent ({error})"
+            f"model file {path} is corrupt or not a geql agent ({reason})"
         ) from error
     version = meta.get("format_version") if isinstance(meta, dict) else None
     if version != FORMAT_VERSION:
@@ -352,3 +363,7 @@ def read_agent_file(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[
             f"{FORMAT_VERSION} (retrain, or load it with the geql that wrote it)"
         )
     return meta, arrays
+
+
+# The first bytes of a zip archive (np.savez's format): a local file header, or an empty archive.
+_ZIP_MAGICS = (b"PK\x03\x04", b"PK\x05\x06")

@@ -26,7 +26,9 @@ SB3 and torch come from ``pip install 'geql[compare]'``; without them ``make_age
 from __future__ import annotations
 
 import io
+import json
 import time
+import zipfile
 from dataclasses import dataclass
 from typing import Any
 
@@ -320,8 +322,42 @@ class SB3Agent(Agent):
         import torch
 
         torch.set_num_threads(self.params.threads)
-        data = io.BytesIO(np.asarray(arrays[MODEL_KEY], dtype=np.uint8).tobytes())
-        self.model_ = _silenced(self._algorithm().load(data, env=self.policy_env, device="cpu"))
+        blob = np.asarray(arrays[MODEL_KEY], dtype=np.uint8).tobytes()
+        # SB3's zip stores objects (schedules, spaces, the policy class) cloudpickled, and its
+        # load() unpickles them: code a crafted file could choose. Every such object is taken
+        # from a model built here from the validated config instead; the weights are read by
+        # torch's weights-only loader, which SB3 uses for its .pth files.
+        fresh = self._make_model()
+        objects = {key: getattr(fresh, key, None) for key in _pickled_keys(blob)}
+        try:
+            model = self._algorithm().load(
+                io.BytesIO(blob), env=self.policy_env, device="cpu", custom_objects=objects
+            )
+        except Exception as error:  # torch's and SB3's errors on a damaged archive are many
+            raise ValueError(
+                f"the stored Stable-Baselines3 model cannot be loaded ({error})"
+            ) from error
+        self.model_ = _silenced(model)
+
+
+# Settings that name classes: taken from geql's own model even when stored as plain JSON.
+_ALWAYS_OURS = ("policy_class", "policy_kwargs")
+
+
+def _pickled_keys(blob: bytes) -> list[str]:
+    """The names of the objects SB3 would unpickle from the zip ``blob`` (read as JSON only)."""
+    try:
+        with zipfile.ZipFile(io.BytesIO(blob)) as archive:
+            data = json.loads(archive.read("data"))
+    except (KeyError, ValueError, RecursionError, zipfile.BadZipFile) as error:
+        raise ValueError(f"the stored Stable-Baselines3 model is not readable ({error})") from error
+    if not isinstance(data, dict):
+        raise ValueError("the stored Stable-Baselines3 model's data is not a JSON object")
+    return [
+        key
+        for key, value in data.items()
+        if key in _ALWAYS_OURS or (isinstance(value, dict) and ":serialized:" in value)
+    ]
 
 
 def _silenced(model: Any) -> Any:
