@@ -25,7 +25,7 @@ from geql.agents.history import (
     StepInfoRecorder,
     episode_extras,
 )
-from geql.atomic import atomic_savez
+from geql.atomic import atomic_savez, check_output_path
 from geql.envs.capabilities import episode_info_keys, step_info_keys
 from geql.errors import CorruptFileError, EnvironmentMismatchError
 from geql.featurizers import Featurizer
@@ -290,8 +290,13 @@ class Agent(ABC):
         """Restore what :meth:`_state_arrays` wrote."""
 
     def save(self, path: str | os.PathLike[str]) -> None:
-        """Write the agent to ``path`` (.npz, no pickle), atomically."""
-        path = Path(path)
+        """Write the agent to ``path`` (.npz, no pickle), atomically.
+
+        A symlink is written through (its target is replaced, the link stays). A path that cannot
+        be written (a folder, a missing or read-only folder, ``newdir/``) is a ``ConfigError``
+        naming ``path``, raised before anything is written.
+        """
+        path = check_output_path(path, "model file")
         meta = {
             "format_version": FORMAT_VERSION,
             "config": self.config,
