@@ -52,13 +52,17 @@ def check_log_root(root: str | os.PathLike[str], what: str = "--tensorboard") ->
     Checks the package too; called before any work starts.
     """
     check_available()
+    if os.fspath(root) == "":
+        raise ConfigError(f"{what} needs a folder name, got an empty one")
     root = Path(root)
     if root.exists() and not root.is_dir():
         raise ConfigError(f"{what} {root} is a file, not a folder")
     existing = root
-    while not existing.exists():
+    while not existing.exists() and existing != existing.parent:
         existing = existing.parent
-    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+    if not existing.is_dir():  # afile/sub: the folder cannot be made under a file
+        raise ConfigError(f"cannot make {what} {root}: {existing} is a file, not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
         raise ConfigError(f"cannot write TensorBoard logs under {root}: permission denied")
     return root
 
