@@ -93,6 +93,16 @@ class EvalCallback:
         if self._steps < self._next:
             return True
         self._next = (self._steps // self.eval_freq + 1) * self.eval_freq
+        evaluation = self.evaluate()
+        return self.reward_threshold is None or evaluation.mean < self.reward_threshold
+
+    def evaluate(self) -> Evaluation:
+        """Evaluate the greedy policy now, as a scheduled evaluation does, and return the result.
+
+        It joins ``evaluations``; if it is the best so far it becomes ``best`` (and is saved to
+        ``best_model_save_path``). ``geql train`` calls it once after a run in which no
+        scheduled evaluation fell, so ``--save-best`` always leaves a model.
+        """
         returns = evaluate_greedy(self.agent, self.eval_env, self.n_eval_episodes, self.seed)
         spread = float(returns.std(ddof=1)) if len(returns) > 1 else 0.0
         evaluation = Evaluation(self._steps, len(returns), float(returns.mean()), spread)
@@ -108,4 +118,4 @@ class EvalCallback:
                 f"eval at {evaluation.steps} steps: {evaluation.mean:.4f} +- {spread:.4f}{mark}",
                 flush=True,
             )
-        return self.reward_threshold is None or evaluation.mean < self.reward_threshold
+        return evaluation

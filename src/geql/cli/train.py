@@ -10,7 +10,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from geql.atomic import check_output_path
+from geql.atomic import check_distinct_outputs, check_output_path
 from geql.cli.types import non_negative_int, positive_int, seed_int, step_count
 from geql.errors import ConfigError, EnvironmentMismatchError
 from geql.evaluation import MAX_EVAL_STEPS, GreedyRollouts, greedy_rollouts
@@ -77,6 +77,7 @@ def parse_settings(pairs: list[str]) -> dict[str, Any]:
 
 
 EVAL_EVERY_EPISODES = 10  # greedy episodes per evaluation of --eval-every
+DEFAULT_EPISODES = 500  # the budget without --episodes or --steps
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -84,17 +85,10 @@ def _train(args: argparse.Namespace) -> int:
     from geql.api import make_env
 
     env_id = resolve_env_id(args.env)
-    if args.save:
-        check_output_path(args.save, "--save")  # fail before training, not after it
-    if args.save_best and not args.eval_every:
-        raise ConfigError("--save-best needs --eval-every N: the best of which evaluations?")
-    if args.save_best:
-        check_output_path(args.save_best, "--save-best")
-    if args.tensorboard:
-        from geql.tensorboard_log import check_log_root
-
-        check_log_root(args.tensorboard)
+    _check_outputs(args)
     env = make_env(env_id)  # a missing package (Box2D, ...) is one line, before any work
+    if args.eval_every:
+        _check_eval_every(args, env)
     agent = geql.make_agent(
         env,
         args.approximator,
@@ -117,7 +111,11 @@ def _train(args: argparse.Namespace) -> int:
             best_model_save_path=args.save_best,
         )
     began = time.perf_counter()
-    budget = {"total_timesteps": args.steps} if args.steps else {"episodes": args.episodes or 500}
+    budget = (
+        {"total_timesteps": args.steps}
+        if args.steps
+        else {"episodes": args.episodes or DEFAULT_EPISODES}
+    )
     returns = agent.learn(
         **budget,
         progress_bar=args.progress,
@@ -125,6 +123,11 @@ def _train(args: argparse.Namespace) -> int:
         callback=callback,
     )
     seconds = time.perf_counter() - began
+    # An episode budget whose steps fell short of --eval-every: evaluate the final agent, so
+    # the run reports an evaluation and --save-best leaves a model, as the options promise.
+    unscheduled = callback is not None and not callback.evaluations
+    if unscheduled:
+        callback.evaluate()
     tail = max(1, len(returns) // 10)
     print(f"env {env_id}  agent {agent.name}  preset {args.preset}  seed {args.seed}")
     print(f"episodes {len(returns)}  steps {int(np.sum(agent.history_.lengths))}  {seconds:.2f} s")
@@ -142,6 +145,11 @@ def _train(args: argparse.Namespace) -> int:
     if callback is not None and callback.best is not None:
         best = callback.best
         saved = f"; saved to {args.save_best}" if args.save_best else ""
+        if unscheduled:
+            saved = (
+                f"; the final agent's: the run's {best.steps:,} steps never reached "
+                f"--eval-every {args.eval_every:,}{saved}"
+            )
         print(
             f"best greedy return     {best.mean:.4f} at {best.steps} steps "
             f"(of {len(callback.evaluations)} evaluations, {best.episodes} episodes each{saved})"
@@ -152,6 +160,41 @@ def _train(args: argparse.Namespace) -> int:
         agent.save(args.save)
         print(f"saved agent to {args.save}")
     return 0
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Refuse, before any training, each file or folder ``geql train`` could not write."""
+    if args.save is not None:
+        check_output_path(args.save, "--save")
+    if args.save_best is not None and not args.eval_every:
+        raise ConfigError("--save-best needs --eval-every N: the best of which evaluations?")
+    if args.save_best is not None:
+        check_output_path(args.save_best, "--save-best")
+    if args.tensorboard is not None:
+        from geql.tensorboard_log import check_log_root
+
+        check_log_root(args.tensorboard)
+    check_distinct_outputs(
+        {"--save": args.save, "--save-best": args.save_best}, {"--tensorboard": args.tensorboard}
+    )
+
+
+def _check_eval_every(args: argparse.Namespace, env: gym.Env) -> None:
+    """Refuse an --eval-every that no step of the budget can reach: it would evaluate nothing."""
+    limit = env.spec.max_episode_steps if env.spec is not None else None
+    if args.steps is not None:
+        most, budget = args.steps, f"the --steps budget of {args.steps:,}"
+    elif limit is not None:
+        episodes = args.episodes or DEFAULT_EPISODES
+        most = episodes * limit
+        budget = f"{episodes:,} episodes of at most {limit:,} steps ({most:,})"
+    else:  # no time limit: the episodes' steps are not known before they run
+        return
+    if args.eval_every > most:
+        raise ConfigError(
+            f"--eval-every {args.eval_every:,} is more env steps than {budget}: no evaluation "
+            f"would run; give --eval-every {most} or less"
+        )
 
 
 def _evaluate(args: argparse.Namespace) -> int:
