@@ -13,7 +13,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from geql.atomic import atomic_path, atomic_write_bytes, check_output_path
+from geql.atomic import atomic_path, atomic_write_bytes, check_distinct_outputs, check_output_path
 from geql.cli.types import bounded_float, bounded_int, seed_int
 from geql.envs.voxel.render.mapview import IMAGE_EXTENSIONS
 from geql.errors import ConfigError, GeqlError
@@ -63,21 +63,27 @@ MAX_FRAME_SIDE = 4096
 MAX_RECORDED_EPISODES = 100
 
 
-def _check_frame_args(args: argparse.Namespace) -> None:
-    """The frame size and the map's path, refused before any world is built."""
+def _check_frame_args(args: argparse.Namespace, output: str) -> None:
+    """The frame size and the map's path, refused before any world is built.
+
+    ``output`` is the option of the command's main file (``--out``, ``--record``), which the
+    map may not overwrite.
+    """
     for name in ("width", "height"):
         value = getattr(args, name)
         if value is not None and not 8 <= value <= MAX_FRAME_SIDE:
             raise ConfigError(f"--{name} must be between 8 and {MAX_FRAME_SIDE}, got {value}")
-    if args.map:
+    if args.map is not None:
         check_output_path(args.map, "--map", IMAGE_EXTENSIONS)
+        main_file = getattr(args, output.removeprefix("--"))
+        check_distinct_outputs({output: main_file, "--map": args.map})
 
 
 def _render(args: argparse.Namespace) -> int:
     from geql.envs.voxel.render.mapview import top_down_map
 
     check_output_path(args.out, "--out", IMAGE_EXTENSIONS)
-    _check_frame_args(args)
+    _check_frame_args(args, "--out")
     env = make_voxel_env(args.env, args)
     obs, info = env.reset(seed=args.seed)
     env.action_space.seed(args.seed)
@@ -89,7 +95,7 @@ def _render(args: argparse.Namespace) -> int:
             break
     written = _save_png(args.out, obs["rgb"])
     print(f"frame {written} at position {info['position']} facing {info['facing']}")
-    if args.map:
+    if args.map is not None:
         world = env.unwrapped.world
         image = top_down_map(world.blocks, path, scale=4, creatures=world.creature_boxes())
         print(f"map {_save_png(args.map, image)}")
@@ -153,7 +159,7 @@ def _play(args: argparse.Namespace) -> int:
     from geql.envs.voxel.render.mapview import top_down_map
 
     record = check_output_path(args.record, "--record", VIDEO_EXTENSIONS)
-    _check_frame_args(args)
+    _check_frame_args(args, "--record")
     env = make_voxel_env(args.env, args)
     act = _policy(args, env)
     names = env.unwrapped.action_names
@@ -201,7 +207,7 @@ def _play(args: argparse.Namespace) -> int:
         ]
     _write_video(record, frames, args.fps)
     print(f"recorded {len(frames)} frames to {record}")
-    if args.map:
+    if args.map is not None:
         world = env.unwrapped.world
         flat = [cell for path in paths for cell in path]
         print(f"map {_save_png(args.map, top_down_map(world.blocks, flat, scale=4))}")
