@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from typing import NoReturn
 
 from geql.errors import GeqlError
@@ -26,6 +28,39 @@ class OneLineParser(argparse.ArgumentParser):
         command = self.prog.removeprefix("geql").strip()
         where = f" {command}" if command else ""
         self.exit(2, f"geql{where}: error: {message} (see --help)\n")
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so a run ends as after Ctrl-C: cleanly.
+
+    A ``BaseException`` like ``KeyboardInterrupt``, so no ``except Exception`` on the way up
+    swallows it. Without it, SIGTERM's default action ends the process on the spot: no
+    ``finally`` runs, worker processes are left to notice on their own, and multiprocessing's
+    resource tracker warns about the semaphores it leaked.
+    """
+
+
+# 128 + the signal's number, as a shell reports a process the signal ended.
+TERMINATED_EXIT = 128 + signal.SIGTERM
+
+
+@contextmanager
+def _sigterm_raises() -> Iterator[None]:
+    """While the block runs, the first SIGTERM raises :class:`Terminated`; a second one kills."""
+
+    def handle(signum: int, frame: object) -> None:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM is not to be ignored
+        raise Terminated
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handle)
+    except ValueError:  # not the main thread (main() called from a library thread)
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -58,7 +93,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args.handler(args) or 0)
+        with _sigterm_raises():
+            return int(args.handler(args) or 0)
     except GeqlError as error:
         return _error(str(error))
     except BrokenPipeError:
@@ -70,6 +106,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("geql: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print("geql: terminated", file=sys.stderr)
+        return TERMINATED_EXIT
 
 
 def os_error_message(error: OSError) -> str:

@@ -159,10 +159,32 @@ class LocalBackend:
         self._pool = self._new_pool()
 
     def close(self) -> None:
+        """Stop the pool; tasks still running are abandoned and their workers stopped.
+
+        Tasks are left running only when the run stops early (Ctrl-C, SIGTERM, an error):
+        waiting for them would keep a stopped run alive for as long as its longest trial.
+        """
+        abandoned = any(not future.done() for future in self._futures)
         for future in self._futures:
             future.cancel()
         self._futures.clear()
+        if abandoned:
+            _stop_workers(self._pool)
         self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """SIGTERM every worker of ``pool`` (Python 3.14 has ``terminate_workers`` for this)."""
+    terminate = getattr(pool, "terminate_workers", None)
+    if terminate is not None:
+        terminate()
+        return
+    # Before 3.14 the executor keeps its processes in this private dict (pid -> Process).
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        try:
+            process.terminate()
+        except (OSError, ValueError):  # already gone, or closed
+            pass
 
 
 class RayBackend:
