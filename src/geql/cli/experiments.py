@@ -86,6 +86,13 @@ def _run_one(spec_name: str, args: argparse.Namespace, backend) -> int:
     )
     if summary.backup is not None:
         print(f"moved the old results aside to {summary.backup}")
+    if summary.manifest_restored:
+        what = " and ".join(dict.fromkeys(summary.manifest_restored))
+        print(
+            f"geql: warning: {run_dir / 'manifest.json'} was {what} while the run ran "
+            f"({len(summary.manifest_restored)} time(s)); rewrote it from the run's own record",
+            file=sys.stderr,
+        )
     print(
         f"{plan.spec.name}: {summary.completed} trial(s) run, {summary.skipped} already done, "
         f"{summary.corrupt} corrupt file(s) recomputed, {len(summary.failed)} failed "
@@ -114,9 +121,23 @@ def _backend(args: argparse.Namespace):
     return make_backend(args.backend, args.workers, args.ray_address)
 
 
+def _check_out_folder(out: str) -> None:
+    """A one-line ConfigError, before any work, if ``--out`` (or a folder above it) is a file."""
+    from geql.errors import ConfigError
+
+    path = Path(out)
+    for folder in (path, *path.parents):
+        if folder.exists() or folder.is_symlink():
+            if not folder.is_dir():
+                what = "is" if folder == path else f"is inside {folder}, which is"
+                raise ConfigError(f"--out {out} {what} a file, not a folder; give a folder")
+            return
+
+
 def _run(args: argparse.Namespace) -> int:
     from geql.experiments.specs import load_spec
 
+    _check_out_folder(args.out)
     load_spec(args.spec)  # a wrong name fails before a pool or Ray is started
     backend = _backend(args)
     try:
@@ -129,6 +150,8 @@ def _report(args: argparse.Namespace) -> int:
     from geql.experiments.report import write_report
 
     summary = write_report(args.run_dir)
+    for warning in summary.warnings:
+        print(f"geql: warning: {args.run_dir}: {warning}", file=sys.stderr)
     held = sum(c.holds is True for c in summary.claims)
     print(
         f"{summary.report_path}: {summary.trials_loaded}/{summary.trials_expected} trials, "
@@ -142,6 +165,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     from geql.experiments.runner import make_plan
     from geql.experiments.specs import available_specs, load_spec
 
+    _check_out_folder(args.out)
     check_index_path(args.out)  # before any run: never replace a README geql did not write
     status = 0
     summaries = []
@@ -161,6 +185,8 @@ def _reproduce(args: argparse.Namespace) -> int:
     for s in summaries:
         held = sum(c.holds is True for c in s.claims)
         print(f"{s.report_path}: {held}/{len(s.claims)} claims hold")
+        for warning in s.warnings:
+            print(f"geql: warning: {s.run_dir}: {warning}", file=sys.stderr)
     print(f"index: {index}")
     return status
 

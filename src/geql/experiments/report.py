@@ -35,7 +35,7 @@ from geql.experiments.stats import (
     trial_metrics,
     welch_test,
 )
-from geql.experiments.store import ResultStore
+from geql.experiments.store import MANIFEST, ResultStore, TrialMismatch
 
 FIGURE = "running-average.png"
 PROFILE_FIGURE = "performance-profile.png"
@@ -66,6 +66,24 @@ class LoadedRun:
     # Each software environment the loaded trials were computed under (provenance.describe,
     # or None for trials written before geql recorded it) and how many trials it computed.
     environments: dict[str | None, int] = field(default_factory=dict)
+    # Well-formed trial files that do not fit the manifest, left in place and not counted:
+    # why (the first reason of each) -> how many; and files of configs or trial indices the
+    # manifest does not list. Both usually mean the manifest changed after the trials.
+    mismatched: dict[str, int] = field(default_factory=dict)
+    unlisted: list[str] = field(default_factory=list)
+
+    def mismatch_warning(self) -> str | None:
+        """One line on the trial files that do not fit the manifest, or ``None``."""
+        count = sum(self.mismatched.values()) + len(self.unlisted)
+        if not count:
+            return None
+        reasons = [f"{n} because {why}" for why, n in self.mismatched.items()]
+        if self.unlisted:
+            reasons.append(f"{len(self.unlisted)} of a config or trial index it does not list")
+        return (
+            f"{count} trial file(s) do not match {MANIFEST} and are not counted "
+            f"({'; '.join(reasons)}); was the manifest changed after they were written?"
+        )
 
 
 def _check_manifest(path: Path, manifest: Any) -> None:
@@ -74,6 +92,7 @@ def _check_manifest(path: Path, manifest: Any) -> None:
         isinstance(manifest, dict)
         and isinstance(manifest.get("spec"), dict)
         and isinstance(manifest.get("spec_hash"), str)
+        and isinstance(manifest.get("scale"), str)
         and all(
             isinstance(manifest.get(k), int) and not isinstance(manifest.get(k), bool)
             for k in ("trials", "episodes")
@@ -85,18 +104,38 @@ def _check_manifest(path: Path, manifest: Any) -> None:
         raise CorruptFileError(f"{path} is not a valid geql manifest")
 
 
+def _read_spec(path: Path, manifest: dict[str, Any]) -> ExperimentSpec:
+    """The spec a manifest records, checked as a spec file is.
+
+    Component names are looked up in geql's registry, never imported. The env id is only
+    printed: the report never makes the env, so an id such as ``"module:Env-v0"`` (which
+    ``gym.make`` would import) from a crafted folder runs no code here, while a spec of the
+    user's own that registers its env that way still gets its report.
+    """
+    try:
+        return spec_from_dict(manifest["spec"])
+    except ConfigError as error:
+        raise CorruptFileError(f"{path} holds an invalid spec: {error}") from error
+
+
 def load_run(run_dir: str | Path) -> LoadedRun:
     """Read and verify every trial the manifest promises."""
     store = ResultStore(run_dir)
     if not store.run_dir.is_dir():
         raise GeqlError(f"{store.run_dir} is not a results folder")
-    manifest = store.read_manifest()
+    try:
+        manifest = store.read_manifest()
+    except CorruptFileError as error:
+        raise CorruptFileError(f"{error}; {_NO_MANIFEST_HINT}") from error
     if manifest is None:
-        raise CorruptFileError(f"{store.manifest_path} is missing: not a results folder")
+        raise CorruptFileError(
+            f"{store.manifest_path} is missing: not a results folder; {_NO_MANIFEST_HINT}"
+        )
     _check_manifest(store.manifest_path, manifest)
-    spec = spec_from_dict(manifest["spec"])
+    spec = _read_spec(store.manifest_path, manifest)
     episodes, spec_hash = manifest["episodes"], manifest["spec_hash"]
     results, missing, corrupt = {}, {}, []
+    mismatched: dict[str, int] = {}
     environments: dict[str | None, int] = {}
     for config in spec.configs:
         trials, rows, extras = [], [], {}
@@ -104,6 +143,11 @@ def load_run(run_dir: str | Path) -> LoadedRun:
             try:
                 columns, identity = store.read_trial_record(config.name, trial, episodes, spec_hash)
             except FileNotFoundError:
+                missing.setdefault(config.name, []).append(trial)
+                continue
+            except TrialMismatch as error:  # not damaged: left in place, counted, warned about
+                why = error.problems[0]
+                mismatched[why] = mismatched.get(why, 0) + 1
                 missing.setdefault(config.name, []).append(trial)
                 continue
             except CorruptFileError:
@@ -120,7 +164,18 @@ def load_run(run_dir: str | Path) -> LoadedRun:
         stacked = {k: np.stack(v) for k, v in extras.items() if len(v) == len(rows)}
         results[config.name] = ConfigResults(config.name, trials, returns, stacked)
     failures = store.read_failures()
-    return LoadedRun(manifest, spec, results, missing, corrupt, failures, environments)
+    listed = {store.trial_path(c.name, t) for c in spec.configs for t in range(manifest["trials"])}
+    unlisted = [str(p) for p in store.trial_files() if p not in listed]
+    return LoadedRun(
+        manifest, spec, results, missing, corrupt, failures, environments, mismatched, unlisted
+    )
+
+
+# What the report can suggest: it has no options, so the fix is a run (or a backup).
+_NO_MANIFEST_HINT = (
+    "`geql report` needs the manifest.json that `geql run` writes: restore it, or run the spec "
+    "again (`geql run SPEC --force` moves this folder aside and starts over)"
+)
 
 
 @dataclass
@@ -136,6 +191,8 @@ class ReportSummary:
     trials_expected: int
     claims: list[ClaimResult]
     failures: int
+    # One line each on what the user should know beside the counts (mismatched trial files).
+    warnings: list[str] = field(default_factory=list)
 
 
 def _greedy_section(spec: ExperimentSpec, present: dict[str, Any]) -> str:
@@ -302,6 +359,7 @@ def write_report(run_dir: str | Path) -> ReportSummary:
         expected,
         claims,
         len(run.failures),
+        [w for w in [run.mismatch_warning()] if w],
     )
 
 
@@ -494,6 +552,9 @@ def _render(
     missing_total = sum(len(v) for v in run.missing.values())
     if not missing_total and not run.failures and not run.corrupt:
         lines.append("Every trial is present and verified; no trial failed.")
+    warning = run.mismatch_warning()
+    if warning:
+        lines.append(f"- **warning**: {warning}")
     for name, trials in run.missing.items():
         shown = ", ".join(map(str, trials[:20])) + (" ..." if len(trials) > 20 else "")
         lines.append(

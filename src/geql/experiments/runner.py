@@ -187,6 +187,9 @@ class RunSummary:
     seconds: float = 0.0
     backup: Path | None = None
     tasks: int = 0
+    # What happened to manifest.json under the run ("deleted", "changed"), each time it was
+    # found so and written back from the run's own record.
+    manifest_restored: list[str] = field(default_factory=list)
     # The software environments (provenance.describe; None: not recorded) of the run's trials,
     # those found done and those computed now, with their counts: more than one after a
     # resume under another install, or on a cluster of unlike machines.
@@ -277,20 +280,30 @@ def run_experiment(
         for environment in found:
             summary.note_environment(environment)
         meta = {"spec_hash": plan.spec_hash, "spec_name": plan.spec.name}
-        _execute(
-            store,
-            pending,
-            backend,
-            summary,
-            meta,
-            retries,
-            progress,
-            trial_fn,
-            target_task_seconds,
-            f"{plan.spec.name} ({plan.scale})",
-        )
+        try:
+            _execute(
+                store,
+                pending,
+                backend,
+                summary,
+                meta,
+                retries,
+                progress,
+                trial_fn,
+                target_task_seconds,
+                f"{plan.spec.name} ({plan.scale})",
+            )
+        finally:
+            # Also when interrupted: the finished trials are only worth keeping with a manifest.
+            _restore_manifest(store, summary)
     summary.seconds = time.perf_counter() - start
     return summary
+
+
+def _restore_manifest(store: ResultStore, summary: RunSummary) -> None:
+    what = store.restore_manifest()
+    if what is not None:
+        summary.manifest_restored.append(what)
 
 
 def _execute(
@@ -370,6 +383,7 @@ def _execute(
                     )
                     summary.completed += 1
                     summary.note_environment(outcome.environment)
+                    _restore_manifest(store, summary)
                     bar.update(1)
     finally:
         bar.set_postfix(running=0, failed=len(summary.failed))

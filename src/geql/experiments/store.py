@@ -23,6 +23,7 @@ import fcntl
 import json
 import os
 import shutil
+import stat
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -43,8 +44,68 @@ _META_KEY = b"geql.trial"
 _TMP_SUFFIX = ".tmp"
 
 
+def _json_bytes(data: Any) -> bytes:
+    return (json.dumps(data, indent=1, sort_keys=True) + "\n").encode()
+
+
 def _write_json(path: Path, data: Any) -> None:
-    atomic_write_bytes(path, (json.dumps(data, indent=1, sort_keys=True) + "\n").encode())
+    atomic_write_bytes(path, _json_bytes(data))
+
+
+def read_regular_file(path: Path) -> bytes:
+    """The bytes of ``path``, or a CorruptFileError unless it is a regular file.
+
+    A results folder may come from anyone: a FIFO or a link to ``/dev/zero`` in place of a
+    trial file would block or exhaust memory, so the file is opened without blocking and
+    checked before it is read. ``FileNotFoundError`` passes through (a missing file is news,
+    not damage).
+    """
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    with os.fdopen(fd, "rb") as handle:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise CorruptFileError(f"{path} is not a regular file")
+        return handle.read()
+
+
+def _load_json(path: Path) -> Any:
+    """JSON from ``path``; any damage (bad UTF-8, bad syntax, absurd nesting) is one line."""
+    try:
+        return json.loads(read_regular_file(path))
+    except FileNotFoundError:
+        raise
+    except CorruptFileError:
+        raise
+    except (OSError, ValueError, RecursionError) as error:
+        raise CorruptFileError(f"{path} is unreadable ({error})") from error
+
+
+class TrialMismatch(CorruptFileError):
+    """A well-formed trial file that belongs to another manifest (spec hash, episodes, index).
+
+    The report counts these apart from damaged files: they usually mean the manifest was
+    changed after the trials were written, and they are left where they are.
+    """
+
+    def __init__(self, path: Path, problems: list[str]) -> None:
+        super().__init__(f"{path}: " + "; ".join(problems))
+        self.problems = problems
+
+
+# The Arrow types a trial file may hold (what columns_to_table writes); anything else, an
+# extension type above all (whose deserializer may be arbitrary code), is refused unread.
+def _plain_number(kind: pa.DataType) -> bool:
+    return pa.types.is_integer(kind) or pa.types.is_floating(kind) or pa.types.is_boolean(kind)
+
+
+def _names_extension(field: pa.Field) -> bool:
+    """Whether ``field`` asks for an extension type (geql writes no field metadata)."""
+    return any(key.startswith(b"ARROW:extension") for key in (field.metadata or {}))
+
+
+def _allowed_type(kind: pa.DataType) -> bool:
+    if pa.types.is_fixed_size_list(kind) or pa.types.is_list(kind):
+        return _plain_number(kind.value_type)
+    return _plain_number(kind)
 
 
 def columns_to_table(columns: dict[str, np.ndarray]) -> pa.Table:
@@ -94,6 +155,10 @@ class ResultStore:
 
     def __init__(self, run_dir: str | Path) -> None:
         self.run_dir = Path(run_dir)
+        # The manifest this store last wrote (bytes, and the file's identity on disk), so a run
+        # notices when someone deletes or edits it under the run and puts it back.
+        self._manifest_bytes: bytes | None = None
+        self._manifest_stat: tuple[int, int, int, int] | None = None
 
     @property
     def manifest_path(self) -> Path:
@@ -106,16 +171,18 @@ class ResultStore:
     # -- manifest -------------------------------------------------------------------------
 
     def read_manifest(self) -> dict[str, Any] | None:
-        """The manifest, or ``None`` when the folder has none."""
-        if not self.manifest_path.exists():
-            return None
+        """The manifest, or ``None`` when the folder has none.
+
+        A CorruptFileError if it is unreadable or not a JSON object with a string spec hash;
+        the caller adds what the user can do about it (``run`` and ``report`` differ).
+        """
         try:
-            return json.loads(self.manifest_path.read_text())
-        except (OSError, ValueError) as error:
-            raise CorruptFileError(
-                f"{self.manifest_path} is unreadable ({error}); pass --force to move this "
-                "results folder aside or --out to use another one"
-            ) from error
+            manifest = _load_json(self.manifest_path)
+        except FileNotFoundError:
+            return None
+        if not isinstance(manifest, dict) or not isinstance(manifest.get("spec_hash"), str):
+            raise CorruptFileError(f"{self.manifest_path} is not a geql manifest")
+        return manifest
 
     def prepare(self, manifest: dict[str, Any], force: bool = False) -> Path | None:
         """Make the folder ready for ``manifest``'s run; returns the backup folder if any.
@@ -127,15 +194,20 @@ class ResultStore:
         """
         backup = None
         old = None
+        if self.run_dir.exists() and not self.run_dir.is_dir():
+            raise ConfigError(f"{self.run_dir} is a file, not a results folder; use another --out")
         # Dot files (the lock, temp files) are bookkeeping, not results.
         if self.run_dir.exists() and any(
             not p.name.startswith(".") for p in self.run_dir.iterdir()
         ):
             try:
                 old = self.read_manifest()
-            except CorruptFileError:
+            except CorruptFileError as error:
                 if not force:
-                    raise
+                    raise CorruptFileError(
+                        f"{error}; pass --force to move this results folder aside "
+                        "or --out to use another one"
+                    ) from error
             same = old is not None and old.get("spec_hash") == manifest["spec_hash"]
             if not same:
                 if not force:
@@ -149,7 +221,55 @@ class ResultStore:
         return backup
 
     def write_manifest(self, manifest: dict[str, Any]) -> None:
-        _write_json(self.manifest_path, manifest)
+        """Write ``manifest`` atomically and remember it for :meth:`restore_manifest`."""
+        data = _json_bytes(manifest)
+        atomic_write_bytes(self.manifest_path, data)
+        self._manifest_bytes = data
+        self._manifest_stat = self._stat_manifest()
+
+    def _stat_manifest(self) -> tuple[int, int, int, int] | None:
+        try:
+            info = os.stat(self.manifest_path)
+        except OSError:
+            return None
+        return (info.st_ino, info.st_size, info.st_mtime_ns, info.st_ctime_ns)
+
+    def restore_manifest(self) -> str | None:
+        """Put back the manifest this store wrote if it was deleted or changed since.
+
+        Cheap when nothing happened (one ``stat``), so a run calls it after every trial it
+        stores: a folder whose manifest vanished mid-run would be refused by the next run and
+        by the report. Returns what happened (``"deleted"`` or ``"changed"``), or ``None``.
+        """
+        if self._manifest_bytes is None:
+            return None
+        now = self._stat_manifest()
+        if now is not None and now == self._manifest_stat:
+            return None
+        try:
+            current = read_regular_file(self.manifest_path)
+        except FileNotFoundError:
+            current, what = None, "deleted"
+        except OSError:  # replaced by a folder, a FIFO, an unreadable file: not ours
+            current, what = None, "changed"
+        else:
+            what = "changed"
+        if current == self._manifest_bytes:  # touched, not changed
+            self._manifest_stat = now
+            return None
+        if self.manifest_path.is_dir() and not self.manifest_path.is_symlink():
+            self._move_manifest_folder_aside()
+        atomic_write_bytes(self.manifest_path, self._manifest_bytes)
+        self._manifest_stat = self._stat_manifest()
+        return what
+
+    def _move_manifest_folder_aside(self) -> None:
+        target = self.manifest_path.with_name(f"{MANIFEST}.not-a-manifest")
+        counter = 1
+        while target.exists():
+            target = self.manifest_path.with_name(f"{MANIFEST}.not-a-manifest-{counter}")
+            counter += 1
+        os.replace(self.manifest_path, target)
 
     def _move_aside(self) -> Path:
         stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -219,29 +339,47 @@ class ResultStore:
         """A trial's columns and its identity metadata (with the worker's ``environment``)."""
         path = self.trial_path(config, trial)
         try:
-            data = path.read_bytes()
+            data = read_regular_file(path)
             parquet = pq.ParquetFile(pa.BufferReader(data), page_checksum_verification=True)
+            # The schema is checked before any column is read: only plain numbers and lists
+            # of them, never an extension type (pyarrow >= 14.0.1 no longer unpickles those,
+            # CVE-2023-47248; the check keeps it so whatever pyarrow does).
+            odd = [
+                f"{f.name}: {f.type}"
+                for f in parquet.schema_arrow
+                if not _allowed_type(f.type) or _names_extension(f)
+            ]
+            if odd:
+                raise CorruptFileError(f"{path}: not a geql trial file (columns {odd})")
             table = parquet.read()
             identity = json.loads((table.schema.metadata or {})[_META_KEY])
-        except FileNotFoundError:
+            if not isinstance(identity, dict):
+                raise ValueError("its geql.trial record is not a JSON object")
+        except (FileNotFoundError, CorruptFileError):
             raise
-        except (OSError, KeyError, ValueError, pa.ArrowException) as error:
+        except (OSError, KeyError, ValueError, RecursionError, pa.ArrowException) as error:
             raise CorruptFileError(f"{path}: not a readable trial file ({error})") from error
+        if identity.get("columns") != table.column_names:
+            raise CorruptFileError(
+                f"{path}: its columns {table.column_names} differ from its own record"
+            )
+        columns = table_to_columns(table)
+        damage = [
+            f"column {name!r} is missing or not {np.dtype(dtype)}"
+            for name, dtype in CORE_COLUMNS.items()
+            if name not in columns or columns[name].dtype != dtype
+        ]
+        if damage:
+            raise CorruptFileError(f"{path}: " + "; ".join(damage))
         problems = []
         if identity.get("spec_hash") != spec_hash:
             problems.append("its spec hash differs from the manifest's")
         if identity.get("config") != config or identity.get("trial") != trial:
             problems.append("it belongs to another config or trial")
-        if identity.get("columns") != table.column_names:
-            problems.append(f"its columns {table.column_names} differ from its own record")
         if table.num_rows != episodes:
             problems.append(f"it has {table.num_rows} rows, expected {episodes}")
-        columns = table_to_columns(table)
-        for name, dtype in CORE_COLUMNS.items():
-            if name not in columns or columns[name].dtype != dtype:
-                problems.append(f"column {name!r} is missing or not {np.dtype(dtype)}")
         if problems:
-            raise CorruptFileError(f"{path}: " + "; ".join(problems))
+            raise TrialMismatch(path, problems)
         return columns, identity
 
     def quarantine(self, config: str, trial: int) -> Path:
@@ -272,6 +410,12 @@ class ResultStore:
             return "corrupt", None
         return "ok", identity
 
+    def trial_files(self) -> list[Path]:
+        """Every ``<config>/trial-<n>.parquet`` in the folder, whatever the manifest says."""
+        if not self.run_dir.is_dir():
+            return []
+        return sorted(self.run_dir.glob("*/trial-*.parquet"))
+
     def remove_temp_files(self) -> int:
         """Delete temp files left by a killed writer (never a finished file); returns how many."""
         removed = 0
@@ -295,12 +439,12 @@ class ResultStore:
 
     def read_failures(self) -> list[dict[str, Any]]:
         path = self.run_dir / FAILURES
-        if not path.exists():
-            return []
         unreadable = [{"config": "?", "trial": -1, "error": f"{path} is unreadable"}]
         try:
-            failures = json.loads(path.read_text())
-        except ValueError:
+            failures = _load_json(path)
+        except FileNotFoundError:
+            return []
+        except CorruptFileError:
             return unreadable
         if not isinstance(failures, list) or not all(
             isinstance(f, dict) and "config" in f and "trial" in f for f in failures
@@ -312,11 +456,19 @@ class ResultStore:
 def merge_manifests(old: dict[str, Any], new: dict[str, Any]) -> dict[str, Any]:
     """The manifest after re-running with the same hash: the larger trial set, the newer prose."""
     merged = dict(new)
-    merged["created"] = old.get("created", new.get("created"))
-    if "shared" in old:  # the artefacts every trial of this run uses (their SHA-256)
-        merged["shared"] = old["shared"]
-    if old.get("trials", 0) > new["trials"]:
-        merged["trials"] = old["trials"]
+    if isinstance(old.get("created"), str):
+        merged["created"] = old["created"]
+    shared = old.get("shared")  # the artefacts every trial of this run uses (their SHA-256)
+    if isinstance(shared, dict) and all(isinstance(v, str) for v in shared.values()):
+        merged["shared"] = shared
+    trials = old.get("trials")
+    if (
+        isinstance(trials, int)
+        and not isinstance(trials, bool)
+        and trials > new["trials"]
+        and isinstance(old.get("configs"), list)
+    ):
+        merged["trials"] = trials
         merged["configs"] = old["configs"]
     return merged
 
