@@ -266,3 +266,17 @@ def test_a_deeply_nested_stored_spec_is_one_line(models: dict[str, Path], tmp_pa
     meta["env"]["spec"] = "[" * 100_000 + "]" * 100_000
     with pytest.raises(CorruptFileError, match="not valid JSON"):
         geql.load(write_model(tmp_path / "deep.npz", meta, arrays))
+
+
+@pytest.mark.parametrize("bad", [np.nan, 1.5, -1])
+def test_rmax_counts_that_are_not_counts_are_refused(tmp_path: Path, bad: float) -> None:
+    """Found by the fuzz test: NaN counts were cast to integers, silently other counts."""
+    agent = geql.make_agent("geql/Blackjack-v0", "rmax", seed=0, rmax_rmax=1.0)
+    agent.learn(episodes=2)
+    agent.save(tmp_path / "rmax.npz")
+    meta, arrays = read_model(tmp_path / "rmax.npz")
+    counts = arrays["rmax_counts"].astype(np.float64)
+    counts[0, 0] = bad
+    arrays["rmax_counts"] = counts if bad != -1 else counts.astype(np.int64)
+    with pytest.raises(CorruptFileError, match="rmax_counts"):
+        geql.load(write_model(tmp_path / "crafted.npz", meta, arrays))

@@ -173,12 +173,27 @@ class RMaxAgent(Agent):
         }
 
     def _load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
-        counts = np.asarray(arrays["rmax_counts"], dtype=np.int64)
-        if counts.shape != self.counts_.shape:
-            raise ConfigError(
-                f"saved RMax counts have shape {counts.shape}, expected {self.counts_.shape}"
+        loaded = {}
+        for key, like in (
+            ("rmax_counts", self.counts_),
+            ("rmax_reward_sums", self.reward_sums_),
+            ("rmax_next_counts", self.next_counts_),
+        ):
+            saved = np.asarray(arrays[key])
+            if saved.shape != like.shape:
+                raise ConfigError(f"saved {key} has shape {saved.shape}, expected {like.shape}")
+            # Counts cast from floats (or from NaN) would be silently other counts.
+            kind_ok = (
+                saved.dtype.kind in "iu" if like.dtype.kind == "i" else saved.dtype.kind in "iuf"
             )
-        self.counts_ = counts.copy()
-        self.reward_sums_ = np.asarray(arrays["rmax_reward_sums"], dtype=np.float64).copy()
-        self.next_counts_ = np.asarray(arrays["rmax_next_counts"], dtype=np.float64).copy()
+            if (
+                not kind_ok
+                or not np.all(np.isfinite(saved))
+                or (key != "rmax_reward_sums" and np.any(saved < 0))
+            ):
+                raise ConfigError(f"saved {key} holds values that are not counts or finite sums")
+            loaded[key] = saved.astype(like.dtype)
+        self.counts_ = loaded["rmax_counts"]
+        self.reward_sums_ = loaded["rmax_reward_sums"]
+        self.next_counts_ = loaded["rmax_next_counts"]
         self.plan()
