@@ -1,5 +1,6 @@
-"""Test envs that specs name by Gymnasium's ``module:id`` form (``fixture_envs:Broken-v0``), so
-experiment workers import and register them themselves.
+"""Test envs, registered on import: a spec names them by id (``Broken-v0``) once a test has
+imported this module, and experiment workers get the run's registration with their jobs (a spec
+never names a module, ``fixture_envs:Broken-v0``, for Gymnasium to import).
 
 - ``Broken-v0``: the n-Chain whose every episode's third step raises, a bug no up-front check
   can see;

@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import fixture_envs  # noqa: F401  (registers Broken-v0 and Counting-v0, in code as specs need)
 import numpy as np
 import pytest
 
@@ -101,9 +102,7 @@ def test_failing_trials_are_retried_reported_and_exit_nonzero(tmp_path, capsys):
     spec = Path(__file__).parent / "../src/geql/experiments/specs/nchain.toml"
     broken = tmp_path / "broken.toml"
     # An env that raises at run time makes every trial fail inside the worker, like a real bug.
-    broken.write_text(
-        spec.read_text().replace('env_id = "geql/NChain-v0"', 'env_id = "fixture_envs:Broken-v0"')
-    )
+    broken.write_text(spec.read_text().replace('env_id = "geql/NChain-v0"', 'env_id = "Broken-v0"'))
     out = tmp_path / "results"
     code = main(
         [
@@ -291,9 +290,7 @@ def test_ray_backend_gives_the_local_results(tmp_path):
 def test_declared_per_step_values_are_stored_and_read_back(tmp_path):
     spec = Path(__file__).parent / "../src/geql/experiments/specs/nchain.toml"
     counting = tmp_path / "counting.toml"
-    text = spec.read_text().replace(
-        'env_id = "geql/NChain-v0"', 'env_id = "fixture_envs:Counting-v0"'
-    )
+    text = spec.read_text().replace('env_id = "geql/NChain-v0"', 'env_id = "Counting-v0"')
     text = text.replace("[env_kwargs]\nmax_episode_steps = 50\n", "")
     profile = (
         '[profile]\nkey = "state"\nconfigs = ["rmax", "tabular-iauu"]\nblocks = 3\n'

@@ -49,6 +49,9 @@ class RunPlan:
 
     def jobs(self) -> list[TrialJob]:
         """All trial jobs, interleaved across configs so that chunks mix cheap and dear ones."""
+        import gymnasium as gym
+
+        env_spec = gym.spec(self.spec.env_id)  # registered: the spec was validated
         return [
             TrialJob(
                 config=config.name,
@@ -65,6 +68,7 @@ class RunPlan:
                 step_info=self.spec.step_info,
                 greedy_episodes=self.spec.greedy_episodes,
                 model_size=self.spec.compute,
+                env_spec=env_spec,
             )
             for trial in range(self.trials)
             for index, config in enumerate(self.spec.configs)

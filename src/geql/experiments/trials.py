@@ -43,6 +43,15 @@ class TrialJob:
     greedy_episodes: int | None = None  # evaluate the greedy policy this often after learning
     tensorboard_dir: str | None = None  # log the episodes to TensorBoard under this folder
     model_size: bool = False  # record the saved model's size (bytes) after the run
+    # The run's gymnasium.EnvSpec for env_id: a worker makes the env the run's process
+    # registered (in code) without registering it again, and a spec never names a module.
+    env_spec: Any = None
+
+    def make_env(self) -> Any:
+        """A fresh env for this trial (a ``gymnasium.Env``)."""
+        import gymnasium as gym
+
+        return gym.make(self.env_spec or self.env_id, **self.env_kwargs)
 
     def with_shared(self, run_dir: Path, shared: dict[str, str]) -> TrialJob:
         """The job, told where the run's shared artefacts are (see geql.experiments.shared)."""
@@ -82,11 +91,9 @@ TrialFn = Callable[[TrialJob], dict[str, np.ndarray]]
 
 def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
     """Train one agent for ``job.episodes`` episodes and return its per-episode columns."""
-    import gymnasium as gym
-
     import geql
 
-    env = gym.make(job.env_id, **job.env_kwargs)
+    env = job.make_env()
     try:
         kwargs = dict(job.agent_kwargs)
         if job.visual_system is not None:
@@ -155,11 +162,9 @@ def _model_bytes_column(agent: Any, job: TrialJob) -> np.ndarray:
 
 def _greedy_column(agent: Any, job: TrialJob) -> np.ndarray:
     """The column holding the greedy evaluation (fresh env, its own seed from the trial's)."""
-    import gymnasium as gym
-
     from geql.evaluation import evaluate_greedy
 
-    env = gym.make(job.env_id, **job.env_kwargs)
+    env = job.make_env()
     try:
         stream = np.random.SeedSequence(job.root_seed, spawn_key=(*job.spawn_key, 1 << 16))
         seed = int(stream.generate_state(1)[0])
