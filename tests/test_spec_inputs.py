@@ -6,6 +6,9 @@ through the library (a ConfigError). Issue 33.
 
 from __future__ import annotations
 
+import dataclasses
+import datetime
+import json
 import math
 import sys
 from pathlib import Path
@@ -125,8 +128,6 @@ def _spoilt(where: str, key: str, value) -> dict:
 
 
 def test_the_full_spec_is_valid_and_round_trips() -> None:
-    import json
-
     spec = spec_from_dict(_full_spec())
     assert spec_from_dict(json.loads(json.dumps(spec.to_dict()))) == spec
 
@@ -178,7 +179,7 @@ WRONG_TYPES = [
     ("spec", "seed", 2**70, "seed must be an integer"),
     ("spec", "description", 1.5, "description must be a string"),
     ("spec", "env_kwargs", "max_episode_steps=20", "env_kwargs must be a table"),
-    ("spec", "env_kwargs", {"when": __import__("datetime").date(2024, 1, 1)}, "plain"),
+    ("spec", "env_kwargs", {"when": datetime.date(2024, 1, 1)}, "plain"),
     ("spec", "featurizer", 0, "featurizer must be a string"),
     ("spec", "agent_kwargs", ["preset"], "agent_kwargs must be a table"),
     ("spec", "last_k", 2.5, "last_k must be an integer"),
@@ -253,8 +254,6 @@ def test_every_field_of_every_entry_is_in_the_table() -> None:
 
 def test_the_library_type_checks_specs_built_in_code_too() -> None:
     spec = spec_from_dict(_full_spec())
-    import dataclasses
-
     config = dataclasses.replace(spec.configs[0], band="false")
     with pytest.raises(ConfigError, match="config 'tab': band must be true or false"):
         dataclasses.replace(spec, configs=(config, *spec.configs[1:]))
