@@ -390,17 +390,33 @@ def test_run_and_report_on_crafted_trial_files_run_no_code(tmp_path, marker_modu
 
 
 @pytest.mark.parametrize("env_id", ["geqlmarker:Env-v0", "os:system"])
-def test_a_manifest_naming_a_module_env_is_reported_without_importing_it(
+def test_a_manifest_naming_a_module_env_is_refused_without_importing_it(
     tmp_path, marker_module, capsys, env_id
 ):
-    # The report never makes the env: the id is text in report.md, never an import.
+    # A folder is a file anyone may hand over: a 'module:id' env is refused as in a spec.
     plan = make_plan(load_spec("nchain"), "quick", 1, 3)
     run_dir = tmp_path / "nchain-quick"
     run_dir.mkdir()
     (run_dir / MANIFEST).write_text(json.dumps(crafted_manifest(plan, env_id=env_id)))
+    assert main(["report", str(run_dir)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "names a module" in err[0]
+    assert not (run_dir / "report.md").exists()
+    assert not marker_module.exists()
+
+
+def test_a_report_on_an_env_registered_elsewhere_needs_no_registration(
+    tmp_path, marker_module, capsys
+):
+    # The report never makes the env: an id this process has not registered is only text.
+    plan = make_plan(load_spec("nchain"), "quick", 1, 3)
+    run_dir = tmp_path / "nchain-quick"
+    run_dir.mkdir()
+    manifest = crafted_manifest(plan, env_id="someones/OwnEnv-v0")
+    (run_dir / MANIFEST).write_text(json.dumps(manifest))
     assert main(["report", str(run_dir)]) == 0
     assert "0/5 trials" in capsys.readouterr().out
-    assert f"env `{env_id}`" in (run_dir / "report.md").read_text()
+    assert "env `someones/OwnEnv-v0`" in (run_dir / "report.md").read_text()
     assert not marker_module.exists()
 
 

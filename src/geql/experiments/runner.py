@@ -111,7 +111,9 @@ def make_plan(
 ) -> RunPlan:
     """The plan for ``spec`` at ``scale``, with optional trial/episode overrides."""
     from geql.errors import ConfigError
+    from geql.experiments.specs import check_env_registered
 
+    check_env_registered(spec)
     base = spec.scale(scale)
     trials = base.trials if trials is None else trials
     episodes = base.episodes if episodes is None else episodes

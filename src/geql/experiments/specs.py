@@ -366,11 +366,12 @@ def _duplicate(items: Any) -> Any:
 
 
 def _check_env_id(where: str, env_id: str) -> None:
-    """A spec names a registered environment, never code.
+    """A spec names an environment by its id, never by code.
 
     ``gym.make("pkg.module:Env-v0")`` imports ``pkg.module`` before looking the id up, so a
-    spec, a file anyone may hand over, could otherwise run any importable module; and an id
-    nobody registered would fail only in every trial.
+    spec, a file anyone may hand over, could otherwise run any importable module. Whether the id
+    is registered is checked where an env is made (:func:`check_env_registered`), so a report
+    on a custom env's results needs no registration.
     """
     if ":" in env_id:
         raise ConfigError(
@@ -378,11 +379,16 @@ def _check_env_id(where: str, env_id: str) -> None:
             "import: a spec never runs code; register the env in code (gymnasium.register) "
             "and name its id"
         )
-    if env_id not in gym.registry:
-        close = difflib.get_close_matches(env_id, list(gym.registry), n=1)
+
+
+def check_env_registered(spec: ExperimentSpec) -> None:
+    """A ConfigError unless the spec's env id is registered: else every trial would fail."""
+    if spec.env_id not in gym.registry:
+        close = difflib.get_close_matches(spec.env_id, list(gym.registry), n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         raise ConfigError(
-            f"{where}: env_id {env_id!r} is not a registered Gymnasium environment{hint}"
+            f"spec {_label(spec.name)}: env_id {spec.env_id!r} is not a registered Gymnasium "
+            f"environment{hint}"
         )
 
 
