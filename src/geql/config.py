@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, TypeVar
@@ -57,7 +58,9 @@ def hyper(
 ) -> Any:
     """A dataclass field for a hyperparameter, with its documentation and constraints.
 
-    ``kind`` is ``float``, ``int``, ``bool`` or ``str``; integers are accepted for floats.
+    ``kind`` is ``float``, ``int``, ``bool`` or ``str``. Integers are accepted for floats, not
+    floats for integers (``3.0`` is refused for an ``int``); numpy's integer and float scalars
+    are accepted wherever Python's are, and stored as Python's.
     """
     metadata = {
         "doc": doc,
@@ -87,13 +90,18 @@ def check_value(where: str, name: str, value: Any, metadata: Mapping[str, Any]) 
     if kind is str:
         if not isinstance(value, str):
             raise ConfigError(f"{where}: {name} must be a string, got {value!r}")
-    elif isinstance(value, bool) or not isinstance(value, int | float):
+        value = str(value)  # numpy's str_ too
+    # numbers.Integral and numbers.Real take numpy's scalars (np.int64, np.float32) as well as
+    # Python's; bools are ints to Python but never a number here. Converting to int or float
+    # keeps configs JSON-serializable (agent.save writes them).
+    elif isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ConfigError(f"{where}: {name} must be {_kind_name(kind)}, got {value!r}")
     elif kind is int:
-        if isinstance(value, float):
-            if not value.is_integer():
-                raise ConfigError(f"{where}: {name} must be an integer, got {value!r}")
-            value = int(value)
+        # A float is refused even when whole (3.0), as Python's own integer arguments are
+        # (range, list indices): whether a value is accepted should not hang on its digits.
+        if not isinstance(value, numbers.Integral):
+            raise ConfigError(f"{where}: {name} must be an integer, got {value!r}")
+        value = int(value)
     else:
         value = float(value)
         if not math.isfinite(value):
