@@ -152,13 +152,13 @@ def test_learn_on_a_budget_of_env_steps_finishes_the_episode_that_reaches_it() -
     assert sum(agent.history_.lengths[len(returns) :]) >= 200 and len(more) >= 1
     assert len(agent.learn(total_timesteps=0)) == 0 and len(agent.learn(0)) == 0
     for bad, message in [
-        ({}, "either episodes or total_timesteps"),
+        ({}, "needs a budget: give episodes or total_timesteps"),
         ({"episodes": 5, "total_timesteps": 5}, "not both"),
-        ({"total_timesteps": -1}, "total_timesteps must be >= 0"),
-        ({"total_timesteps": 2.5}, "total_timesteps must be an int"),
-        ({"episodes": True}, "episodes must be an int"),
+        ({"total_timesteps": -1}, "total_timesteps must be a non-negative int, got -1"),
+        ({"total_timesteps": 2.5}, "total_timesteps must be a non-negative int, got 2.5"),
+        ({"episodes": True}, "episodes must be a non-negative int, got True"),
     ]:
-        with pytest.raises(ValueError, match=message):
+        with pytest.raises(ConfigError, match=message):
             agent.learn(**bad)
 
 

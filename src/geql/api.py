@@ -17,7 +17,7 @@ import numpy as np
 from gymnasium import spaces
 
 from geql import presets, registry
-from geql.agents.base import Agent, check_same_env, read_agent_file, recorded_env
+from geql.agents.base import Agent, check_same_env, check_seed, read_agent_file, recorded_env
 from geql.config import defaults, validate
 from geql.errors import ConfigError, CorruptFileError, EnvironmentMismatchError, GeqlError
 from geql.featurizers import Featurizer
@@ -258,6 +258,7 @@ def make_agent(
     keypoint featurizer and IAUU's state collapser, fit once per task, instead of fitting them
     for this agent. The same seed gives the same agent and the same learning run, bit for bit.
     """
+    seed_seq = check_seed(seed, "make_agent")  # before anything is made or built
     if registry.standalone_agent(approximator) is not None:
         exploration = None  # rmax and the SB3 agents explore their own way
     shared_collapser = None
@@ -269,7 +270,6 @@ def make_agent(
     params = resolve_parameters(choice, preset, hyperparameters)
     choice.agent.check_requirements()  # a missing optional package, before any work
     env = make_env(env)
-    seed_seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     config = {
         "preset": preset,
         "approximator": approximator,

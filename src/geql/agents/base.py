@@ -27,7 +27,7 @@ from geql.agents.history import (
 )
 from geql.atomic import atomic_savez
 from geql.envs.capabilities import episode_info_keys, step_info_keys
-from geql.errors import CorruptFileError, EnvironmentMismatchError
+from geql.errors import ConfigError, CorruptFileError, EnvironmentMismatchError
 from geql.featurizers import Featurizer
 from geql.tensorboard_log import TensorBoardLog, check_log_root, fresh_folder
 
@@ -81,21 +81,48 @@ def recorded_env(saved: dict[str, Any], path: Any) -> gym.Env:
         ) from error
 
 
+def _is_count(value: Any) -> bool:
+    """Whether ``value`` is a non-negative int (numpy's too); never a bool or a float."""
+    return isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= 0
+
+
 def check_budget(episodes: Any, total_timesteps: Any) -> tuple[int | None, int | None]:
     """``learn``'s budget, checked: exactly one of a number of episodes or of env steps."""
-    if (episodes is None) == (total_timesteps is None):
-        raise ValueError("give learn() either episodes or total_timesteps (env steps), not both")
+    if episodes is None and total_timesteps is None:
+        raise ConfigError("learn() needs a budget: give episodes or total_timesteps (env steps)")
+    if episodes is not None and total_timesteps is not None:
+        raise ConfigError("give learn() either episodes or total_timesteps (env steps), not both")
     for name, value in (("episodes", episodes), ("total_timesteps", total_timesteps)):
-        if value is None:
-            continue
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-            raise ValueError(f"{name} must be an int, got {value!r}")
-        if value < 0:
-            raise ValueError(f"{name} must be >= 0, got {value}")
+        if value is not None and not _is_count(value):
+            raise ConfigError(f"learn(): {name} must be a non-negative int, got {value!r}")
     return (
         None if episodes is None else int(episodes),
         None if total_timesteps is None else int(total_timesteps),
     )
+
+
+def check_callback(callback: Any) -> None:
+    """A ConfigError unless ``callback`` is ``None`` or callable (see :data:`Callback`)."""
+    if callback is not None and not callable(callback):
+        raise ConfigError(
+            f"learn(): callback must be None or a callable taking each EpisodeRecord, "
+            f"got {callback!r}"
+        )
+
+
+def check_seed(seed: Any, where: str) -> np.random.SeedSequence:
+    """``seed`` as a SeedSequence, or a ConfigError naming it.
+
+    ``None`` (fresh entropy), a non-negative int (numpy's too) or a SeedSequence; numpy's own
+    errors for the rest (a negative int, a float, a string) would not name the argument.
+    """
+    if isinstance(seed, np.random.SeedSequence):
+        return seed
+    if seed is not None and not _is_count(seed):
+        raise ConfigError(
+            f"{where}: seed must be a non-negative int or a numpy SeedSequence, got {seed!r}"
+        )
+    return np.random.SeedSequence(seed)
 
 
 def check_same_env(saved: dict[str, Any], env: gym.Env, path: Any) -> None:
@@ -129,9 +156,7 @@ class Agent(ABC):
         self.env = env
         self.featurizer = featurizer
         self.config = dict(config)
-        seed_seq = (
-            seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-        )
+        seed_seq = check_seed(seed, type(self).__name__)
         # Separate streams for the agent's choices and the env's resets keep them independent.
         agent_seq, env_seq = seed_seq.spawn(2)
         self.rng = np.random.default_rng(agent_seq)
@@ -212,6 +237,7 @@ class Agent(ABC):
         (default name: the agent's, e.g. ``booster-iauu``); see :mod:`geql.tensorboard_log`.
         """
         episodes, total_timesteps = check_budget(episodes, total_timesteps)
+        check_callback(callback)
         board = self._open_board(tensorboard_log, tb_log_name)
         if total_timesteps is None:
             self._plan(self.episodes_done_ + episodes)

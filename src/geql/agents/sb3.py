@@ -34,7 +34,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from geql.agents.base import Agent, check_budget
+from geql.agents.base import Agent, check_budget, check_callback
 from geql.agents.history import EpisodeRecord, episode_extras
 from geql.config import Interval, hyper
 from geql.errors import ConfigError
@@ -217,6 +217,7 @@ class SB3Agent(Agent):
         from stable_baselines3.common.callbacks import BaseCallback
 
         episodes, total_timesteps = check_budget(episodes, total_timesteps)
+        check_callback(callback)
         board = self._open_board(tensorboard_log, tb_log_name)
         start = len(self.history_)
         if not (episodes or total_timesteps):
