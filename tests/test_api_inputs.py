@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import geql
-from geql.errors import ConfigError
+from geql.errors import ConfigError, EnvironmentMismatchError
 
 
 def _one_line(caught: pytest.ExceptionInfo) -> str:
@@ -112,3 +112,105 @@ def test_a_numpy_integer_seed_is_the_same_seed_as_the_python_int() -> None:
     assert one.config == two.config
     np.testing.assert_array_equal(one.learn(episodes=5), two.learn(episodes=5))
     np.testing.assert_array_equal(one.q_function.table_, two.q_function.table_)
+
+
+# -- predict and action_values: the observation must fit the env's space ------------------------
+@pytest.fixture(scope="module")
+def cartpole_agent():
+    return geql.make_agent("CartPole-v1", "linear", "uniform", seed=0)
+
+
+@pytest.mark.parametrize(
+    ("obs", "got"),
+    [
+        (-1, "expected an integer in [0, 16), got -1"),
+        (16, "expected an integer in [0, 16), got 16"),
+        (1.7, "expected an integer in [0, 16), got 1.7"),
+        (math.nan, "expected an integer in [0, 16), got nan"),
+        ("a", "expected an integer in [0, 16), got 'a'"),
+        ({}, "expected an integer in [0, 16), got {}"),
+        (np.array([3]), "expected an integer in [0, 16), got array([3])"),
+    ],
+)
+def test_a_tabular_agent_refuses_a_state_outside_its_discrete_space(
+    frozen_lake_agent, obs, got
+) -> None:
+    expected = (
+        f"predict: the observation does not fit the env's observation space Discrete(16): {got}"
+    )
+    with pytest.raises(EnvironmentMismatchError, match=re.escape(expected)) as caught:
+        frozen_lake_agent.predict(obs)
+    _one_line(caught)
+    with pytest.raises(EnvironmentMismatchError, match="^action_values: "):
+        frozen_lake_agent.action_values(obs)
+
+
+@pytest.mark.parametrize(
+    ("obs", "got"),
+    [
+        (np.zeros(3), "expected shape (4,), got shape (3,)"),
+        (np.zeros((2, 4)), "expected shape (4,), got shape (2, 4)"),
+        (np.zeros((1, 4)), "expected shape (4,), got shape (1, 4)"),
+        ("abcd", "expected numbers, got 'abcd' (dtype <U4)"),
+        ({"x": 1}, "expected numbers, got {'x': 1} (dtype object)"),
+        (object(), "expected numbers, got <object object at"),
+        ([1, 2, [3]], "expected an array of shape (4,), got [1, 2, [3]]"),
+        (np.zeros(4, complex), "expected numbers, got array([0.+0.j, 0.+0.j, 0.+0.j, 0.+0.j])"),
+        (np.array([0.0, np.nan, 0.0, 0.0]), "expected finite values, got array([ 0., nan,"),
+        (np.array([0.0, 0.0, -np.inf, 0.0]), "expected finite values, got array([ 0., 0., -inf,"),
+    ],
+)
+def test_a_box_agent_refuses_an_observation_of_another_shape_kind_or_not_finite(
+    cartpole_agent, obs, got
+) -> None:
+    with pytest.raises(EnvironmentMismatchError, match=re.escape(got)) as caught:
+        cartpole_agent.predict(obs)
+    message = _one_line(caught)
+    assert message.startswith(
+        "predict: the observation does not fit the env's observation space Box("
+    )
+
+
+def test_a_tuple_observation_is_checked_part_by_part() -> None:
+    agent = geql.make_agent("geql/Blackjack-v0", "tabular", "uniform", seed=0)
+    assert isinstance(agent.predict((12, 3, 0)), int)
+    with pytest.raises(
+        EnvironmentMismatchError, match=r"expected a tuple of 3 parts, got \(12, 3\)"
+    ):
+        agent.predict((12, 3))
+    with pytest.raises(EnvironmentMismatchError, match=r"part 2: expected an integer in \[0, 2\)"):
+        agent.predict((12, 3, 5))
+
+
+def test_what_the_env_returns_and_its_array_likes_are_accepted(cartpole_agent) -> None:
+    env = gym.make("CartPole-v1")
+    obs, _ = env.reset(seed=0)
+    action = cartpole_agent.predict(obs)
+    assert type(action) is int
+    for same in (obs.astype(np.float64), obs.tolist(), tuple(obs.tolist()), [0, 0, 0, 0]):
+        assert type(cartpole_agent.predict(same)) is int
+    # A Box's bounds are not enforced: CartPole's cart position is declared within 4.8.
+    assert type(cartpole_agent.predict(np.array([9.0, 0.0, 0.0, 0.0]))) is int
+    lake = geql.make_agent("FrozenLake-v1", "tabular", "uniform", seed=0)
+    for state in (3, np.int64(3), np.array(3)):
+        assert lake.predict(state) == lake.predict(3)
+
+
+@pytest.mark.parametrize(
+    ("env_id", "method", "bad"),
+    [
+        ("FrozenLake-v1", "tabular", -1),
+        ("geql/NChain-v0", "rmax", -1),
+        ("CartPole-v1", "linear", np.zeros(5)),
+        ("CartPole-v1", "booster", np.full(4, np.nan)),
+        ("CartPole-v1", "sb3-dqn", np.full(4, np.inf)),
+    ],
+)
+def test_every_kind_of_agent_checks_the_observation_the_same_way(env_id, method, bad) -> None:
+    if method.startswith("sb3"):
+        pytest.importorskip("stable_baselines3")
+    agent = geql.make_agent(env_id, method, "uniform", seed=0)
+    with pytest.raises(EnvironmentMismatchError, match="^predict: the observation does not fit"):
+        agent.predict(bad)
+    with pytest.raises(EnvironmentMismatchError, match="^action_values: the observation does not"):
+        agent.action_values(bad)

@@ -14,7 +14,7 @@ which it numbers with ``numpy.ravel_multi_index``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -55,6 +55,77 @@ class Featurizer:
 
     def __repr__(self) -> str:
         return f"Featurizer({self.name}, n_features={self.n_features}, n_states={self.n_states})"
+
+
+def _shown(value: Any, limit: int = 80) -> str:
+    """``repr(value)`` on one line, cut at ``limit`` characters (an error message's "got ...")."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def observation_problem(space: spaces.Space, obs: Any) -> str | None:
+    """Why ``obs`` cannot be an observation of ``space`` (``"expected ..., got ..."``), or None.
+
+    What the featurizers and the Q-functions need, not all of ``space.contains``: the structure
+    (a tuple's length, a dict's keys), each array's shape, a numeric dtype (no strings, objects
+    or complex numbers; no floats where the space holds integers), finite values, and for
+    ``Discrete`` an integer in range (it is an index: -1 would wrap to the last state, 1.7 be
+    cut to 1). A ``Box``'s bounds are not enforced: envs emit values past them (float64 rounding
+    at a float32 bound, declared ranges their dynamics overshoot), and the approximators are
+    defined on every finite vector. Spaces without a default featurizer (``Text``, ``Graph``)
+    are not checked: a custom featurizer decides what it takes.
+    """
+    if isinstance(space, spaces.Discrete):
+        if isinstance(obs, np.ndarray) and obs.ndim == 0:
+            obs = obs[()]
+        low, high = int(space.start), int(space.start) + int(space.n)
+        # bool is an int, as in Gymnasium's Discrete.contains.
+        if not isinstance(obs, int | np.integer) or not low <= obs < high:
+            return f"expected an integer in [{low}, {high}), got {_shown(obs)}"
+        return None
+    if isinstance(space, spaces.Tuple):
+        parts = space.spaces
+        if not isinstance(obs, tuple | list) or len(obs) != len(parts):
+            return f"expected a tuple of {len(parts)} parts, got {_shown(obs)}"
+        for i, (part, value) in enumerate(zip(parts, obs, strict=True)):
+            problem = observation_problem(part, value)
+            if problem is not None:
+                return f"part {i}: {problem}"
+        return None
+    if isinstance(space, spaces.Dict):
+        keys = list(space.spaces)
+        if not isinstance(obs, Mapping) or sorted(obs, key=str) != sorted(keys, key=str):
+            return f"expected a dict with the keys {keys}, got {_shown(obs)}"
+        for key, part in space.spaces.items():
+            problem = observation_problem(part, obs[key])
+            if problem is not None:
+                return f"{key!r}: {problem}"
+        return None
+    if isinstance(space, spaces.Box | spaces.MultiBinary | spaces.MultiDiscrete):
+        try:
+            array = np.asarray(obs)
+        except ValueError:  # a ragged list
+            return f"expected an array of shape {space.shape}, got {_shown(obs)}"
+        kinds = "biuf" if space.dtype is not None and space.dtype.kind == "f" else "biu"
+        if array.dtype.kind not in kinds:
+            number = "numbers" if "f" in kinds else "integers"
+            return f"expected {number}, got {_shown(obs)} (dtype {array.dtype})"
+        if array.shape != space.shape:
+            return f"expected shape {space.shape}, got shape {array.shape}"
+        if array.dtype.kind == "f" and not np.isfinite(array).all():
+            return f"expected finite values, got {_shown(obs)}"
+        return None
+    return None
+
+
+def check_observation(space: spaces.Space, obs: Any, where: str) -> None:
+    """An EnvironmentMismatchError naming ``space`` and ``obs`` if ``obs`` does not fit it."""
+    problem = observation_problem(space, obs)
+    if problem is not None:
+        raise EnvironmentMismatchError(
+            f"{where}: the observation does not fit the env's observation space "
+            f"{_shown(space, 200)}: {problem}"
+        )
 
 
 def _flat_size(space: spaces.Space) -> int:

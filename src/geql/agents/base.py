@@ -1,8 +1,11 @@
 """What every geql agent shares: the episode loop's bookkeeping, predict, save and load.
 
 Subclasses implement ``_run_episode(t)``, the body of one episode of their algorithm,
-``action_values``, and ``_state_arrays`` / ``_load_state_arrays`` for what they learned; they
-set ``Params`` and ``from_params`` for the registry. ``Agent.load`` owns restoring.
+``_action_values`` (and ``_predict``, if their greedy action is not the argmax of those), and
+``_state_arrays`` / ``_load_state_arrays`` for what they learned; they set ``Params`` and
+``from_params`` for the registry. ``Agent.load`` owns restoring. The public ``predict`` and
+``action_values`` check the observation they are given against the env's space first, so that
+every agent refuses a bad one the same way.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from geql.agents.history import (
 from geql.atomic import atomic_savez
 from geql.envs.capabilities import episode_info_keys, step_info_keys
 from geql.errors import ConfigError, CorruptFileError, EnvironmentMismatchError
-from geql.featurizers import Featurizer
+from geql.featurizers import Featurizer, check_observation
 from geql.tensorboard_log import TensorBoardLog, check_log_root, fresh_folder
 
 # 2: the env's id and spaces are recorded; fitted state lives in the arrays, not the config.
@@ -298,13 +301,40 @@ class Agent(ABC):
         exploration = self.config.get("exploration")
         return f"{kind}-{exploration}" if exploration else kind
 
-    @abstractmethod
+    def check_observation(self, obs: Any, where: str = "predict") -> None:
+        """An EnvironmentMismatchError unless ``obs`` fits the env's observation space.
+
+        Its structure, shape, dtype and finiteness, and a ``Discrete`` index's range
+        (:func:`geql.featurizers.observation_problem` says what is checked and why not a
+        ``Box``'s bounds). ``predict`` and ``action_values`` check what they are given; the
+        learning loop, which featurizes what the env itself returns, does not.
+        """
+        check_observation(self.env.observation_space, obs, where)
+
     def action_values(self, obs: Any) -> np.ndarray:
-        """The agent's value of each action in ``obs`` (the env's own observation)."""
+        """The agent's value of each action in ``obs`` (the env's own observation).
+
+        ``obs`` is checked first (:meth:`check_observation`).
+        """
+        self.check_observation(obs, "action_values")
+        return self._action_values(obs)
+
+    @abstractmethod
+    def _action_values(self, obs: Any) -> np.ndarray:
+        """:meth:`action_values` of an observation already checked."""
 
     def predict(self, obs: Any) -> int:
-        """The greedy action for one observation of the env (ties go to the lowest index)."""
-        return int(np.argmax(self.action_values(obs)))
+        """The greedy action for one observation of the env (ties go to the lowest index).
+
+        ``obs`` is checked first (:meth:`check_observation`): one that does not fit the env's
+        observation space is an EnvironmentMismatchError naming the space and what came.
+        """
+        self.check_observation(obs, "predict")
+        return self._predict(obs)
+
+    def _predict(self, obs: Any) -> int:
+        """:meth:`predict` of an observation already checked (overridable: SB3's own)."""
+        return int(np.argmax(self._action_values(obs)))
 
     # -- persistence --------------------------------------------------------------------------
     @abstractmethod

@@ -200,7 +200,7 @@ class QLearningAgent(Agent):
         self._played_by.append(played_by)
         return total, steps, info
 
-    def action_values(self, obs: Any) -> np.ndarray:
+    def _action_values(self, obs: Any) -> np.ndarray:
         x = self.featurizer(obs)
         if self._acting_with is None:
             return np.asarray(self.q_function.values_row(x), dtype=np.float64)

@@ -161,7 +161,7 @@ class RMaxAgent(Agent):
             s = s2
         return total, length, info
 
-    def action_values(self, obs: Any) -> np.ndarray:
+    def _action_values(self, obs: Any) -> np.ndarray:
         return self.q_[int(self.featurizer(obs)[0])].copy()
 
     def _state_arrays(self) -> dict[str, np.ndarray]:

@@ -292,7 +292,7 @@ class SB3Agent(Agent):
             self.model_ = self._make_model()
         return self.model_
 
-    def action_values(self, obs: Any) -> np.ndarray:
+    def _action_values(self, obs: Any) -> np.ndarray:
         """DQN: the Q-values; PPO: the policy's action probabilities."""
         import torch
 
@@ -305,7 +305,7 @@ class SB3Agent(Agent):
                 values = model.policy.get_distribution(tensor).distribution.probs
         return values.cpu().numpy()[0].astype(np.float64)
 
-    def predict(self, obs: Any) -> int:
+    def _predict(self, obs: Any) -> int:
         """The deterministic action of the SB3 policy."""
         model = self._model_for_acting()
         action, _ = model.predict(self.policy_env.observation(obs), deterministic=True)
