@@ -214,3 +214,47 @@ def test_every_kind_of_agent_checks_the_observation_the_same_way(env_id, method,
         agent.predict(bad)
     with pytest.raises(EnvironmentMismatchError, match="^action_values: the observation does not"):
         agent.action_values(bad)
+
+
+# -- evaluate_greedy: its counts, and an env the agent did not learn on --------------------------
+class _NoEpisodes(gym.Wrapper):
+    """An env whose reset fails the test: nothing may be played before the arguments are checked."""
+
+    def reset(self, **kwargs):
+        raise AssertionError("an episode began before the arguments were checked")
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        ((-3, 0), "evaluate_greedy: episodes must be a non-negative int, got -3"),
+        ((1.5, 0), "evaluate_greedy: episodes must be a non-negative int, got 1.5"),
+        ((True, 0), "evaluate_greedy: episodes must be a non-negative int, got True"),
+        ((2, -1), "evaluate_greedy: seed must be a non-negative int, got -1"),
+        ((2, 0, 0), "evaluate_greedy: max_steps must be a positive int, got 0"),
+    ],
+)
+def test_evaluate_greedy_refuses_bad_counts_before_any_episode(
+    frozen_lake_agent, args, expected
+) -> None:
+    env = _NoEpisodes(gym.make("FrozenLake-v1"))
+    with pytest.raises(ConfigError, match=re.escape(expected)) as caught:
+        geql.evaluate_greedy(frozen_lake_agent, env, *args)
+    _one_line(caught)
+
+
+def test_evaluate_greedy_refuses_an_env_with_other_spaces_before_any_episode(
+    frozen_lake_agent,
+) -> None:
+    expected = (
+        "evaluate_greedy: the agent learned on FrozenLake-v1, whose observation space is "
+        "Discrete(16); this env (CartPole-v1) has Box("
+    )
+    with pytest.raises(EnvironmentMismatchError, match=re.escape(expected)) as caught:
+        geql.evaluate_greedy(frozen_lake_agent, _NoEpisodes(gym.make("CartPole-v1")), 2, 0)
+    _one_line(caught)
+    with pytest.raises(EnvironmentMismatchError, match="action space is Discrete.4.; this env"):
+        geql.greedy_rollouts(frozen_lake_agent, _NoEpisodes(gym.make("geql/NChain-v0", n=16)), 2, 0)
+    assert (
+        len(geql.evaluate_greedy(frozen_lake_agent, gym.make("FrozenLake-v1"), np.int64(2), 0)) == 2
+    )

@@ -13,6 +13,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from geql.errors import ConfigError, EnvironmentMismatchError
+
 # Where a greedy episode is cut in an env without a time limit (a policy that loops forever).
 MAX_EVAL_STEPS = 100_000
 
@@ -26,6 +28,44 @@ class GreedyRollouts:
     cut: np.ndarray  # bool: the episode had not ended after max_steps steps
 
 
+def _is_count(value: Any) -> bool:
+    return isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= 0
+
+
+def _env_name(env: gym.Env) -> str:
+    spec = getattr(env, "spec", None)
+    return getattr(spec, "id", None) or type(env.unwrapped).__name__
+
+
+def check_rollout(
+    agent: Any, env: gym.Env, episodes: Any, seed: Any, max_steps: Any, where: str
+) -> None:
+    """A one-line geql error for rollouts that cannot run, before any episode.
+
+    A ConfigError for a count that is not a non-negative int (``max_steps``: a positive one) or
+    a seed that is not one; an EnvironmentMismatchError for an agent that learned on an env
+    with other spaces than ``env`` (an agent without an ``env``, a bare policy, is not checked).
+    """
+    if not isinstance(env, gym.Env):
+        raise EnvironmentMismatchError(f"{where}: env must be a gymnasium.Env, got {env!r}")
+    for name, value in (("episodes", episodes), ("seed", seed)):
+        if not _is_count(value):
+            raise ConfigError(f"{where}: {name} must be a non-negative int, got {value!r}")
+    if not _is_count(max_steps) or max_steps == 0:
+        raise ConfigError(f"{where}: max_steps must be a positive int, got {max_steps!r}")
+    learned_on = getattr(agent, "env", None)
+    if not isinstance(learned_on, gym.Env):
+        return
+    for key in ("observation_space", "action_space"):
+        theirs, ours = getattr(learned_on, key), getattr(env, key)
+        if theirs != ours:
+            name = key.replace("_", " ")
+            raise EnvironmentMismatchError(
+                f"{where}: the agent learned on {_env_name(learned_on)}, whose {name} is "
+                f"{theirs}; this env ({_env_name(env)}) has {ours}"
+            )
+
+
 def greedy_rollouts(
     agent: Any, env: gym.Env, episodes: int, seed: int, max_steps: int = MAX_EVAL_STEPS
 ) -> GreedyRollouts:
@@ -33,7 +73,10 @@ def greedy_rollouts(
 
     An episode that has not ended after ``max_steps`` steps (a greedy policy that loops forever
     in an env without a time limit, such as CliffWalking) is cut there: its return so far.
+    Bad arguments and an agent that learned on an env with other spaces are refused before any
+    episode (:func:`check_rollout`).
     """
+    check_rollout(agent, env, episodes, seed, max_steps, "greedy_rollouts")
     returns = np.empty(episodes)
     lengths = np.empty(episodes, dtype=np.int64)
     cut = np.zeros(episodes, dtype=bool)
@@ -58,8 +101,10 @@ def evaluate_greedy(
     """Returns of ``agent.predict`` (its greedy policy) over ``episodes`` fresh episodes.
 
     An episode that has not ended after ``max_steps`` steps is cut there (see
-    :func:`greedy_rollouts`, which also says which were).
+    :func:`greedy_rollouts`, which also says which were). Bad arguments and an agent that
+    learned on an env with other spaces are refused before any episode (:func:`check_rollout`).
     """
+    check_rollout(agent, env, episodes, seed, max_steps, "evaluate_greedy")
     return greedy_rollouts(agent, env, episodes, seed, max_steps).returns
 
 
