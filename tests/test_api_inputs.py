@@ -12,6 +12,7 @@ import re
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium import spaces
 
 import geql
 from geql.errors import ConfigError, EnvironmentMismatchError
@@ -258,3 +259,106 @@ def test_evaluate_greedy_refuses_an_env_with_other_spaces_before_any_episode(
     assert (
         len(geql.evaluate_greedy(frozen_lake_agent, gym.make("FrozenLake-v1"), np.int64(2), 0)) == 2
     )
+
+
+# -- an env that emits NaN or infinity while an agent learns -------------------------------------
+class NonFiniteEnv(gym.Env):
+    """Two actions; at step ``at`` of episode ``episode`` (counting from 0) the ``what`` goes bad.
+
+    ``what`` is ``"obs"`` (NaN in a Box observation), ``"reward"`` (NaN) or ``"inf-reward"``;
+    ``discrete`` gives a ``Discrete(3)`` observation (for the tabular learners) instead of a Box.
+    """
+
+    def __init__(self, what="obs", at=3, episode=0, discrete=False) -> None:
+        self.what, self.at, self.bad_episode, self.discrete = what, at, episode, discrete
+        self.action_space = spaces.Discrete(2)
+        self.observation_space = (
+            spaces.Discrete(3) if discrete else spaces.Box(-10.0, 10.0, (2,), np.float64)
+        )
+        self.episode, self.steps = -1, 0
+
+    def _obs(self, bad: bool):
+        if self.discrete:
+            return self.steps % 3
+        return np.array([np.nan if bad else float(self.steps), 1.0])
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.episode, self.steps = self.episode + 1, 0
+        bad = self.episode == self.bad_episode and self.at == 0
+        return self._obs(bad and self.what == "obs"), {}
+
+    def step(self, action):
+        self.steps += 1
+        bad = self.episode == self.bad_episode and self.steps == self.at
+        reward = 1.0
+        if bad and self.what == "reward":
+            reward = math.nan
+        if bad and self.what == "inf-reward":
+            reward = -math.inf
+        return self._obs(bad and self.what == "obs"), reward, self.steps >= 6, False, {}
+
+
+if "geqltest/NonFinite-v0" not in gym.registry:
+    gym.register("geqltest/NonFinite-v0", entry_point=NonFiniteEnv, max_episode_steps=10)
+
+
+@pytest.mark.parametrize(
+    ("method", "what", "at", "episode", "expected"),
+    [
+        (
+            "booster",
+            "obs",
+            3,
+            1,
+            "non-finite observation (features) [nan, 1.0] at episode 1, step 3",
+        ),
+        ("booster", "reward", 2, 0, "non-finite reward nan at episode 0, step 2"),
+        ("booster", "inf-reward", 6, 2, "non-finite reward -inf at episode 2, step 6"),
+        (
+            "linear",
+            "obs",
+            0,
+            1,
+            "non-finite observation (features) [nan, 1.0] at episode 1, step 0",
+        ),
+        ("linear", "reward", 4, 1, "non-finite reward nan at episode 1, step 4"),
+        ("batchboost", "reward", 1, 0, "non-finite reward nan at episode 0, step 1"),
+        ("tabular", "reward", 2, 1, "non-finite reward nan at episode 1, step 2"),
+        ("rmax", "inf-reward", 5, 0, "non-finite reward -inf at episode 0, step 5"),
+    ],
+)
+def test_a_non_finite_observation_or_reward_stops_learning_naming_the_env_and_step(
+    method, what, at, episode, expected
+) -> None:
+    discrete = method in ("tabular", "rmax")
+    env = gym.make("geqltest/NonFinite-v0", what=what, at=at, episode=episode, discrete=discrete)
+    options = {"rmax_rmax": 1.0} if method == "rmax" else {}
+    agent = geql.make_agent(env, method, "uniform", seed=0, **options)
+    with pytest.raises(EnvironmentMismatchError) as caught:
+        agent.learn(episodes=4)
+    message = _one_line(caught)
+    assert message.startswith(
+        f"env geqltest/NonFinite-v0 returned a {expected} (step 0: the reset)"
+    )
+    assert agent.episodes_done_ == episode  # the episodes before the bad one were learned
+
+
+def test_an_env_without_a_registered_id_is_named_by_its_class() -> None:
+    agent = geql.make_agent(NonFiniteEnv("reward", at=1), "linear", "uniform", seed=0)
+    with pytest.raises(EnvironmentMismatchError, match="^env NonFiniteEnv returned a non-finite"):
+        agent.learn(episodes=1)
+
+
+@pytest.mark.parametrize(
+    ("what", "expected"), [("obs", "observation (features)"), ("reward", "reward nan")]
+)
+def test_the_sb3_agents_stop_on_a_non_finite_value_the_same_way(what, expected) -> None:
+    pytest.importorskip("stable_baselines3")
+    env = gym.make("geqltest/NonFinite-v0", what=what, at=2, episode=1)
+    agent = geql.make_agent(env, "sb3-dqn", seed=0, learning_starts=0, train_freq=4)
+    with pytest.raises(EnvironmentMismatchError) as caught:
+        agent.learn(episodes=3)
+    message = _one_line(caught)
+    assert message.startswith(f"env geqltest/NonFinite-v0 returned a non-finite {expected}")
+    assert "at episode 1, step 2 (step 0: the reset)" in message

@@ -11,6 +11,7 @@ every agent refuses a bad one the same way.
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 import zipfile
@@ -128,6 +129,19 @@ def check_seed(seed: Any, where: str) -> np.random.SeedSequence:
     return np.random.SeedSequence(seed)
 
 
+def non_finite_message(env: gym.Env, what: str, value: Any, episode: int, step: int) -> str:
+    """The one line saying where ``env`` first gave a non-finite reward or observation."""
+    spec = getattr(env, "spec", None)
+    name = getattr(spec, "id", None) or type(env.unwrapped).__name__
+    shown = " ".join(repr(value if what == "reward" else np.asarray(value).tolist()).split())
+    shown = shown if len(shown) <= 80 else shown[:77] + "..."
+    thing = "reward" if what == "reward" else "observation (features)"
+    return (
+        f"env {name} returned a non-finite {thing} {shown} at episode {episode}, step {step} "
+        "(step 0: the reset); geql learns from finite values only"
+    )
+
+
 def check_same_env(saved: dict[str, Any], env: gym.Env, path: Any) -> None:
     """An EnvironmentMismatchError if ``env`` is not the env the saved agent learned on."""
     here = env_identity(env)
@@ -187,6 +201,34 @@ class Agent(ABC):
             self._env_seeded = True
             return self.env.reset(seed=self._env_seed)
         return self.env.reset()
+
+    def _reset_features(self, episode: int) -> tuple[np.ndarray, dict[str, Any]]:
+        """The start of ``episode``: the env reset, its observation featurized and checked."""
+        obs, info = self._reset_env()
+        x = self.featurizer(obs)
+        if not np.isfinite(x).all():
+            self._non_finite("observation", x, episode, 0)
+        return x, info
+
+    def _step_features(
+        self, action: int, episode: int, step: int
+    ) -> tuple[np.ndarray, Any, bool, bool, dict[str, Any]]:
+        """``env.step(action)`` with the observation featurized: ``(x2, r, term, trunc, info)``.
+
+        The one place the learning loops step the env: a NaN or infinite reward or feature
+        stops learning here, naming the env and the step, instead of deep in an approximator
+        (or, for the linear one, not at all: it learns NaN values). ``step`` counts from 1.
+        """
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        x = self.featurizer(obs)
+        if not math.isfinite(reward):
+            self._non_finite("reward", reward, episode, step)
+        if not np.isfinite(x).all():
+            self._non_finite("observation", x, episode, step)
+        return x, reward, terminated, truncated, info
+
+    def _non_finite(self, what: str, value: Any, episode: int, step: int) -> None:
+        raise EnvironmentMismatchError(non_finite_message(self.env, what, value, episode, step))
 
     def _open_board(
         self, tensorboard_log: str | os.PathLike[str] | TensorBoardLog | None, name: str | None

@@ -162,7 +162,7 @@ class QLearningAgent(Agent):
         self._acting_with = self._selected_token if self._use_selected else None
 
     def _run_episode(self, t: int) -> tuple[float, int, dict[str, Any]]:
-        Q, featurize, rng = self.q_function, self.featurizer, self.rng
+        Q, rng = self.q_function, self.rng
         token = Q.snapshot() if self.selection_steps else None
         played_by = -1 if token is None else token
         X: list[np.ndarray] = []
@@ -170,17 +170,16 @@ class QLearningAgent(Agent):
         R: list[float] = []
         X2: list[np.ndarray] = []
         terminals: list[bool] = []
-        obs, info = self._reset_env()  # line 3: s_1 is the start state
-        x = featurize(obs)
+        x, info = self._reset_features(t)  # line 3: s_1 is the start state
         total, terminated, truncated = 0.0, False, False
         steps, limit, segment = 0, self._step_limit, self.segment_steps
         while not (terminated or truncated):  # line 4: for i = 1..E
             steps += 1
             action = self.explorer.choose(x, Q.values_row(x), t, rng)  # line 5: Q and IAUU
-            obs, reward, terminated, truncated, info = self.env.step(action)  # line 6
+            # line 6: act; the reward and the next state's features come checked finite
+            x2, reward, terminated, truncated, info = self._step_features(action, t, steps)
             if limit is not None and steps >= limit:
                 truncated = True  # the step budget's last episode is cut (see Agent.learn)
-            x2 = featurize(obs)
             total += float(reward)
             if info.get(ACTION_IGNORED):
                 # The env says the action changed nothing (a Blackjack natural): nothing to learn.

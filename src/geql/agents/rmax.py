@@ -145,16 +145,16 @@ class RMaxAgent(Agent):
         return {"known_pairs": float(np.mean(self.counts_ >= self.m))}
 
     def _run_episode(self, t: int) -> tuple[float, int, dict[str, Any]]:
-        obs, info = self._reset_env()
-        s = int(self.featurizer(obs)[0])
+        x, info = self._reset_features(t)
+        s = int(x[0])
         total, length, terminated, truncated = 0.0, 0, False, False
         limit = self._step_limit
         while not (terminated or truncated):
             action = greedy_action(self.q_[s], self.rng)
-            obs, reward, terminated, truncated, info = self.env.step(action)
+            x2, reward, terminated, truncated, info = self._step_features(action, t, length + 1)
             if limit is not None and length + 1 >= limit:
                 truncated = True  # the step budget's last episode is cut (see Agent.learn)
-            s2 = int(self.featurizer(obs)[0])
+            s2 = int(x2[0])
             self._observe(s, action, float(reward), s2, terminated)
             total += float(reward)
             length += 1

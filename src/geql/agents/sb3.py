@@ -26,7 +26,9 @@ SB3 and torch come from ``pip install 'geql[compare]'``; without them ``make_age
 from __future__ import annotations
 
 import io
+import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -34,10 +36,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from geql.agents.base import Agent, check_budget, check_callback
+from geql.agents.base import Agent, check_budget, check_callback, non_finite_message
 from geql.agents.history import EpisodeRecord, episode_extras
 from geql.config import Interval, hyper
-from geql.errors import ConfigError
+from geql.errors import ConfigError, EnvironmentMismatchError
 from geql.featurizers import Featurizer
 from geql.registry import BuildContext
 
@@ -108,8 +110,17 @@ def _check_sb3() -> None:
 class PolicyObservation(gym.ObservationWrapper):
     """The env's observations as the SB3 policy reads them (see the module docstring)."""
 
-    def __init__(self, env: gym.Env, policy_input: str, featurizer: Featurizer, size: int) -> None:
+    def __init__(
+        self,
+        env: gym.Env,
+        policy_input: str,
+        featurizer: Featurizer,
+        size: int,
+        episode: Callable[[], int] = lambda: 0,
+    ) -> None:
         super().__init__(env)
+        self.episode = episode  # the index of the episode being played, for error messages
+        self.episode_steps = 0
         self.policy_input = policy_input
         self.featurizer = featurizer
         self.size = size
@@ -128,6 +139,31 @@ class PolicyObservation(gym.ObservationWrapper):
             n = int(np.prod(space.spaces["occupancy"].shape))
             parts["occupancy"] = spaces.Box(0.0, 1.0, (n,), np.float32)
         self.observation_space = spaces.Dict(parts)
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        self.episode_steps = 0
+        obs, info = super().reset(**kwargs)
+        self._check_finite(obs, 0.0)
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        self.episode_steps += 1
+        obs, reward, terminated, truncated, info = super().step(action)
+        self._check_finite(obs, reward)
+        return obs, reward, terminated, truncated, info
+
+    def _check_finite(self, obs: Any, reward: Any) -> None:
+        """SB3's loop steps this wrapper, not the base class's: the same check as there."""
+        parts = obs.values() if isinstance(obs, dict) else (obs,)
+        floats = [part for part in parts if part.dtype.kind == "f"]  # a frame's bytes are finite
+        bad = [("observation", part) for part in floats if not np.isfinite(part).all()]
+        if not math.isfinite(reward):
+            bad.insert(0, ("reward", reward))
+        if bad:
+            what, value = bad[0]
+            raise EnvironmentMismatchError(
+                non_finite_message(self.env, what, value, self.episode(), self.episode_steps)
+            )
 
     def observation(self, observation: Any) -> Any:
         if self.policy_input == "features":
@@ -160,10 +196,13 @@ class SB3Agent(Agent):
         self.record_step_info(())  # SB3 resets its env itself: no per-step values
         self.params = params
         self.policy_env = PolicyObservation(
-            self.env, params.policy_input, featurizer, params.frame_size
+            self.env, params.policy_input, featurizer, params.frame_size, self._episode_index
         )
         self._model_seed = int(self.rng.integers(2**31 - 1))
         self.model_: Any = None
+
+    def _episode_index(self) -> int:
+        return self.episodes_done_
 
     @classmethod
     def from_params(cls, params: SB3Params, context: BuildContext) -> SB3Agent:
