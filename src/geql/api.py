@@ -17,7 +17,8 @@ import numpy as np
 from gymnasium import spaces
 
 from geql import presets, registry
-from geql.agents.base import Agent, check_same_env, check_seed, read_agent_file, recorded_env
+from geql.agents.base import Agent, check_same_env, read_agent_file, recorded_env
+from geql.agents.checks import check_seed
 from geql.config import defaults, validate
 from geql.errors import ConfigError, CorruptFileError, EnvironmentMismatchError, GeqlError
 from geql.featurizers import Featurizer

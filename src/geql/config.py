@@ -115,6 +115,11 @@ def check_value(where: str, name: str, value: Any, metadata: Mapping[str, Any]) 
     return value
 
 
+def is_count(value: Any) -> bool:
+    """Whether ``value`` is a non-negative int (numpy's too); never a bool or a float."""
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool) and value >= 0
+
+
 def param_fields(cls: type) -> dict[str, dataclasses.Field]:
     """The hyperparameter fields of a parameter dataclass, by name."""
     return {f.name: f for f in dataclasses.fields(cls)}

@@ -13,6 +13,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from geql.config import is_count
 from geql.errors import ConfigError, EnvironmentMismatchError
 
 # Where a greedy episode is cut in an env without a time limit (a policy that loops forever).
@@ -26,10 +27,6 @@ class GreedyRollouts:
     returns: np.ndarray
     lengths: np.ndarray
     cut: np.ndarray  # bool: the episode had not ended after max_steps steps
-
-
-def _is_count(value: Any) -> bool:
-    return isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= 0
 
 
 def _env_name(env: gym.Env) -> str:
@@ -49,9 +46,9 @@ def check_rollout(
     if not isinstance(env, gym.Env):
         raise EnvironmentMismatchError(f"{where}: env must be a gymnasium.Env, got {env!r}")
     for name, value in (("episodes", episodes), ("seed", seed)):
-        if not _is_count(value):
+        if not is_count(value):
             raise ConfigError(f"{where}: {name} must be a non-negative int, got {value!r}")
-    if not _is_count(max_steps) or max_steps == 0:
+    if not is_count(max_steps) or max_steps == 0:
         raise ConfigError(f"{where}: max_steps must be a positive int, got {max_steps!r}")
     learned_on = getattr(agent, "env", None)
     if not isinstance(learned_on, gym.Env):

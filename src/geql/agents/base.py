@@ -22,6 +22,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from geql.agents.checks import check_budget, check_callback, check_seed, non_finite_message
 from geql.agents.history import (
     Callback,
     EpisodeHistory,
@@ -31,7 +32,7 @@ from geql.agents.history import (
 )
 from geql.atomic import atomic_savez
 from geql.envs.capabilities import episode_info_keys, step_info_keys
-from geql.errors import ConfigError, CorruptFileError, EnvironmentMismatchError
+from geql.errors import CorruptFileError, EnvironmentMismatchError
 from geql.featurizers import Featurizer, check_observation
 from geql.tensorboard_log import TensorBoardLog, check_log_root, fresh_folder
 
@@ -83,63 +84,6 @@ def recorded_env(saved: dict[str, Any], path: Any) -> gym.Env:
             f"cannot make the env model file {path} was trained on ({env_id}): {error}; "
             "pass the env"
         ) from error
-
-
-def _is_count(value: Any) -> bool:
-    """Whether ``value`` is a non-negative int (numpy's too); never a bool or a float."""
-    return isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= 0
-
-
-def check_budget(episodes: Any, total_timesteps: Any) -> tuple[int | None, int | None]:
-    """``learn``'s budget, checked: exactly one of a number of episodes or of env steps."""
-    if episodes is None and total_timesteps is None:
-        raise ConfigError("learn() needs a budget: give episodes or total_timesteps (env steps)")
-    if episodes is not None and total_timesteps is not None:
-        raise ConfigError("give learn() either episodes or total_timesteps (env steps), not both")
-    for name, value in (("episodes", episodes), ("total_timesteps", total_timesteps)):
-        if value is not None and not _is_count(value):
-            raise ConfigError(f"learn(): {name} must be a non-negative int, got {value!r}")
-    return (
-        None if episodes is None else int(episodes),
-        None if total_timesteps is None else int(total_timesteps),
-    )
-
-
-def check_callback(callback: Any) -> None:
-    """A ConfigError unless ``callback`` is ``None`` or callable (see :data:`Callback`)."""
-    if callback is not None and not callable(callback):
-        raise ConfigError(
-            f"learn(): callback must be None or a callable taking each EpisodeRecord, "
-            f"got {callback!r}"
-        )
-
-
-def check_seed(seed: Any, where: str) -> np.random.SeedSequence:
-    """``seed`` as a SeedSequence, or a ConfigError naming it.
-
-    ``None`` (fresh entropy), a non-negative int (numpy's too) or a SeedSequence; numpy's own
-    errors for the rest (a negative int, a float, a string) would not name the argument.
-    """
-    if isinstance(seed, np.random.SeedSequence):
-        return seed
-    if seed is not None and not _is_count(seed):
-        raise ConfigError(
-            f"{where}: seed must be a non-negative int or a numpy SeedSequence, got {seed!r}"
-        )
-    return np.random.SeedSequence(seed)
-
-
-def non_finite_message(env: gym.Env, what: str, value: Any, episode: int, step: int) -> str:
-    """The one line saying where ``env`` first gave a non-finite reward or observation."""
-    spec = getattr(env, "spec", None)
-    name = getattr(spec, "id", None) or type(env.unwrapped).__name__
-    shown = " ".join(repr(value if what == "reward" else np.asarray(value).tolist()).split())
-    shown = shown if len(shown) <= 80 else shown[:77] + "..."
-    thing = "reward" if what == "reward" else "observation (features)"
-    return (
-        f"env {name} returned a non-finite {thing} {shown} at episode {episode}, step {step} "
-        "(step 0: the reset); geql learns from finite values only"
-    )
 
 
 def check_same_env(saved: dict[str, Any], env: gym.Env, path: Any) -> None:

@@ -36,7 +36,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from geql.agents.base import Agent, check_budget, check_callback, non_finite_message
+from geql.agents.base import Agent
+from geql.agents.checks import check_budget, check_callback, non_finite_message
 from geql.agents.history import EpisodeRecord, episode_extras
 from geql.config import Interval, hyper
 from geql.errors import ConfigError, EnvironmentMismatchError
