@@ -57,9 +57,10 @@ def check_rollout(
         theirs, ours = getattr(learned_on, key), getattr(env, key)
         if theirs != ours:
             name = key.replace("_", " ")
+            theirs_text, ours_text = (" ".join(str(s).split()) for s in (theirs, ours))  # 1 line
             raise EnvironmentMismatchError(
                 f"{where}: the agent learned on {_env_name(learned_on)}, whose {name} is "
-                f"{theirs}; this env ({_env_name(env)}) has {ours}"
+                f"{theirs_text}; this env ({_env_name(env)}) has {ours_text}"
             )
 
 
