@@ -1,13 +1,17 @@
 """What every geql agent shares: the episode loop's bookkeeping, predict, save and load.
 
 Subclasses implement ``_run_episode(t)``, the body of one episode of their algorithm,
-``action_values``, and ``_state_arrays`` / ``_load_state_arrays`` for what they learned; they
-set ``Params`` and ``from_params`` for the registry. ``Agent.load`` owns restoring.
+``_action_values`` (and ``_predict``, if their greedy action is not the argmax of those), and
+``_state_arrays`` / ``_load_state_arrays`` for what they learned; they set ``Params`` and
+``from_params`` for the registry. ``Agent.load`` owns restoring. The public ``predict`` and
+``action_values`` check the observation they are given against the env's space first, so that
+every agent refuses a bad one the same way.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 import zipfile
@@ -18,6 +22,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from geql.agents.checks import check_budget, check_callback, check_seed, non_finite_message
 from geql.agents.history import (
     Callback,
     EpisodeHistory,
@@ -29,7 +34,7 @@ from geql.atomic import atomic_savez, check_output_path
 from geql.envs.capabilities import episode_info_keys, step_info_keys
 from geql.envs.recorded import make_recorded_env
 from geql.errors import CorruptFileError, EnvironmentMismatchError
-from geql.featurizers import Featurizer
+from geql.featurizers import Featurizer, check_observation
 from geql.tensorboard_log import TensorBoardLog, check_log_root, fresh_folder
 
 # 2: the env's id and spaces are recorded; fitted state lives in the arrays, not the config.
@@ -76,23 +81,6 @@ def recorded_env(saved: dict[str, Any], path: Any) -> gym.Env:
 _OWN_WRAPPERS = frozenset({f"{StepInfoRecorder.__module__}:{StepInfoRecorder.__name__}"})
 
 
-def check_budget(episodes: Any, total_timesteps: Any) -> tuple[int | None, int | None]:
-    """``learn``'s budget, checked: exactly one of a number of episodes or of env steps."""
-    if (episodes is None) == (total_timesteps is None):
-        raise ValueError("give learn() either episodes or total_timesteps (env steps), not both")
-    for name, value in (("episodes", episodes), ("total_timesteps", total_timesteps)):
-        if value is None:
-            continue
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-            raise ValueError(f"{name} must be an int, got {value!r}")
-        if value < 0:
-            raise ValueError(f"{name} must be >= 0, got {value}")
-    return (
-        None if episodes is None else int(episodes),
-        None if total_timesteps is None else int(total_timesteps),
-    )
-
-
 def check_same_env(saved: dict[str, Any], env: gym.Env, path: Any) -> None:
     """An EnvironmentMismatchError if ``env`` is not the env the saved agent learned on."""
     here = env_identity(env)
@@ -124,9 +112,7 @@ class Agent(ABC):
         self.env = env
         self.featurizer = featurizer
         self.config = dict(config)
-        seed_seq = (
-            seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-        )
+        seed_seq = check_seed(seed, type(self).__name__)
         # Separate streams for the agent's choices and the env's resets keep them independent.
         agent_seq, env_seq = seed_seq.spawn(2)
         self.rng = np.random.default_rng(agent_seq)
@@ -154,6 +140,34 @@ class Agent(ABC):
             self._env_seeded = True
             return self.env.reset(seed=self._env_seed)
         return self.env.reset()
+
+    def _reset_features(self, episode: int) -> tuple[np.ndarray, dict[str, Any]]:
+        """The start of ``episode``: the env reset, its observation featurized and checked."""
+        obs, info = self._reset_env()
+        x = self.featurizer(obs)
+        if not np.isfinite(x).all():
+            self._non_finite("observation", x, episode, 0)
+        return x, info
+
+    def _step_features(
+        self, action: int, episode: int, step: int
+    ) -> tuple[np.ndarray, Any, bool, bool, dict[str, Any]]:
+        """``env.step(action)`` with the observation featurized: ``(x2, r, term, trunc, info)``.
+
+        The one place the learning loops step the env: a NaN or infinite reward or feature
+        stops learning here, naming the env and the step, instead of deep in an approximator
+        (or, for the linear one, not at all: it learns NaN values). ``step`` counts from 1.
+        """
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        x = self.featurizer(obs)
+        if not math.isfinite(reward):
+            self._non_finite("reward", reward, episode, step)
+        if not np.isfinite(x).all():
+            self._non_finite("observation", x, episode, step)
+        return x, reward, terminated, truncated, info
+
+    def _non_finite(self, what: str, value: Any, episode: int, step: int) -> None:
+        raise EnvironmentMismatchError(non_finite_message(self.env, what, value, episode, step))
 
     def _open_board(
         self, tensorboard_log: str | os.PathLike[str] | TensorBoardLog | None, name: str | None
@@ -207,6 +221,7 @@ class Agent(ABC):
         (default name: the agent's, e.g. ``booster-iauu``); see :mod:`geql.tensorboard_log`.
         """
         episodes, total_timesteps = check_budget(episodes, total_timesteps)
+        check_callback(callback)
         board = self._open_board(tensorboard_log, tb_log_name)
         if total_timesteps is None:
             self._plan(self.episodes_done_ + episodes)
@@ -267,13 +282,40 @@ class Agent(ABC):
         exploration = self.config.get("exploration")
         return f"{kind}-{exploration}" if exploration else kind
 
-    @abstractmethod
+    def check_observation(self, obs: Any, where: str = "predict") -> None:
+        """An EnvironmentMismatchError unless ``obs`` fits the env's observation space.
+
+        Its structure, shape, dtype and finiteness, and a ``Discrete`` index's range
+        (:func:`geql.featurizers.observation_problem` says what is checked and why not a
+        ``Box``'s bounds). ``predict`` and ``action_values`` check what they are given; the
+        learning loop, which featurizes what the env itself returns, does not.
+        """
+        check_observation(self.env.observation_space, obs, where)
+
     def action_values(self, obs: Any) -> np.ndarray:
-        """The agent's value of each action in ``obs`` (the env's own observation)."""
+        """The agent's value of each action in ``obs`` (the env's own observation).
+
+        ``obs`` is checked first (:meth:`check_observation`).
+        """
+        self.check_observation(obs, "action_values")
+        return self._action_values(obs)
+
+    @abstractmethod
+    def _action_values(self, obs: Any) -> np.ndarray:
+        """:meth:`action_values` of an observation already checked."""
 
     def predict(self, obs: Any) -> int:
-        """The greedy action for one observation of the env (ties go to the lowest index)."""
-        return int(np.argmax(self.action_values(obs)))
+        """The greedy action for one observation of the env (ties go to the lowest index).
+
+        ``obs`` is checked first (:meth:`check_observation`): one that does not fit the env's
+        observation space is an EnvironmentMismatchError naming the space and what came.
+        """
+        self.check_observation(obs, "predict")
+        return self._predict(obs)
+
+    def _predict(self, obs: Any) -> int:
+        """:meth:`predict` of an observation already checked (overridable: SB3's own)."""
+        return int(np.argmax(self._action_values(obs)))
 
     # -- persistence --------------------------------------------------------------------------
     @abstractmethod
