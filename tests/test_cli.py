@@ -222,6 +222,23 @@ def test_set_reads_true_false_and_null_as_json_writes_them() -> None:
     assert done.returncode == 2 and "double_q must be true or false, got 'yes'" in done.stderr
 
 
+def test_set_reads_a_whole_exponent_as_an_integer(capsys) -> None:
+    """Integer parameters refuse floats (even 3.0), so ``max_trees=2e4`` must arrive as 20000."""
+    from geql.cli import main
+    from geql.cli.train import parse_settings
+
+    assert parse_settings(["max_trees=2e4", "lr=1e-3", "x=2.0", "y=1.5e3"]) == {
+        "max_trees": 20000,
+        "lr": 0.001,
+        "x": 2.0,
+        "y": 1500.0,
+    }
+    assert type(parse_settings(["max_trees=2e4"])["max_trees"]) is int
+    assert main(["train", "geql/NChain-v0", "-n", "1", "--set", "max_trees=2e4"]) == 0
+    assert main(["train", "geql/NChain-v0", "-n", "1", "--set", "max_depth=2.0"]) == 2
+    assert "max_depth must be an integer, got 2.0" in capsys.readouterr().err
+
+
 def test_train_says_which_policy_policy_selection_kept(capsys, monkeypatch) -> None:
     import geql.agents.q_learning as q_learning
     from geql.agents.selection import SelectedPolicy

@@ -68,12 +68,29 @@ def parse_settings(pairs: list[str]) -> dict[str, Any]:
             continue
         try:
             settings[key] = ast.literal_eval(text)
-        except (ValueError, SyntaxError):
+        except (ValueError, SyntaxError, RecursionError, MemoryError):
             try:
                 settings[key] = float(text)  # nan, inf, 1e-3 written plainly
             except ValueError:
                 settings[key] = text
+        value = settings[key]
+        if _is_whole_exponent(text, value):
+            # 2e4 is how people write twenty thousand trees; Python reads a float, and an
+            # integer parameter refuses floats (3.0 included), so read it as the integer.
+            settings[key] = int(value)
     return settings
+
+
+def _is_whole_exponent(text: str, value: Any) -> bool:
+    """Whether ``text`` is an exponent literal with no point (``2e4``) of a whole value."""
+    plain = text.strip().lower()
+    return (
+        isinstance(value, float)
+        and "e" in plain
+        and "." not in plain
+        and value.is_integer()
+        and abs(value) < 2**63
+    )
 
 
 EVAL_EVERY_EPISODES = 10  # greedy episodes per evaluation of --eval-every
