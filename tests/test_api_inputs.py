@@ -362,3 +362,20 @@ def test_the_sb3_agents_stop_on_a_non_finite_value_the_same_way(what, expected) 
     message = _one_line(caught)
     assert message.startswith(f"env geqltest/NonFinite-v0 returned a non-finite {expected}")
     assert "at episode 1, step 2 (step 0: the reset)" in message
+
+
+def test_greedy_evaluation_checks_the_env_once_not_every_observation(monkeypatch) -> None:
+    """The env's own observations need no check per step: it cost as much as the action."""
+    import gymnasium as gym
+
+    import geql
+    from geql.evaluation import evaluate_greedy
+
+    agent = geql.make_agent("CartPole-v1", "linear", seed=0)
+    agent.learn(episodes=2)
+    calls = []
+    monkeypatch.setattr(agent, "check_observation", lambda obs, where="": calls.append(where))
+    returns = evaluate_greedy(agent, gym.make("CartPole-v1"), 2, seed=0)
+    assert len(returns) == 2 and calls == []
+    obs, _ = gym.make("CartPole-v1").reset(seed=0)
+    assert agent.predict(obs) == agent.greedy_action(obs) and calls == ["predict"]

@@ -78,11 +78,14 @@ def greedy_rollouts(
     returns = np.empty(episodes)
     lengths = np.empty(episodes, dtype=np.int64)
     cut = np.zeros(episodes, dtype=bool)
+    # The env's own observations, its spaces checked above: no per-step check (a bare policy
+    # object has only predict).
+    act = getattr(agent, "greedy_action", None) or agent.predict
     obs, _ = env.reset(seed=seed)
     for i in range(episodes):
         total, done, steps = 0.0, False, 0
         while not done:
-            obs, reward, terminated, truncated, _ = env.step(agent.predict(obs))
+            obs, reward, terminated, truncated, _ = env.step(act(obs))
             total += float(reward)
             steps += 1
             ended = terminated or truncated

@@ -1,7 +1,7 @@
 """What every geql agent shares: the episode loop's bookkeeping, predict, save and load.
 
 Subclasses implement ``_run_episode(t)``, the body of one episode of their algorithm,
-``_action_values`` (and ``_predict``, if their greedy action is not the argmax of those), and
+``_action_values`` (and ``greedy_action``, if their greedy action is not the argmax of those), and
 ``_state_arrays`` / ``_load_state_arrays`` for what they learned; they set ``Params`` and
 ``from_params`` for the registry. ``Agent.load`` owns restoring. The public ``predict`` and
 ``action_values`` check the observation they are given against the env's space first, so that
@@ -311,10 +311,15 @@ class Agent(ABC):
         observation space is an EnvironmentMismatchError naming the space and what came.
         """
         self.check_observation(obs, "predict")
-        return self._predict(obs)
+        return self.greedy_action(obs)
 
-    def _predict(self, obs: Any) -> int:
-        """:meth:`predict` of an observation already checked (overridable: SB3's own)."""
+    def greedy_action(self, obs: Any) -> int:
+        """:meth:`predict` without the check: for observations the agent's own env produced.
+
+        Evaluation loops use it (:func:`geql.evaluation.greedy_rollouts`), having checked once
+        that the env's spaces are the agent's; the check per step would cost as much as the
+        action itself. Subclasses whose greedy action is not the argmax override it (SB3's).
+        """
         return int(np.argmax(self._action_values(obs)))
 
     # -- persistence --------------------------------------------------------------------------

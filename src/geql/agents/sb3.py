@@ -347,7 +347,7 @@ class SB3Agent(Agent):
                 values = model.policy.get_distribution(tensor).distribution.probs
         return values.cpu().numpy()[0].astype(np.float64)
 
-    def _predict(self, obs: Any) -> int:
+    def greedy_action(self, obs: Any) -> int:
         """The deterministic action of the SB3 policy."""
         model = self._model_for_acting()
         action, _ = model.predict(self.policy_env.observation(obs), deterministic=True)
