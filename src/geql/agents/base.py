@@ -317,8 +317,9 @@ class Agent(ABC):
         """:meth:`predict` without the check: for observations the agent's own env produced.
 
         Evaluation loops use it (:func:`geql.evaluation.greedy_rollouts`), having checked once
-        that the env's spaces are the agent's; the check per step would cost as much as the
-        action itself. Subclasses whose greedy action is not the argmax override it (SB3's).
+        that the env's spaces are the agent's, so the env's own observations are not checked
+        again at every step. Subclasses whose greedy action is not the argmax override it
+        (SB3's).
         """
         return int(np.argmax(self._action_values(obs)))
 
