@@ -16,7 +16,10 @@ WHY = "the docs extra is not installed: pip install -e '.[docs]'"
 
 def test_the_docs_site_builds_strictly(tmp_path) -> None:
     for module in ("mkdocs", "material", "mkdocstrings_handlers.python"):
-        pytest.importorskip(module, reason=WHY)
+        if os.environ.get("CI"):  # CI installs the extra: a skip there would hide a broken site
+            __import__(module)
+        else:
+            pytest.importorskip(module, reason=WHY)
     env = dict(os.environ, NO_MKDOCS_2_WARNING="1")
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT / "src"), env.get("PYTHONPATH")]))
     done = subprocess.run(
