@@ -3,8 +3,10 @@ and Blackjack's exact policy value."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -124,6 +126,16 @@ def test_presets_are_complete_and_overridable() -> None:
         geql.make_agent("geql/Blackjack-v0", preset="fast")
     with pytest.raises(ConfigError, match="unknown preset"):
         preset("Paper")
+
+
+def test_each_flat_preset_equals_what_its_layered_definition_resolved_to() -> None:
+    # tests/data/presets_layered.json holds every preset as the layered definitions (GEQL = V4 |
+    # ..., V4 = V3 | ...) of commit 01d7657 resolved it: the flat tables are the same bundles,
+    # key for key and in the same order.
+    layered = json.loads((Path(__file__).parent / "data" / "presets_layered.json").read_text())
+    assert list(PRESETS) == list(layered)
+    for name, bundle in layered.items():
+        assert list(PRESETS[name].items()) == list(bundle.items()), name
 
 
 def test_schedule_floor_and_constant() -> None:

@@ -1,18 +1,10 @@
 """Named bundles of hyperparameters: the paper's Algorithm 1 as written, and geql's defaults.
 
 A preset fills in every hyperparameter it names; keyword arguments passed to
-:func:`geql.make_agent` override it. ``"paper"`` is Algorithm 1 with the constants of section 4.1
-(one depth-2 tree per episode fit on that episode's residuals, ``epsilon_t = 0.4 / (1 + 0.04 t)``,
-``alpha_t = 0.15 / (1 + 0.04 t)``, gamma 0.95). ``"geql"`` (the default) is geql's own
-recommendation, chosen by ``benchmarks/ablation_defaults.py`` across CartPole, Acrobot and
-Blackjack; the README's hyperparameter table gives both and what each change bought.
-``"geql-long-horizon"`` is the defaults for tasks whose rewards come a hundred or more steps
-after the decisions that earn them (Acrobot): more backups per step and a longer discount.
-``"geql-long-run"`` is the defaults for runs that go on past the point where the defaults' greedy
-policy peaks (about 50 target refreshes): twice the backups per step, and persistent advantage
-learning, which keeps the policy as they accumulate.
-``"geql-v1"`` to ``"geql-v4"`` are geql's first to fourth defaults, kept so that the results run
-with them stay reproducible (the specs that were run with one name it).
+:func:`geql.make_agent` override it. Each preset is one complete, flat table, written once below
+(a preset is read without resolving any other), and :data:`PRESETS` lists them once, by name.
+``"geql"`` is the default. The earlier defaults, ``"geql-v1"`` to ``"geql-v4"``, are kept so that
+the results run with them stay reproducible (the specs that were run with one name it).
 
 A key ``"<method>.<name>"`` sets ``name`` for one approximator (or standalone agent) only: the
 booster's step size is not the tabular learner's.
@@ -25,7 +17,8 @@ from typing import Any
 
 from geql.errors import ConfigError
 
-# Algorithm 1 and section 4.1, as the paper states them.
+# Algorithm 1 and section 4.1, as the paper states them: one depth-2 tree per action per episode,
+# fit on that episode's residuals, decaying exploration and step size, gamma 0.95.
 PAPER: dict[str, Any] = {
     "gamma": 0.95,
     "epsilon0": 0.4,
@@ -47,75 +40,201 @@ PAPER: dict[str, Any] = {
     "max_trees": 0,
 }
 
-# geql's first defaults (v1): the paper's exploration schedule with a floor, a constant step size,
-# a longer horizon, a shared tree per round before the per-action ones, trees fit on the latest
-# 30,000 transitions, a boosting round per 50 steps, and a bounded ensemble. The hill-climbing and
-# the two deep-RL reports under docs/results were run with it; their specs name it.
-GEQL_V1: dict[str, Any] = PAPER | {
+# geql's defaults, chosen by benchmarks/ablation_defaults.py across CartPole, Acrobot and Blackjack
+# (each entry's effect is a row of the README's ablation tables). What each entry is for: a floor on
+# exploration and a constant step, so learning never stops; a longer horizon; a shared tree per
+# round before the per-action ones, so a state's value moves apart from the choice; trees fit on
+# the latest 30,000 transitions, so a one-step Blackjack hand is not a constant tree; a round per
+# 35 steps, so a long episode teaches more than a short one; a frozen target refreshed every 20
+# rounds, the booster's step doubled so that 20 rounds nearly fit each target (the other
+# approximators keep 0.1); leaves L2-penalized in samples, so a leaf of a few noisy residuals is
+# shrunk while one of thousands barely moves; a bounded ensemble; and policy selection by training
+# returns (geql.agents.selection), which brings back a greedy policy that peaks and falls.
+GEQL: dict[str, Any] = {
     "gamma": 0.99,
+    "epsilon0": 0.4,
+    "epsilon_decay": 0.04,
     "epsilon_min": 0.01,
     "alpha0": 0.1,
     "alpha_decay": 0.0,
     "alpha_min": 0.0,
+    "max_depth": 2,
     "action_encoding": "shared",
+    "window": 1,
     "min_transitions": 30_000,
-    "steps_per_tree": 50,
-    "max_trees": 20_000,
-}
-
-# geql's second defaults (v2): v1 with a frozen target for the booster, refreshed every 20
-# rounds, and the booster's step size doubled to 0.2 so that 20 rounds nearly fit each target
-# (the other approximators keep 0.1). A key ``"<method>.<name>"`` applies to that approximator
-# (or agent) only. The ablation tables in the README that name no lambda were run with it.
-GEQL_V2: dict[str, Any] = GEQL_V1 | {
-    "target_every": 20,
-    "booster.alpha0": 0.2,
-}
-
-# geql's third defaults (v3): v2 with the booster's leaves L2-penalized (lambda 10 samples: a leaf
-# of a few noisy residuals is shrunk towards 0, one of thousands barely moves).
-GEQL_V3: dict[str, Any] = GEQL_V2 | {
-    "booster.l2_regularization": 10.0,
-}
-
-# geql's fourth defaults (v4): v3 with a boosting round per 35 env steps instead of 50, so the
-# frozen target (every 20 rounds) is refreshed every 700 steps instead of 1,000: Acrobot's value
-# propagates in fewer steps.
-GEQL_V4: dict[str, Any] = GEQL_V3 | {
     "steps_per_tree": 35,
-}
-
-# geql's defaults: v4 with policy selection by training returns for the booster (after learn it
-# acts with the policy that played its best 2,000-step window of training episodes when that
-# window is more than 3 standard errors ahead of the last one; geql.agents.selection): CartPole's
-# greedy policy, which peaks and falls, goes back to its peak. Learning itself is v4's, bit for
-# bit. Each entry's effect is one row of the ablation tables in the README.
-GEQL: dict[str, Any] = GEQL_V4 | {
+    "n_step": 1,
+    "huber_quantile": 0.0,
+    "target_every": 20,
+    "double_q": False,
+    "batch_size": 0,
+    "max_trees": 20_000,
+    "booster.alpha0": 0.2,
+    "booster.l2_regularization": 10.0,
     "booster.selection_steps": 2000,
 }
 
 # For tasks whose rewards come a hundred or more steps after the decisions that earn them
 # (Acrobot): the defaults with twice the rounds per step (a frozen-target refresh, one Bellman
-# backup, every 340 steps instead of 700) and a longer discount horizon, gamma 0.995. Acrobot's
-# greedy return at 30,000 steps -90.5 instead of -106.1; CartPole's, whose greedy policy is best
-# after about 50 backups, 268 instead of 394. The README's section on Stable-Baselines3 has both.
-GEQL_LONG_HORIZON: dict[str, Any] = GEQL | {
-    "steps_per_tree": 17,
+# backup, twice as often) and a longer discount horizon, which helps only together with the
+# faster schedule. The README's section on Stable-Baselines3 has the comparison
+# (benchmarks/compare_sb3.py).
+GEQL_LONG_HORIZON: dict[str, Any] = {
     "gamma": 0.995,
+    "epsilon0": 0.4,
+    "epsilon_decay": 0.04,
+    "epsilon_min": 0.01,
+    "alpha0": 0.1,
+    "alpha_decay": 0.0,
+    "alpha_min": 0.0,
+    "max_depth": 2,
+    "action_encoding": "shared",
+    "window": 1,
+    "min_transitions": 30_000,
+    "steps_per_tree": 17,
+    "n_step": 1,
+    "huber_quantile": 0.0,
+    "target_every": 20,
+    "double_q": False,
+    "batch_size": 0,
+    "max_trees": 20_000,
+    "booster.alpha0": 0.2,
+    "booster.l2_regularization": 10.0,
+    "booster.selection_steps": 2000,
 }
 
-# For long runs, and for tasks that need more backups than CartPole's 50 (Acrobot, n-Chain's short
-# run): the defaults with twice the rounds per step and persistent advantage learning at 0.9
-# (Bellemare et al. 2016: every other action's gap to the greedy one stretched tenfold, no target
-# below what keeping the action earns), which stops the fall of CartPole's greedy policy that more
-# backups bring under the defaults, so the final policy of a long run holds. It costs twice the
-# rounds. The README's "A preset for long runs" has the measurements, against the defaults.
-GEQL_LONG_RUN: dict[str, Any] = GEQL | {
+# For long runs, and for tasks that need more backups than CartPole's: the defaults with twice the
+# rounds per step and persistent advantage learning (Bellemare et al. 2016: every other action's
+# gap to the greedy one stretched, no target below what keeping the action earns), which stops
+# the fall of the greedy policy that more backups bring under the defaults, so the final policy of
+# a long run holds, at the cost of twice the rounds. The README's "A preset for long runs" has the
+# measurements (benchmarks/bench_long_run.py, benchmarks/value_horizon.py).
+GEQL_LONG_RUN: dict[str, Any] = {
+    "gamma": 0.99,
+    "epsilon0": 0.4,
+    "epsilon_decay": 0.04,
+    "epsilon_min": 0.01,
+    "alpha0": 0.1,
+    "alpha_decay": 0.0,
+    "alpha_min": 0.0,
+    "max_depth": 2,
+    "action_encoding": "shared",
+    "window": 1,
+    "min_transitions": 30_000,
     "steps_per_tree": 17,
+    "n_step": 1,
+    "huber_quantile": 0.0,
+    "target_every": 20,
+    "double_q": False,
+    "batch_size": 0,
+    "max_trees": 20_000,
+    "booster.alpha0": 0.2,
+    "booster.l2_regularization": 10.0,
+    "booster.selection_steps": 2000,
     "booster.advantage_learning": 0.9,
     "booster.persistent_advantage": True,
 }
 
+# geql's first defaults: no frozen target, a round per 50 steps, one step size for every
+# approximator. Still the setting for short runs (a few hundred rounds); the hill-climbing and the
+# two deep-RL reports under docs/results were run with it and their specs name it.
+GEQL_V1: dict[str, Any] = {
+    "gamma": 0.99,
+    "epsilon0": 0.4,
+    "epsilon_decay": 0.04,
+    "epsilon_min": 0.01,
+    "alpha0": 0.1,
+    "alpha_decay": 0.0,
+    "alpha_min": 0.0,
+    "max_depth": 2,
+    "action_encoding": "shared",
+    "window": 1,
+    "min_transitions": 30_000,
+    "steps_per_tree": 50,
+    "n_step": 1,
+    "huber_quantile": 0.0,
+    "target_every": 0,
+    "double_q": False,
+    "batch_size": 0,
+    "max_trees": 20_000,
+}
+
+# geql's second defaults: v1 with the booster's frozen target, refreshed every 20 rounds, and the
+# booster's step doubled. The README's ablation tables that name no lambda were run with it.
+GEQL_V2: dict[str, Any] = {
+    "gamma": 0.99,
+    "epsilon0": 0.4,
+    "epsilon_decay": 0.04,
+    "epsilon_min": 0.01,
+    "alpha0": 0.1,
+    "alpha_decay": 0.0,
+    "alpha_min": 0.0,
+    "max_depth": 2,
+    "action_encoding": "shared",
+    "window": 1,
+    "min_transitions": 30_000,
+    "steps_per_tree": 50,
+    "n_step": 1,
+    "huber_quantile": 0.0,
+    "target_every": 20,
+    "double_q": False,
+    "batch_size": 0,
+    "max_trees": 20_000,
+    "booster.alpha0": 0.2,
+}
+
+# geql's third defaults: v2 with the booster's leaves L2-penalized (lambda 10 samples).
+GEQL_V3: dict[str, Any] = {
+    "gamma": 0.99,
+    "epsilon0": 0.4,
+    "epsilon_decay": 0.04,
+    "epsilon_min": 0.01,
+    "alpha0": 0.1,
+    "alpha_decay": 0.0,
+    "alpha_min": 0.0,
+    "max_depth": 2,
+    "action_encoding": "shared",
+    "window": 1,
+    "min_transitions": 30_000,
+    "steps_per_tree": 50,
+    "n_step": 1,
+    "huber_quantile": 0.0,
+    "target_every": 20,
+    "double_q": False,
+    "batch_size": 0,
+    "max_trees": 20_000,
+    "booster.alpha0": 0.2,
+    "booster.l2_regularization": 10.0,
+}
+
+# geql's fourth defaults: v3 with a round per 35 steps instead of 50, so the frozen target is
+# refreshed more often and a long-horizon task's values propagate in fewer steps. Learning under
+# the current defaults is v4's, bit for bit: they add policy selection only.
+GEQL_V4: dict[str, Any] = {
+    "gamma": 0.99,
+    "epsilon0": 0.4,
+    "epsilon_decay": 0.04,
+    "epsilon_min": 0.01,
+    "alpha0": 0.1,
+    "alpha_decay": 0.0,
+    "alpha_min": 0.0,
+    "max_depth": 2,
+    "action_encoding": "shared",
+    "window": 1,
+    "min_transitions": 30_000,
+    "steps_per_tree": 35,
+    "n_step": 1,
+    "huber_quantile": 0.0,
+    "target_every": 20,
+    "double_q": False,
+    "batch_size": 0,
+    "max_trees": 20_000,
+    "booster.alpha0": 0.2,
+    "booster.l2_regularization": 10.0,
+}
+
+
+# Every preset, by name.
 PRESETS = MappingProxyType(
     {
         "paper": MappingProxyType(PAPER),
