@@ -42,12 +42,11 @@ def gradient_boosting(
     ensemble.bias[output] += init
     current = np.full(X.shape[0], init)
     order = presort(X)
-    no_order = np.empty((0, 0), np.int64)
-    no_weights = np.empty(0)
     pred = np.empty(X.shape[0])
     for _ in range(n_trees):
-        ensemble._fit(
-            X, y - current, no_weights, order, no_order, max_depth, learning_rate, output, pred
-        )
+        ensemble.fit_presorted(
+            X, y - current, order, weight=learning_rate, output=output, max_depth=max_depth,
+            pred=pred,
+        )  # fmt: skip
         current += learning_rate * pred
     return ensemble

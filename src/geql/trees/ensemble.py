@@ -135,8 +135,8 @@ class TreeEnsemble:
 
         The tree has depth ``<= max_depth`` (default: the ensemble's), at least one sample per
         leaf, and adds to output column ``output``. Samples of ``sample_weight`` 0 are ignored.
-        ``presorted`` may be ``presort(X)`` (from :mod:`geql.trees._kernels`), computed once for
-        many fits on the same rows. ``pred`` (one float64 slot per row), if given, receives the
+        ``presorted`` may be :func:`geql.trees.presort` of ``X``, computed once for many fits on
+        the same rows. ``pred`` (one float64 slot per row), if given, receives the
         tree's unscaled fit at every row. ``l2_regularization`` (``lambda``, in units of sample
         weight) penalizes the leaves' squares: each leaf is ``sum(w y) / (sum(w) + lambda)`` (as
         XGBoost's ``reg_lambda`` makes it for the squared loss), so a leaf of few samples is
@@ -162,35 +162,58 @@ class TreeEnsemble:
             depth = int(max_depth)
             if not 1 <= depth <= self.max_depth:
                 raise ConfigError(f"max_depth must be in [1, {self.max_depth}], got {max_depth}")
-        none_int = self._none_int
-        order = none_int
+        order = self._none_int
         if presorted is not None:
             order = presorted
             if order.shape != (self.n_features, n) or order.dtype != np.int64:
                 raise ValueError(f"presorted must be presort(X), of shape ({self.n_features}, {n})")
-        if pred is None:
-            pred = self._none_float
-        elif pred.shape != (n,) or pred.dtype != np.float64 or not pred.flags.c_contiguous:
+        if pred is not None and (
+            pred.shape != (n,) or pred.dtype != np.float64 or not pred.flags.c_contiguous
+        ):
             raise ValueError(f"pred must be a contiguous float64 array of shape ({n},)")
         l2 = as_penalty(l2_regularization)
-        return self._fit(X, y, w, order, none_int, depth, weight, output, pred, l2=l2)
+        return self.fit_presorted(
+            X, y, order, weight=weight, output=output, sample_weight=w, max_depth=depth,
+            pred=pred, l2_regularization=l2,
+        )  # fmt: skip
 
-    def _fit(
-        self, X, y, w, presorted, feature_order, depth, weight, output, pred, max_features=0, l2=0.0
-    ):
-        """Fit into the next slot from validated arrays; return the SSE.
+    def fit_presorted(
+        self,
+        X: np.ndarray,
+        y: np.ndarray,
+        order: np.ndarray,
+        *,
+        weight: float = 1.0,
+        output: int = 0,
+        sample_weight: np.ndarray | None = None,
+        feature_order: np.ndarray | None = None,
+        max_features: int = 0,
+        max_depth: int | None = None,
+        pred: np.ndarray | None = None,
+        l2_regularization: float = 0.0,
+    ) -> float:
+        """Fit one tree to rows already checked and sorted, and append it times ``weight``.
 
-        Training predictions go into ``pred`` (if not empty).
+        The batch learners' and the booster's fit, for many fits on the same rows: ``X`` is a
+        C-contiguous float64 ``(n, n_features)`` array, ``y`` float64 ``(n,)``, and ``order`` is
+        :func:`presort` of ``X``, computed once for all of them (nothing is converted or sorted
+        here). ``sample_weight`` (float64, one per row, or ``None``) weighs the rows, as bootstrap
+        counts; each split searches ``max_features`` features (0: all) in the order of that
+        node's row of ``feature_order`` (``(2**depth - 1, n_features)`` int64, or ``None``);
+        ``max_depth``, ``pred`` and ``l2_regularization`` as for :meth:`fit_tree` (not checked
+        here). Returns the training SSE.
         """
         if not math.isfinite(weight):
             raise ValueError(f"weight must be finite, got {weight}")
         if X.shape[0] > MAX_FIT_ROWS:
             raise ValueError(f"cannot fit a tree to more than {MAX_FIT_ROWS} rows")
-        weight = float(weight)
         t = self._next_slot(output)
         sse = fit_tree_kernel(
-            X, y, w, presorted, feature_order, max_features or self.n_features, depth, weight,
-            self._feature, self._threshold, self._leaf, t, pred, l2,
+            X, y, self._none_float if sample_weight is None else sample_weight, order,
+            self._none_int if feature_order is None else feature_order,
+            max_features or self.n_features, max_depth or self.max_depth, float(weight),
+            self._feature, self._threshold, self._leaf, t,
+            self._none_float if pred is None else pred, as_penalty(l2_regularization),
         )  # fmt: skip
         if sse == NONFINITE_X:
             raise ValueError("X contains NaN or infinity")

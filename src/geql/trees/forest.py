@@ -39,15 +39,14 @@ def random_forest(
     n_drawn = max(1, int(max_features * n_features))
     n_internal = (1 << max_depth) - 1
     order = presort(X)
-    no_order = np.empty((0, 0), np.int64)
-    no_pred = np.empty(0)
     for _ in range(n_trees):
         counts = np.bincount(rng.integers(0, n, n), minlength=n).astype(np.float64)
         if n_drawn < n_features:
             feature_order = np.argsort(rng.random((n_internal, n_features)), axis=1)
         else:
-            feature_order = no_order
-        ensemble._fit(
-            X, y, counts, order, feature_order, max_depth, 1.0 / n_trees, output, no_pred, n_drawn
-        )
+            feature_order = None
+        ensemble.fit_presorted(
+            X, y, order, weight=1.0 / n_trees, output=output, sample_weight=counts,
+            feature_order=feature_order, max_features=n_drawn, max_depth=max_depth,
+        )  # fmt: skip
     return ensemble
