@@ -295,7 +295,7 @@ def _one_transition_batch(x: list[float], action: int, reward: float) -> Transit
 
 
 def test_booster_update_adds_alpha_times_the_residual_tree() -> None:
-    q = BoostedQ(2, 1, gamma=0.9, alpha=HarmonicSchedule(0.5, 0.0))
+    q = BoostedQ.build(2, 1, gamma=0.9, alpha0=0.5, alpha_decay=0.0)
     X = np.array([[0.0], [1.0], [2.0], [3.0]])
     batch = Transitions(
         X,
@@ -314,13 +314,13 @@ def test_booster_update_adds_alpha_times_the_residual_tree() -> None:
 
 
 def test_booster_window_refits_recent_episodes() -> None:
-    q = BoostedQ(1, 1, gamma=0.0, alpha=HarmonicSchedule(1.0, 0.0), window=2)
+    q = BoostedQ.build(1, 1, gamma=0.0, alpha0=1.0, alpha_decay=0.0, window=2)
     q.update(_one_transition_batch([0.0], 0, 1.0), t=0)
     q.update(_one_transition_batch([5.0], 0, 3.0), t=1)
     # The second tree saw both episodes: residuals 0 at x=0 and 3 at x=5.
     np.testing.assert_allclose(q.values(np.array([[0.0], [5.0]]))[:, 0], [1.0, 3.0])
     with pytest.raises(ConfigError, match="window"):
-        BoostedQ(1, 1, window=0)
+        BoostedQ.build(1, 1, window=0)
 
 
 def test_linear_update_moves_a_fraction_alpha_to_the_target() -> None:

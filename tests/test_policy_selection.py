@@ -12,7 +12,6 @@ from geql.agents.selection import SelectedPolicy, _windows, select_episode
 from geql.approximators.booster import BoostedQ
 from geql.errors import ConfigError
 from geql.evaluation import evaluate_greedy
-from geql.schedules import HarmonicSchedule
 from geql.transitions import Transitions
 
 # -- the rule ---------------------------------------------------------------------------------
@@ -104,8 +103,8 @@ def _episodes(rng: np.random.Generator, n: int):
 )
 def test_a_snapshot_acts_as_the_model_did_until_a_distillation(settings: dict) -> None:
     rng = np.random.default_rng(5)
-    q = BoostedQ(2, 2, alpha=HarmonicSchedule(0.3, 0.0), seed=1, max_trees=60,
-                 min_transitions=40, steps_per_tree=3, **settings)  # fmt: skip
+    q = BoostedQ.build(2, 2, alpha0=0.3, alpha_decay=0.0, seed=1, max_trees=60,
+                       min_transitions=40, steps_per_tree=3, **settings)  # fmt: skip
     probes = rng.normal(size=(5, 2))
     kept: list[tuple[int, list[np.ndarray]]] = []
     distilled = False

@@ -36,11 +36,13 @@ def test_paper_preset_is_algorithm_1_step_by_step() -> None:
     epsilon = agent.explorer.epsilon
     assert [epsilon(t) for t in (0, 1, 25)] == [0.4, 0.4 / 1.04, 0.2]
     # A 1-feature Q-function built from the same preset, fed two hand-made episodes.
-    q = BoostedQ(
+    q = BoostedQ.build(
         2,
         1,
         gamma=config["gamma"],
-        alpha=HarmonicSchedule(config["alpha0"], config["alpha_decay"], config["alpha_min"]),
+        alpha0=config["alpha0"],
+        alpha_decay=config["alpha_decay"],
+        alpha_min=config["alpha_min"],
         max_depth=config["max_depth"],
         window=config["window"],
         min_transitions=config["min_transitions"],
@@ -119,7 +121,8 @@ def test_presets_are_complete_and_overridable() -> None:
     assert {k: v for k, v in run.config.items() if k not in changed} == {
         k: v for k, v in booster.config.items() if k not in (*changed, "preset")
     } | {"preset": "geql-long-run"}
-    assert run.q_function.persistent_advantage and run.q_function.advantage_beta() == 0.9
+    assert run.q_function.params.persistent_advantage
+    assert run.q_function.params.advantage_learning == 0.9
     linear_run = geql.make_agent("CartPole-v1", "linear", seed=0, preset="geql-long-run")
     assert "advantage_learning" not in linear_run.config
     with pytest.raises(ConfigError, match="unknown preset 'fast'"):
@@ -167,23 +170,15 @@ def test_n_step_targets_by_hand() -> None:
     np.testing.assert_allclose(targets, expected)
     one_step = n_step_targets(data, left, greedy, next_value, 0.5, 1)
     np.testing.assert_allclose(one_step, data.R + 0.5 * np.where(data.terminated, 0, next_value))
-    # Uncorrected: every later action is followed, greedy or not; episodes still end the sum.
-    uncorrected = n_step_targets(data, left, greedy, next_value, 0.5, 3, cut=False)
-    expected[0] = 1 + 0.5 * 2 + 0.25 * 3 + 0.125 * 30  # through a_2 (not greedy) to row 2
-    expected[1] = 2 + 0.5 * 3 + 0.25 * 4  # reaches the terminal row 3
-    np.testing.assert_allclose(uncorrected, expected)
-    # Without the cut the greedy actions are not read.
-    unread = n_step_targets(data, left, greedy * 0 - 7, next_value, 0.5, 3, cut=False)
-    np.testing.assert_array_equal(unread, uncorrected)
 
 
 def test_min_transitions_and_rounds_per_steps() -> None:
-    q = BoostedQ(1, 1, gamma=0.0, alpha=HarmonicSchedule(1.0, 0.0), min_transitions=3)
+    q = BoostedQ.build(1, 1, gamma=0.0, alpha0=1.0, alpha_decay=0.0, min_transitions=3)
     for x, r in ((0.0, 1.0), (1.0, 2.0), (2.0, 3.0)):
         q.update(_batch([x], [0], [r], [x], [True]), t=0)
     # The third tree saw all three hands (>= 3 transitions) and fit them exactly.
     np.testing.assert_allclose(q.values(np.array([[0.0], [1.0], [2.0]]))[:, 0], [1, 2, 3])
-    q = BoostedQ(1, 1, alpha=HarmonicSchedule(0.1, 0.0), steps_per_tree=4)
+    q = BoostedQ.build(1, 1, alpha0=0.1, alpha_decay=0.0, steps_per_tree=4)
     q.update(_batch(range(10), [0] * 10, [1] * 10, range(1, 11), [False] * 10), t=0)
     assert q.n_trees == 3  # ceil(10 / 4) rounds of one tree
 
@@ -203,20 +198,15 @@ def test_min_transitions_and_rounds_per_steps() -> None:
         {"max_bins": 256, "batch_size": 20, "min_transitions": 60, "steps_per_tree": 4},
         # A frozen target across distillations (geql's defaults in a long run).
         {"target_every": 4, "max_trees": 40, "min_transitions": 50, "steps_per_tree": 5},
-        {"target_per_episode": True, "double_q": True, "steps_per_tree": 3},
-        {"target_per_episode": True, "max_trees": 40, "min_transitions": 50, "steps_per_tree": 5},
-        {"target_every": 6, "target_tolerance": 0.5, "n_step": 2},
-        {"target_every": 3, "n_step": 4, "n_step_cut": "none"},
         {"action_encoding": "shared", "min_transitions": 30, "l2_regularization": 5.0},
         {"action_encoding": "shared", "max_bins": 16, "l2_regularization": 2.0},
-        {"balance_rounds": True, "min_transitions": 60, "steps_per_tree": 3, "target_every": 4},
         {"action_encoding": "shared", "min_transitions": 30, "huber_quantile": 0.8},
         {"huber_quantile": 0.7, "batch_size": 20, "min_transitions": 60},
     ],
 )
 def test_cached_values_match_the_model(settings: dict) -> None:
     rng = np.random.default_rng(3)
-    q = BoostedQ(2, 2, alpha=HarmonicSchedule(0.3, 0.0), seed=1, **settings)
+    q = BoostedQ.build(2, 2, alpha0=0.3, alpha_decay=0.0, seed=1, **settings)
     for t in range(30):
         n = int(rng.integers(1, 12))
         X = rng.normal(size=(n + 1, 2))
@@ -224,18 +214,20 @@ def test_cached_values_match_the_model(settings: dict) -> None:
         done[-1] = rng.random() < 0.5
         batch = Transitions(X[:-1], rng.integers(0, 2, n), rng.normal(size=n), X[1:], done)
         q.update(batch, t)
-        np.testing.assert_allclose(q._cache["Q"], q.values(q._data.X), atol=1e-9)
-        np.testing.assert_allclose(q._cache["Q2"], q.values(q._data.X2), atol=1e-9)
+        np.testing.assert_allclose(q._cache.Q, q.values(q._data.X), atol=1e-9)
+        np.testing.assert_allclose(q._cache.Q2, q.values(q._data.X2), atol=1e-9)
         # Within an episode Q2 is the next row's Q to the last bit (it moves by what Q moves by).
-        following = np.flatnonzero(q._cache["follows"])
-        assert len(following) + len(q._lone_next) == len(q._data)
-        np.testing.assert_array_equal(q._cache["Q2"][following], q._cache["Q"][following + 1])
+        following = np.flatnonzero(q._cache.follows)
+        assert len(following) + len(q._cache.lone_next) == len(q._data)
+        np.testing.assert_array_equal(q._cache.Q2[following], q._cache.Q[following + 1])
         # The frozen target: the distilled part and the ensemble's first trees.
-        target = q._values_of(q._data.X2, 0, q._target_trees, True) + q._base_values(q._data.X2)
-        np.testing.assert_allclose(q._cache["T2"], target, atol=1e-9)
-        if q._order is not None:  # the slid sort is the buffer's sort, and so are the groups'
-            np.testing.assert_array_equal(q._order, presort(q._data.X))
-            for _, _rows, X, order in q._row_groups(np.arange(len(q._data))):
+        target = q._values_of(q._data.X2, 0, q.target.trees, True) + q._base_values(q._data.X2)
+        np.testing.assert_allclose(q._cache.T2, target, atol=1e-9)
+        if (
+            q._fit_rows.order is not None
+        ):  # the slid sort is the buffer's sort, and so are the groups'
+            np.testing.assert_array_equal(q._fit_rows.order, presort(q._data.X))
+            for _, _rows, X, order in q._fit_rows.groups(q._data, np.arange(len(q._data))):
                 np.testing.assert_array_equal(order, presort(X))
     if settings.get("max_trees"):
         assert q.base_ is not None and q.n_trees < settings["max_trees"]
@@ -247,7 +239,7 @@ def test_huber_quantile_clips_the_residuals_each_tree_fits(encoding: str, quanti
     """From Q = 0 with gamma 0 the residuals are the rewards; the Huber clip caps them at the
     quantile of their sizes (here the median, 10) and a tree that fits three states exactly,
     added with step size 1, moves Q to the capped rewards."""
-    q = BoostedQ(2, 1, gamma=0.0, alpha=HarmonicSchedule(1.0, 0.0), action_encoding=encoding,
+    q = BoostedQ.build(2, 1, gamma=0.0, alpha0=1.0, alpha_decay=0.0, action_encoding=encoding,
                  huber_quantile=quantile)  # fmt: skip
     q.update(_batch([0, 1, 2], [0] * 3, [1, 10, -20], [0, 1, 2], [True] * 3), t=0)
     expected = [1, 10, -10] if quantile else [1, 10, -20]
@@ -257,7 +249,7 @@ def test_huber_quantile_clips_the_residuals_each_tree_fits(encoding: str, quanti
 
 def test_slid_sort_equals_a_fresh_stable_sort_with_many_ties() -> None:
     rng = np.random.default_rng(8)
-    q = BoostedQ(3, 2, alpha=HarmonicSchedule(0.3, 0.0), min_transitions=40, seed=2)
+    q = BoostedQ.build(3, 2, alpha0=0.3, alpha_decay=0.0, min_transitions=40, seed=2)
     for t in range(60):
         n = int(rng.integers(1, 15))
         X = rng.integers(0, 4, size=(n + 1, 2)).astype(float)  # four values: ties everywhere
@@ -265,7 +257,7 @@ def test_slid_sort_equals_a_fresh_stable_sort_with_many_ties() -> None:
         done = np.zeros(n, bool)
         batch = Transitions(X[:-1], rng.integers(0, 3, n), rng.normal(size=n), X[1:], done)
         q.update(batch, t)
-        np.testing.assert_array_equal(q._order, presort(q._data.X))
+        np.testing.assert_array_equal(q._fit_rows.order, presort(q._data.X))
 
 
 def test_capped_ensemble_stays_bounded_and_saves(tmp_path) -> None:
@@ -286,16 +278,14 @@ def test_capped_ensemble_stays_bounded_and_saves(tmp_path) -> None:
 
 def test_bad_booster_settings_are_config_errors() -> None:
     with pytest.raises(ConfigError, match="double_q"):
-        BoostedQ(2, 1, double_q=True)
+        BoostedQ.build(2, 1, double_q=True)
     with pytest.raises(ConfigError, match="max_trees"):
-        BoostedQ(2, 1, max_trees=3)
+        BoostedQ.build(2, 1, max_trees=3)
     with pytest.raises(ConfigError, match="n_step"):
-        BoostedQ(2, 1, n_step=0)
-    with pytest.raises(ConfigError, match="n_step_cut must be one of"):
-        BoostedQ(2, 1, n_step=3, n_step_cut="watkins")
+        BoostedQ.build(2, 1, n_step=0)
     for bad in (-1.0, float("nan")):
         with pytest.raises(ConfigError, match="l2_regularization"):
-            BoostedQ(2, 1, l2_regularization=bad)
+            BoostedQ.build(2, 1, l2_regularization=bad)
     with pytest.raises(ConfigError, match="max_bins"):
         geql.make_agent("geql/Blackjack-v0", max_bins=1)
     with pytest.raises(ConfigError, match="max_bins"):
@@ -304,6 +294,7 @@ def test_bad_booster_settings_are_config_errors() -> None:
         geql.make_agent("geql/Blackjack-v0", steps_per_tree=2.5)
     with pytest.raises(ConfigError, match="epsilon_min .* must not exceed epsilon0"):
         geql.make_agent("geql/Blackjack-v0", epsilon_min=0.9)
+    # Retired settings (issue 34) are refused by name, as any unknown one.
     with pytest.raises(ConfigError, match="target_tolerance"):
         geql.make_agent("geql/Blackjack-v0", target_tolerance=1.0)
     with pytest.raises(ConfigError, match="balance_rounds"):
@@ -408,35 +399,35 @@ def test_default_booster_is_invariant_to_the_reward_scale(
 
 
 def test_target_period_warms_up_from_one_round() -> None:
-    q = BoostedQ(2, 1, target_every=20, target_warmup=400)
+    q = BoostedQ.build(2, 1, target_every=20, target_warmup=400)
     periods = {}
     for rounds in (0, 1, 20, 200, 399, 400, 5000):
-        q._rounds = rounds
-        periods[rounds] = q.target_period()
+        q.target.rounds = rounds
+        periods[rounds] = q.target.period()
     assert periods == {0: 1, 1: 1, 20: 1, 200: 10, 399: 20, 400: 20, 5000: 20}
-    assert BoostedQ(2, 1, target_every=20).target_period() == 20
+    assert BoostedQ.build(2, 1, target_every=20).target.period() == 20
     # Refreshed once per round at first: the first updates bootstrap from the latest Q.
-    q = BoostedQ(2, 1, alpha=HarmonicSchedule(0.3, 0.0), target_every=20, target_warmup=400)
+    q = BoostedQ.build(2, 1, alpha0=0.3, alpha_decay=0.0, target_every=20, target_warmup=400)
     q.update(_batch([0, 1], [0, 1], [1, 0], [1, 2], [False, True]), t=0)
-    assert q._target_trees == q.n_trees and q._refreshed_at == 1
+    assert q.target.trees == q.n_trees and q.target.refreshed_at == 1
 
 
 def test_target_refreshes_count_the_backups_and_bound_the_values_horizon() -> None:
     # A chain of reward 1 per step that never ends, one round per step, a target refreshed
     # every 5 rounds: after k refreshes the values span at most k + 1 steps ahead.
     gamma = 0.9
-    q = BoostedQ(1, 1, gamma=gamma, alpha=HarmonicSchedule(1.0, 0.0), steps_per_tree=1,
+    q = BoostedQ.build(1, 1, gamma=gamma, alpha0=1.0, alpha_decay=0.0, steps_per_tree=1,
                  target_every=5)  # fmt: skip
     assert "target_refreshes" in q.scalars(0)
     for _ in range(6):
         q.update(_batch([0, 0], [0, 0], [1, 1], [0, 0], [False, False]), t=0)
-    assert q._rounds == 12 and q.target_refreshes_ == 2
+    assert q.target.rounds == 12 and q.target_refreshes_ == 2
     assert q.scalars(0)["target_refreshes"] == 2.0
     bound = (1 - gamma ** (q.target_refreshes_ + 1)) / (1 - gamma)
     assert q.values_row(np.zeros(1))[0] == pytest.approx(bound)  # exact fits: at the bound
     assert bound < 1 / (1 - gamma) - 7  # far below the true value, 10
     # Without a frozen target there is nothing to count.
-    assert "target_refreshes" not in BoostedQ(1, 1).scalars(0)
+    assert "target_refreshes" not in BoostedQ.build(1, 1).scalars(0)
 
 
 @pytest.mark.parametrize("target_every", [0, 5])
@@ -454,7 +445,7 @@ def test_advantage_learning_keeps_the_greedy_values_and_stretches_the_gaps(
                    [True, False, True, True])  # fmt: skip
 
     def fixed_point(beta: float) -> np.ndarray:
-        q = BoostedQ(2, 1, gamma=gamma, alpha=HarmonicSchedule(0.5, 0.0),
+        q = BoostedQ.build(2, 1, gamma=gamma, alpha0=0.5, alpha_decay=0.0,
                      target_every=target_every, advantage_learning=beta)  # fmt: skip
         for t in range(400):
             q.update(batch, t)
@@ -476,7 +467,7 @@ def test_persistent_advantage_learning_stops_at_what_keeping_the_action_earns(
     # 0.9 * Q(0, 0), less than the advantage-learning target, which therefore stands:
     # 1 - 0.1 / (1 - beta).
     def fixed_point(batch: Transitions, beta: float, states: list[float]) -> np.ndarray:
-        q = BoostedQ(2, 1, gamma=0.9, alpha=HarmonicSchedule(0.5, 0.0), target_every=target_every,
+        q = BoostedQ.build(2, 1, gamma=0.9, alpha0=0.5, alpha_decay=0.0, target_every=target_every,
                      advantage_learning=beta, persistent_advantage=True)  # fmt: skip
         for t in range(400):
             q.update(batch, t)
@@ -491,42 +482,10 @@ def test_persistent_advantage_learning_stops_at_what_keeping_the_action_earns(
     np.testing.assert_allclose(fixed_point(loops, 0.5, [0]), [[0.8, 1.0]], atol=1e-9)
 
 
-def test_advantage_learning_warms_up_from_q_learning_to_the_same_fixed_point() -> None:
-    q = BoostedQ(2, 1, advantage_learning=0.8, advantage_warmup=100)
-    betas = {}
-    for rounds in (0, 25, 50, 99, 100, 1000):
-        q._rounds = rounds
-        betas[rounds] = q.advantage_beta()
-    assert betas == pytest.approx({0: 0.0, 25: 0.2, 50: 0.4, 99: 0.792, 100: 0.8, 1000: 0.8})
-    assert BoostedQ(2, 1, advantage_learning=0.8).advantage_beta() == 0.8
-    # The task of the test above: while beta grows the values are between Q-learning's and
-    # advantage learning's; once it is full they reach advantage learning's fixed point.
-    batch = _batch([0, 0, 1, 1], [0, 1, 0, 1], [1, 0, 2, 0], [0, 1, 1, 1],
-                   [True, False, True, True])  # fmt: skip
-
-    def values_after(updates: int, **settings) -> np.ndarray:
-        q = BoostedQ(2, 1, gamma=0.9, alpha=HarmonicSchedule(0.5, 0.0), target_every=5,
-                     **settings)  # fmt: skip
-        for t in range(updates):
-            q.update(batch, t)
-        return q.values(np.array([[0.0], [1.0]]))
-
-    warm = {"advantage_learning": 0.75, "advantage_warmup": 200}
-    full = {"advantage_learning": 0.75}
-    np.testing.assert_allclose(values_after(600, **warm), [[-1.4, 1.8], [2.0, -6.0]], atol=1e-9)
-    midway = values_after(100, **warm)[1, 1]  # beta 0.375 there: the gap half stretched
-    assert values_after(100)[1, 1] > midway > values_after(100, **full)[1, 1]
-    for bad in (-1, True, 2.5):
-        with pytest.raises(ConfigError, match="advantage_warmup"):
-            BoostedQ(2, 1, advantage_learning=0.5, advantage_warmup=bad)
-        with pytest.raises(ConfigError, match="advantage_warmup"):
-            geql.make_agent("CartPole-v1", "booster", advantage_learning=0.5, advantage_warmup=bad)
-
-
 @pytest.mark.parametrize("beta", [-0.1, 1.0, 1.5, True])
 def test_advantage_learning_outside_zero_to_one_is_a_config_error(beta: object) -> None:
     with pytest.raises(ConfigError, match="advantage_learning"):
-        BoostedQ(2, 1, advantage_learning=beta)
+        BoostedQ.build(2, 1, advantage_learning=beta)
     with pytest.raises(ConfigError, match="advantage_learning"):
         geql.make_agent("CartPole-v1", "booster", seed=0, advantage_learning=beta)
 
@@ -537,51 +496,9 @@ def test_advantage_learning_outside_zero_to_one_is_a_config_error(beta: object) 
 def test_persistent_advantage_without_advantage_learning_is_a_config_error(settings) -> None:
     message = "persistent_advantage needs advantage_learning > 0 and n_step = 1"
     with pytest.raises(ConfigError, match=message):
-        BoostedQ(2, 1, persistent_advantage=True, **settings)
+        BoostedQ.build(2, 1, persistent_advantage=True, **settings)
     with pytest.raises(ConfigError, match=message):
         geql.make_agent("CartPole-v1", "booster", seed=0, persistent_advantage=True, **settings)
-
-
-def test_balanced_rounds_buy_the_same_work_per_step_while_the_buffer_fills() -> None:
-    def rounds_after(episodes: list[int], **settings) -> list[int]:
-        q = BoostedQ(1, 1, alpha=HarmonicSchedule(0.1, 0.0), steps_per_tree=50, **settings)
-        seen = []
-        for n in episodes:
-            q.update(_batch(range(n), [0] * n, [1] * n, range(1, n + 1), [False] * n), t=0)
-            seen.append(q._rounds)
-        return seen
-
-    episodes = [100, 100, 200, 600, 1000, 100]
-    assert rounds_after(episodes, min_transitions=1000) == [2, 4, 8, 20, 40, 42]
-    # 100 rows held: 100 steps x 1000 / (50 x 100) = 20 rounds; 200 held: 10; 400 held: 200
-    # steps buy 10; 1000 held: 600 x 1000 / (50 x 1000) = 12, the plain ceil(600 / 50); then
-    # full buffers, one round per 50 steps as without the option.
-    balanced = rounds_after(episodes, min_transitions=1000, balance_rounds=True)
-    assert np.diff([0, *balanced]).tolist() == [20, 10, 10, 12, 20, 2]
-    # At most one round per step: a 10-step episode into an empty buffer gets 10, not 2000.
-    assert rounds_after([10], min_transitions=10_000, balance_rounds=True) == [10]
-    # One round per episode (steps_per_tree=0) is left alone.
-    q = BoostedQ(1, 1, min_transitions=1000, balance_rounds=True)
-    q.update(_batch(range(5), [0] * 5, [1] * 5, range(1, 6), [False] * 5), t=0)
-    assert q._rounds == 1
-
-
-def test_target_tolerance_refreshes_a_target_once_it_is_fit() -> None:
-    def refreshes(**settings) -> list[int]:
-        q = BoostedQ(1, 1, gamma=0.0, alpha=HarmonicSchedule(0.5, 0.0), steps_per_tree=1,
-                     target_every=100, **settings)  # fmt: skip
-        seen = []
-        for _ in range(3):  # two-step episodes of reward 1: two rounds each
-            q.update(_batch([0, 1], [0, 0], [1, 1], [1, 2], [False, True]), t=0)
-            seen.append(q._refreshed_at)
-        return seen
-
-    # Each round halves every residual (a constant, fit exactly with step 0.5), so the mean
-    # square falls to a quarter of the first round's after one round and a sixteenth after two:
-    # a tolerance of 0.3 refreshes every second round, 0.2 every third; none keeps the period.
-    assert refreshes(target_tolerance=0.3) == [2, 4, 6]
-    assert refreshes(target_tolerance=0.2) == [0, 3, 6]
-    assert refreshes() == [0, 0, 0]
 
 
 def test_row_max_and_argmax_are_numpys_with_ties_to_the_first_action() -> None:
@@ -607,7 +524,7 @@ def test_new_rows_values_in_one_pass_equal_separate_predictions(settings: dict) 
     over the trees with each state evaluated once, are the four separate predictions to the bit,
     also where ``X2[i]`` is not ``X[i + 1]`` (a skipped step) and where it is ``-0.0`` for 0."""
     rng = np.random.default_rng(5)
-    q = BoostedQ(3, 2, alpha=HarmonicSchedule(0.3, 0.0), seed=1, steps_per_tree=2, **settings)
+    q = BoostedQ.build(3, 2, alpha0=0.3, alpha_decay=0.0, seed=1, steps_per_tree=2, **settings)
     for t in range(25):
         n = int(rng.integers(1, 10))
         X = np.round(rng.normal(size=(n + 1, 2)), 1)
@@ -622,7 +539,7 @@ def test_new_rows_values_in_one_pass_equal_separate_predictions(settings: dict) 
         np.testing.assert_array_equal(Q, q.values(batch.X))
         np.testing.assert_array_equal(Q2, q.values(batch.X2))
         for values, states in ((T2, batch.X2), (T, batch.X)):
-            target = q._values_of(states, 0, q._target_trees, True) + q._base_values(states)
+            target = q._values_of(states, 0, q.target.trees, True) + q._base_values(states)
             np.testing.assert_array_equal(values, target)
         q.update(batch, t)
     if settings.get("max_trees"):
