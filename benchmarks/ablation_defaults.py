@@ -41,6 +41,9 @@ def _v1(**changes: Any) -> dict[str, Any]:
     return {"preset": "geql-v1", **changes}
 
 
+# The README's rows for balance_rounds, target_tolerance, target_per_episode and uncorrected
+# n-step targets (n_step_cut="none") were run with this script before those settings were
+# retired (issue 34: none was kept by a default or a preset).
 VARIANTS: dict[str, dict[str, Any]] = {
     "paper": {"preset": "paper"},
     # The current defaults and one change from them at a time.
@@ -63,7 +66,6 @@ VARIANTS: dict[str, dict[str, Any]] = {
     },
     "geql with per-action trees only": {"action_encoding": "per_action"},
     "geql with 3-step targets": {"n_step": 3},
-    "geql with uncorrected 5-step targets": {"n_step": 5, "n_step_cut": "none"},
     "geql with depth-3 trees": {"max_depth": 3},
     "geql with Huber (0.9 quantile)": {"huber_quantile": 0.9},
     "geql with L2-penalized leaves (lambda 1)": {"l2_regularization": 1.0},
@@ -73,8 +75,6 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "geql with Double-Q": {"double_q": True},
     "geql with subsamples of 2000": {"batch_size": 2000},
     "geql with 1024-bin histograms": {"max_bins": 1024},
-    "geql with balanced rounds": {"balance_rounds": True},
-    "geql with target tolerance 0.5": {"target_tolerance": 0.5},
     "geql with the period warmed up over 60 rounds": {"target_warmup": 60},
     "geql with advantage learning 0.9": {"advantage_learning": 0.9},
     "geql with persistent advantage learning 0.9": {
@@ -101,11 +101,6 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "geql-v3": {"preset": "geql-v3"},
     # geql's second defaults (geql-v2: no L2 penalty), what most of the README's tables ran.
     "geql-v2": {"preset": "geql-v2"},
-    "geql-v2 with uncorrected 5-step targets": {
-        "preset": "geql-v2",
-        "n_step": 5,
-        "n_step_cut": "none",
-    },  # fmt: skip
     # geql's first defaults (geql-v1), the search for the frozen target around them.
     "geql-v1": _v1(),
     "geql-v1 with gamma 0.95": _v1(gamma=0.95),
@@ -134,8 +129,6 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "geql-v1 with target every 20 and alpha 0.2 warmed up over 400 rounds": _v1(
         target_every=20, alpha0=0.2, target_warmup=400
     ),
-    "geql-v1 with a target per episode and alpha 0.2": _v1(target_per_episode=True, alpha0=0.2),
-    "geql-v1 with a target per episode and alpha 0.3": _v1(target_per_episode=True, alpha0=0.3),
     "geql-v1 with target every 20 and alpha 0.2 plus Double-Q": _v1(
         target_every=20, alpha0=0.2, double_q=True
     ),

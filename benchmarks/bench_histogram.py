@@ -27,9 +27,8 @@ import numpy as np
 
 import geql
 from geql.cli.types import positive_int
-from geql.trees import TreeEnsemble
-from geql.trees._histogram import FeatureBins
-from geql.trees._kernels import fit_tree_kernel, presort
+from geql.trees import FeatureBins, TreeEnsemble, presort
+from geql.trees._kernels import fit_tree_kernel  # the kernel itself is what is timed
 
 
 def _tree_cases(n: int, n_features: int) -> dict[str, Callable[[], object]]:

@@ -51,7 +51,7 @@ def main() -> None:
             f"{time.perf_counter() - began:7.1f} s  greedy value {policy_value(agent.predict):.4f}",
             flush=True,
         )
-    rounds = q._rounds
+    rounds = q.target.rounds
     x = np.array([15.0, 10.0, 0.0])
     capped = step_cost(q.values_row, x)
     # An uncapped ensemble of the same kind: every small tree the run fitted, none distilled.

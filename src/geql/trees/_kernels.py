@@ -14,8 +14,8 @@ does; ``y`` is centred on the node mean first, which keeps the prefix sums accur
 
 The booster's trees (depth 2, unit weights, every feature searched) take a path that partitions
 nothing: both children's splits are searched in one pass over the root's order of each feature
-(``_fit_depth2``). It gives the general path's trees bit for bit, 1.3-1.7x faster on a
-30,000-row buffer (``benchmarks/bench_histogram.py``).
+(``_fit_depth2``). It gives the general path's trees bit for bit, with no partitioning
+work (``benchmarks/bench_histogram.py`` times both paths).
 """
 
 from __future__ import annotations

@@ -4,8 +4,8 @@ GEQL's Q-function is a sum of depth-2 trees that grows by one tree per episode, 
 for every action at every environment step. So all trees live in preallocated arrays of a fixed
 complete layout (see :mod:`geql.trees._kernels`) that double when full, and prediction is one
 numba loop over rows and trees whatever their number. Leaves are stored already multiplied by the
-tree's weight: nothing needs the weight afterwards, and a separate ``weight[t] * leaf`` in the hot
-loop measured ~3% slower for 1000 trees.
+tree's weight: nothing needs the weight afterwards, and the hot loop then reads one array, not
+two (``benchmarks/bench_trees.py`` times prediction).
 
 The same ensemble holds the batch baselines (:mod:`geql.trees.boosting`,
 :mod:`geql.trees.forest`), each optionally into one output column of a shared ensemble so that
@@ -74,7 +74,7 @@ class TreeEnsemble:
         self.max_depth = int(max_depth)
         self._bias = np.zeros(self.n_outputs)
         self._n_trees = 0
-        # Empty stand-ins for the kernel's optional arrays, made once: allocation costs ~0.2 us.
+        # Empty stand-ins for the kernel's optional arrays, made once, not at every fit.
         self._none_float = np.empty(0)
         self._none_int = np.empty((0, 0), np.int64)
         self._allocate(8)
