@@ -10,10 +10,11 @@ from geql._numba_cache import ensure_cache_dir  # noqa: E402
 
 ensure_cache_dir()  # before anything imports numba: a read-only install must still start
 
+from geql import api  # noqa: E402  (geql.DEFAULTS reads it)
 from geql import envs as envs  # noqa: E402  (registers the geql/ environment ids with Gymnasium)
 from geql.agents.base import Agent  # noqa: E402
 from geql.agents.history import EpisodeHistory, EpisodeRecord  # noqa: E402
-from geql.api import APPROXIMATORS, DEFAULTS, EXPLORATIONS, load, make_agent  # noqa: E402
+from geql.api import APPROXIMATORS, EXPLORATIONS, load, make_agent  # noqa: E402
 from geql.callbacks import EvalCallback  # noqa: E402
 from geql.envs import ENV_IDS  # noqa: E402
 from geql.evaluation import evaluate_greedy, greedy_rollouts  # noqa: E402
@@ -37,3 +38,10 @@ __all__ = [
     "make_agent",
     "register",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """``geql.DEFAULTS``, computed when read (see :mod:`geql.api`): ``import geql`` stays light."""
+    if name == "DEFAULTS":
+        return api.DEFAULTS
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

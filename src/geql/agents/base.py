@@ -1,11 +1,13 @@
-"""What every geql agent shares: the episode loop's bookkeeping, predict, save and load.
+"""What every geql agent shares: the one learning loop's bookkeeping, predict, save and load.
 
-Subclasses implement ``_run_episode(t)``, the body of one episode of their algorithm,
-``_action_values`` (and ``greedy_action``, if their greedy action is not the argmax of those), and
-``_state_arrays`` / ``_load_state_arrays`` for what they learned; they set ``Params`` and
-``from_params`` for the registry. ``Agent.load`` owns restoring. The public ``predict`` and
-``action_values`` check the observation they are given against the env's space first, so that
-every agent refuses a bad one the same way.
+Subclasses implement ``_run_episode(t)``, the body of one episode of their algorithm (or, if
+another library's loop plays the episodes, as SB3's does, ``_play(run)``, which hands each
+finished episode to :meth:`Agent._record_episode`), ``_action_values`` (and ``greedy_action``,
+if their greedy action is not the argmax of those), and ``_state_arrays`` /
+``_load_state_arrays`` for what they learned; they set ``Params`` and ``from_params`` for the
+registry. ``Agent.load`` owns restoring. The public ``predict`` and ``action_values`` check the
+observation they are given against the env's space first, so that every agent refuses a bad one
+the same way.
 """
 
 from __future__ import annotations
@@ -14,9 +16,8 @@ import json
 import math
 import os
 import time
-import zipfile
 from abc import ABC, abstractmethod
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -30,71 +31,47 @@ from geql.agents.history import (
     StepInfoRecorder,
     episode_extras,
 )
+from geql.agents.model_file import FORMAT_VERSION, env_identity, rebuild_agent
 from geql.atomic import atomic_savez, check_output_path
 from geql.envs.capabilities import episode_info_keys, step_info_keys
-from geql.envs.recorded import make_recorded_env
 from geql.errors import CorruptFileError, EnvironmentMismatchError
 from geql.featurizers import Featurizer, check_observation
 from geql.tensorboard_log import TensorBoardLog, check_log_root, fresh_folder
 
-# 2: the env's id and spaces are recorded; fitted state lives in the arrays, not the config.
-FORMAT_VERSION = 2
 # How far past a step budget the last episode may run before it is cut (see Agent.learn).
 MAX_OVERRUN = 10_000
 
 
-def env_identity(env: gym.Env) -> dict[str, Any]:
-    """What a saved agent records about the env it learned on, to refuse another one.
+@dataclass
+class LearningRun:
+    """One call of :meth:`Agent.learn`: its budget, where it reports, how far it has got.
 
-    ``spec`` is the env's Gymnasium spec as JSON (its id, keyword arguments and time limit), so
-    that a saved agent can be loaded without naming its env; ``None`` when the env has no spec or
-    its arguments are not JSON.
+    ``Agent._play`` plays episodes while :meth:`budget_left`, handing each finished one to
+    :meth:`Agent._record_episode`, which counts it here. ``bar`` is a tqdm progress bar.
     """
-    while isinstance(env, StepInfoRecorder):  # the agent's own recorder, added again on load
-        env = env.env
-    spec = getattr(env, "spec", None)
-    try:
-        spec_json = spec.to_json() if spec is not None else None
-    except (TypeError, ValueError, AttributeError):
-        spec_json = None
-    return {
-        "id": getattr(spec, "id", None),
-        "spec": spec_json,
-        "observation_space": str(env.observation_space),
-        "action_space": str(env.action_space),
-    }
 
+    episodes: int | None
+    total_timesteps: int | None
+    callback: Callback | None = None
+    board: TensorBoardLog | None = None
+    bar: Any = None
+    steps: int = 0  # env steps of the episodes recorded so far
+    done: int = 0  # episodes recorded so far
+    stopped: bool = False  # the callback returned False
+    began: float = 0.0  # when the episode being played began: wall clock and CPU time
+    began_cpu: float = 0.0
 
-def recorded_env(saved: dict[str, Any], path: Any) -> gym.Env:
-    """A fresh copy of the env a saved agent learned on, from what its file records.
+    def budget_left(self) -> bool:
+        """Whether to play another episode: budget is left and the callback has not stopped."""
+        if self.stopped:
+            return False
+        if self.total_timesteps is None:
+            return self.done < self.episodes
+        return self.steps < self.total_timesteps
 
-    The recorded spec (id, keyword arguments, time limit, Gymnasium wrappers) is data: the env is
-    rebuilt from the spec registered under its id, and a file whose spec names other code is
-    refused before anything is imported (:mod:`geql.envs.recorded`).
-    """
-    return make_recorded_env(
-        saved.get("spec"), saved.get("id"), f"model file {path}", _OWN_WRAPPERS
-    )
-
-
-# Files written before env_identity skipped the agent's step-info recorder still list it.
-_OWN_WRAPPERS = frozenset({f"{StepInfoRecorder.__module__}:{StepInfoRecorder.__name__}"})
-
-
-def check_same_env(saved: dict[str, Any], env: gym.Env, path: Any) -> None:
-    """An EnvironmentMismatchError if ``env`` is not the env the saved agent learned on."""
-    here = env_identity(env)
-    if saved["id"] is not None and here["id"] is not None and saved["id"] != here["id"]:
-        raise EnvironmentMismatchError(
-            f"model file {path} was trained on {saved['id']}, not on {here['id']}"
-        )
-    for key in ("observation_space", "action_space"):
-        if saved[key] != here[key]:
-            name = key.replace("_", " ")
-            raise EnvironmentMismatchError(
-                f"model file {path} was trained with the {name} {saved[key]}, "
-                f"but this env has {here[key]}"
-            )
+    def start_clock(self) -> None:
+        """An episode begins now (its wall and CPU times are measured from here)."""
+        self.began, self.began_cpu = time.perf_counter(), time.process_time()
 
 
 class Agent(ABC):
@@ -123,6 +100,8 @@ class Agent(ABC):
         self._step_limit: int | None = None
         self.history_ = EpisodeHistory()
         self._episode_info = episode_info_keys(env)
+        if type(self)._run_episode is Agent._run_episode and type(self)._play is Agent._play:
+            raise TypeError(f"{type(self).__name__} must implement _run_episode (or _play)")
         self.record_step_info(step_info_keys(env))
 
     def record_step_info(self, keys: tuple[str, ...] | list[str]) -> None:
@@ -184,9 +163,58 @@ class Agent(ABC):
         """What TensorBoard shows about learning after episode ``t`` (none by default)."""
         return {}
 
-    @abstractmethod
     def _run_episode(self, t: int) -> tuple[float, int, dict[str, Any]]:
-        """Play and learn from episode ``t``; return (return, length, final info)."""
+        """Play and learn from episode ``t``; return (return, length, final info).
+
+        The body of the default :meth:`_play`: an agent implements it unless it overrides
+        ``_play`` (checked when it is made).
+        """
+        raise NotImplementedError(f"{type(self).__name__} implements no _run_episode")
+
+    def _play(self, run: LearningRun) -> None:
+        """Play episodes while ``run`` has budget left, each handed to :meth:`_record_episode`.
+
+        One at a time, with :meth:`_run_episode`. An agent whose episodes another library's loop
+        plays (SB3's) overrides this and records each episode as that loop finishes it.
+        """
+        while run.budget_left():
+            if run.total_timesteps is not None:
+                self._step_limit = run.total_timesteps - run.steps + MAX_OVERRUN
+            episode_return, length, info = self._run_episode(self.episodes_done_)
+            self._record_episode(run, episode_return, length, info)
+
+    def _record_episode(
+        self, run: LearningRun, episode_return: float, length: int, info: dict[str, Any]
+    ) -> None:
+        """The bookkeeping of one finished episode, whichever loop played it.
+
+        Its :class:`EpisodeRecord` goes to ``history_``, TensorBoard, the progress bar and the
+        callback (which may stop ``run``); the next episode's clock starts.
+        """
+        wall_time = time.perf_counter() - run.began
+        record = EpisodeRecord(
+            index=self.episodes_done_,
+            return_=float(episode_return),
+            length=int(length),
+            wall_time=wall_time,
+            info=info,
+            extra=episode_extras(info, self._episode_info),
+            steps=self.env.pop_episode() if isinstance(self.env, StepInfoRecorder) else {},
+            cpu_time=time.process_time() - run.began_cpu,
+        )
+        self.episodes_done_ += 1
+        self.history_.append(record)
+        run.steps, run.done = run.steps + record.length, run.done + 1
+        if run.board is not None:
+            run.board.episode(record.return_, record.length, self.training_scalars(record.index))
+        bar = run.bar
+        if bar is not None:
+            bar.update(min(record.length, bar.total - bar.n) if run.total_timesteps else 1)
+            recent = self.history_.returns[-100:]
+            bar.set_postfix(mean_return=f"{np.mean(recent):.3f}", refresh=False)
+        if run.callback is not None and run.callback(record) is False:
+            run.stopped = True
+        run.start_clock()
 
     def _plan(self, episodes: int) -> None:  # noqa: B027 - a hook, a no-op unless overridden
         """Hook: told how many episodes ``learn`` is about to run."""
@@ -226,51 +254,25 @@ class Agent(ABC):
         if total_timesteps is None:
             self._plan(self.episodes_done_ + episodes)
         start = len(self.history_)
-        bar = None
+        run = LearningRun(episodes, total_timesteps, callback, board)
         if progress_bar:
             from tqdm.auto import tqdm
 
             by_steps = total_timesteps is not None
-            bar = tqdm(
+            run.bar = tqdm(
                 total=total_timesteps if by_steps else episodes,
                 desc=self.name,
                 unit="step" if by_steps else "ep",
             )
-        steps = done = 0
         self._begin_learning()
         try:
-            while done < episodes if total_timesteps is None else steps < total_timesteps:
-                began, began_cpu = time.perf_counter(), time.process_time()
-                if total_timesteps is not None:
-                    self._step_limit = total_timesteps - steps + MAX_OVERRUN
-                episode_return, length, info = self._run_episode(self.episodes_done_)
-                record = EpisodeRecord(
-                    index=self.episodes_done_,
-                    return_=float(episode_return),
-                    length=int(length),
-                    wall_time=time.perf_counter() - began,
-                    info=info,
-                    extra=episode_extras(info, self._episode_info),
-                    steps=self.env.pop_episode() if isinstance(self.env, StepInfoRecorder) else {},
-                    cpu_time=time.process_time() - began_cpu,
-                )
-                self.episodes_done_ += 1
-                self.history_.append(record)
-                steps, done = steps + record.length, done + 1
-                if board is not None:
-                    scalars = self.training_scalars(record.index)
-                    board.episode(record.return_, record.length, scalars)
-                if bar is not None:
-                    bar.update(min(record.length, bar.total - bar.n) if total_timesteps else 1)
-                    recent = self.history_.returns[-100:]
-                    bar.set_postfix(mean_return=f"{np.mean(recent):.3f}", refresh=False)
-                if callback is not None and callback(record) is False:
-                    break
+            run.start_clock()
+            self._play(run)
             self._end_learning()
         finally:
             self._step_limit = None
-            if bar is not None:
-                bar.close()
+            if run.bar is not None:
+                run.bar.close()
             if board is not None and board is not tensorboard_log:
                 board.close()
         return np.asarray(self.history_.returns[start:], dtype=np.float64)
@@ -368,55 +370,16 @@ class Agent(ABC):
         Without ``env``, a fresh copy of the env the file records (its Gymnasium spec: id,
         keyword arguments and time limit).
         """
-        from geql.api import restore_agent  # the layer that builds agents from the registry
-
-        agent = restore_agent(path, env, featurizer)
+        agent, arrays, episodes_done = rebuild_agent(path, env, featurizer)
+        try:
+            agent._load_state_arrays(arrays)
+        except (KeyError, ValueError, TypeError, IndexError) as error:
+            raise CorruptFileError(
+                f"model file {path} is incomplete or inconsistent: {error}"
+            ) from error
+        agent.episodes_done_ = episodes_done
         if not isinstance(agent, cls):
             raise EnvironmentMismatchError(
                 f"model file {path} holds a {type(agent).__name__}, not a {cls.__name__}"
             )
         return agent
-
-
-def read_agent_file(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """The metadata and arrays of a saved agent, or a CorruptFileError naming the problem.
-
-    Only numeric and string arrays are read (``allow_pickle=False``): nothing in the file is
-    unpickled, imported or called here.
-    """
-    path = Path(path)
-    if path.is_dir():
-        raise CorruptFileError(f"model file {path} is a directory, not a model file")
-    if not path.is_file():
-        raise CorruptFileError(f"model file {path} does not exist")
-    try:
-        with open(path, "rb") as handle:
-            magic = handle.read(4)
-    except OSError as error:
-        raise CorruptFileError(f"cannot read model file {path}: {error.strerror}") from error
-    if magic not in _ZIP_MAGICS:  # a .npy, a text file, a truncated download
-        raise CorruptFileError(
-            f"model file {path} is corrupt or not a geql model (not an .npz archive)"
-        )
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {key: data[key] for key in data.files}
-        meta = json.loads(str(arrays.pop("meta")))
-    except KeyError as error:
-        raise CorruptFileError(f"model file {path} has no metadata: not a geql agent") from error
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError, RecursionError) as error:
-        reason = "nested too deeply" if isinstance(error, RecursionError) else error
-        raise CorruptFileError(
-            f"model file {path} is corrupt or not a geql agent ({reason})"
-        ) from error
-    version = meta.get("format_version") if isinstance(meta, dict) else None
-    if version != FORMAT_VERSION:
-        raise CorruptFileError(
-            f"model file {path} has format version {version!r}; this geql reads version "
-            f"{FORMAT_VERSION} (retrain, or load it with the geql that wrote it)"
-        )
-    return meta, arrays
-
-
-# The first bytes of a zip archive (np.savez's format): a local file header, or an empty archive.
-_ZIP_MAGICS = (b"PK\x03\x04", b"PK\x05\x06")

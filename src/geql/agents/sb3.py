@@ -28,8 +28,8 @@ from __future__ import annotations
 import io
 import json
 import math
-import time
 import zipfile
+from abc import abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -38,9 +38,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from geql.agents.base import Agent
-from geql.agents.checks import check_budget, check_callback, non_finite_message
-from geql.agents.history import EpisodeRecord, episode_extras
+from geql import registry
+from geql.agents.base import Agent, LearningRun
+from geql.agents.checks import non_finite_message
 from geql.config import Interval, hyper
 from geql.errors import ConfigError, EnvironmentMismatchError
 from geql.featurizers import Featurizer
@@ -105,8 +105,6 @@ class PPOParams(SB3Params):
 
 
 def _check_sb3() -> None:
-    from geql import registry
-
     registry.get("agent", "sb3-dqn").check_requirements()
 
 
@@ -218,9 +216,9 @@ class SB3Agent(Agent):
 
         return getattr(stable_baselines3, self.ALGORITHM)
 
+    @abstractmethod
     def _model_kwargs(self) -> dict[str, Any]:
         """The SB3 constructor's keyword arguments from the parameters."""
-        raise NotImplementedError
 
     def _make_model(self) -> Any:
         import torch
@@ -239,89 +237,28 @@ class SB3Agent(Agent):
         return _silenced(model)
 
     # -- learning -----------------------------------------------------------------------------
-    def learn(
-        self,
-        episodes: int | None = None,
-        progress_bar: bool = False,
-        callback: Any = None,
-        tensorboard_log: Any = None,
-        tb_log_name: str | None = None,
-        *,
-        total_timesteps: int | None = None,
-    ) -> np.ndarray:
-        """Train the SB3 model for ``episodes`` more episodes (see :meth:`Agent.learn`).
+    def _play(self, run: LearningRun) -> None:
+        """SB3's loop plays the episodes; :class:`EpisodeFeed` records each one it finishes.
 
-        With ``total_timesteps`` instead, SB3's own budget: its schedules (DQN's exploration)
-        are spread over that many env steps, and it stops where SB3 does, at the end of the
-        first rollout that reaches them (DQN collects ``train_freq`` steps at a time), even
-        within an episode (a last, unfinished episode is not in the returns).
+        By episodes, SB3's step budget is that many episodes of the env's time limit (it stops
+        earlier, when the feed says the episodes are done), which spreads its schedules (DQN's
+        exploration) over them. With ``total_timesteps`` instead, SB3's own budget: its
+        schedules are spread over that many env steps, and it stops where SB3 does, at the end
+        of the first rollout that reaches them (DQN collects ``train_freq`` steps at a time),
+        even within an episode (a last, unfinished episode is not in the returns).
         """
-        from stable_baselines3.common.callbacks import BaseCallback
-
-        episodes, total_timesteps = check_budget(episodes, total_timesteps)
-        check_callback(callback)
-        board = self._open_board(tensorboard_log, tb_log_name)
-        start = len(self.history_)
-        if not (episodes or total_timesteps):
-            return np.empty(0)
+        if not run.budget_left():
+            return  # SB3's learn() with no budget would still reset the env
         if self.model_ is None:
             self.model_ = self._make_model()
-        agent = self
-        bar = None
-        if progress_bar:
-            from tqdm.auto import tqdm
-
-            bar = tqdm(total=episodes, desc=self.name, unit="ep")  # episodes, even on a budget
-
-        class EpisodeCallback(BaseCallback):
-            def _on_training_start(self) -> None:
-                self.total, self.length, self.done = 0.0, 0, 0
-                self.began, self.began_cpu = time.perf_counter(), time.process_time()
-
-            def _on_step(self) -> bool:
-                self.total += float(self.locals["rewards"][0])
-                self.length += 1
-                if not self.locals["dones"][0]:
-                    return True
-                info = dict(self.locals["infos"][0])
-                record = EpisodeRecord(
-                    index=agent.episodes_done_,
-                    return_=self.total,
-                    length=self.length,
-                    wall_time=time.perf_counter() - self.began,
-                    info=info,
-                    extra=episode_extras(info, agent._episode_info),
-                    steps={},
-                    cpu_time=time.process_time() - self.began_cpu,
-                )
-                agent.episodes_done_ += 1
-                agent.history_.append(record)
-                if board is not None:
-                    board.episode(record.return_, record.length, agent.training_scalars(0))
-                if bar is not None:
-                    bar.update(1)
-                self.total, self.length = 0.0, 0
-                self.began, self.began_cpu = time.perf_counter(), time.process_time()
-                self.done += 1
-                stop = callback is not None and callback(record) is False
-                return (episodes is None or self.done < episodes) and not stop
-
         limit = getattr(self.env.spec, "max_episode_steps", None) or STEPS_PER_EPISODE_FALLBACK
-        try:
-            self.model_.learn(
-                total_timesteps=episodes * int(limit) if episodes else total_timesteps,
-                callback=EpisodeCallback(),
-                reset_num_timesteps=False,
-            )
-        finally:
-            if bar is not None:
-                bar.close()
-            if board is not None and board is not tensorboard_log:
-                board.close()
-        return np.asarray(self.history_.returns[start:], dtype=np.float64)
-
-    def _run_episode(self, t: int) -> tuple[float, int, dict[str, Any]]:
-        raise NotImplementedError("SB3 agents learn through learn(), which SB3's loop drives")
+        budget = run.episodes * int(limit) if run.episodes else run.total_timesteps
+        run.start_clock()  # the first episode's time leaves the model's construction out
+        self.model_.learn(
+            total_timesteps=budget,
+            callback=EpisodeFeed(run, self._record_episode),
+            reset_num_timesteps=False,
+        )
 
     def training_scalars(self, t: int) -> dict[str, float]:
         """DQN's current exploration rate (PPO reports none)."""
@@ -335,17 +272,18 @@ class SB3Agent(Agent):
         return self.model_
 
     def _action_values(self, obs: Any) -> np.ndarray:
-        """DQN: the Q-values; PPO: the policy's action probabilities."""
+        """What the model says of each action in ``obs`` (:meth:`_values_of`)."""
         import torch
 
         model = self._model_for_acting()
         tensor, _ = model.policy.obs_to_tensor(self.policy_env.observation(obs))
         with torch.no_grad():
-            if self.ALGORITHM == "DQN":
-                values = model.q_net(tensor)
-            else:
-                values = model.policy.get_distribution(tensor).distribution.probs
+            values = self._values_of(model, tensor)
         return values.cpu().numpy()[0].astype(np.float64)
+
+    @abstractmethod
+    def _values_of(self, model: Any, tensor: Any) -> Any:
+        """The model's values of the actions for a batch of one observation, as a tensor."""
 
     def greedy_action(self, obs: Any) -> int:
         """The deterministic action of the SB3 policy."""
@@ -413,6 +351,35 @@ def _silenced(model: Any) -> Any:
     return model
 
 
+class EpisodeFeed:
+    """SB3's per-step callback (its functional form) handing each finished episode to geql.
+
+    It sums the episode's rewards and steps as SB3's loop plays them and, when SB3 says the
+    episode is done, hands its return, length and final info to ``record``
+    (:meth:`Agent._record_episode <geql.agents.base.Agent._record_episode>`). Returning False
+    stops SB3's loop: when the callback stopped ``run``, or its episodes are done. A step budget
+    is SB3's to keep (it counts the steps of an unfinished episode too).
+    """
+
+    def __init__(
+        self, run: LearningRun, record: Callable[[LearningRun, float, int, dict[str, Any]], None]
+    ) -> None:
+        self.run = run
+        self.record = record
+        self.total, self.length = 0.0, 0
+
+    def __call__(self, local_vars: dict[str, Any], global_vars: dict[str, Any]) -> bool:
+        """SB3's call after every env step, with its loop's local variables."""
+        self.total += float(local_vars["rewards"][0])
+        self.length += 1
+        if local_vars["dones"][0]:
+            self.record(self.run, self.total, self.length, dict(local_vars["infos"][0]))
+            self.total, self.length = 0.0, 0
+        if self.run.total_timesteps is not None:
+            return not self.run.stopped
+        return self.run.budget_left()
+
+
 class SB3DQNAgent(SB3Agent):
     """Stable-Baselines3 DQN (Mnih et al. 2015)."""
 
@@ -434,6 +401,10 @@ class SB3DQNAgent(SB3Agent):
             "exploration_final_eps": p.exploration_final_eps,
         }
 
+    def _values_of(self, model: Any, tensor: Any) -> Any:
+        """The Q-values."""
+        return model.q_net(tensor)
+
 
 class SB3PPOAgent(SB3Agent):
     """Stable-Baselines3 PPO (Schulman et al. 2017)."""
@@ -453,3 +424,7 @@ class SB3PPOAgent(SB3Agent):
             "clip_range": p.clip_range,
             "ent_coef": p.ent_coef,
         }
+
+    def _values_of(self, model: Any, tensor: Any) -> Any:
+        """The policy's action probabilities."""
+        return model.policy.get_distribution(tensor).distribution.probs
