@@ -179,7 +179,13 @@ class PolicyObservation(gym.ObservationWrapper):
 
 
 class SB3Agent(Agent):
-    """An SB3 model behind geql's agent interface; ``ALGORITHM`` names the SB3 class."""
+    """An SB3 model behind geql's agent interface; ``ALGORITHM`` names the SB3 class.
+
+    ``learn`` is :meth:`Agent.learn` (the same history, callback, progress bar and TensorBoard
+    log); SB3's loop plays the episodes (:meth:`_play`). On a ``total_timesteps`` budget it stops
+    where SB3 does, at the end of the first rollout that reaches it, even within an episode (a
+    last, unfinished episode is not in the returns).
+    """
 
     ALGORITHM = ""
     Params: type = SB3Params
