@@ -194,8 +194,8 @@ def test_cli_user_errors_exit_2(tmp_path, capsys):
 
 def test_a_midnight_frame_keeps_a_third_of_the_noon_key_points() -> None:
     # The paper's pipeline must still see at night: Minecraft's night is dim but readable.
-    from geql.featurizers import VisualParams
     from geql.vision import KeypointDetector
+    from geql.vision.features import VisualParams
 
     params = VisualParams()
     detector = KeypointDetector(params.vision_detector, params.vision_max_keypoints)

@@ -15,17 +15,14 @@ which it numbers with ``numpy.ravel_multi_index``.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from gymnasium import spaces
 
-from geql.config import Interval, hyper
+from geql import registry
 from geql.errors import EnvironmentMismatchError
-
-if TYPE_CHECKING:
-    from geql.registry import BuildContext
+from geql.registry import BuildContext
 
 
 class Featurizer:
@@ -202,8 +199,6 @@ def resolve_featurizer(
         return featurizer
     if featurizer is None or featurizer == "default":
         return default_featurizer(observation_space, tabular=tabular)
-    from geql import registry
-
     if featurizer in registry.names("featurizer"):
         raise EnvironmentMismatchError(
             f"featurizer {featurizer!r} is fit on an env: pass it to geql.make_agent"
@@ -217,36 +212,3 @@ def resolve_featurizer(
 def build_default_featurizer(params: None, context: BuildContext) -> Featurizer:
     """The registry's builder of the ``default`` featurizer."""
     return default_featurizer(context.env.observation_space, tabular=context.tabular)
-
-
-AT_LEAST_1 = Interval(1, 10**6)
-
-
-@dataclass(frozen=True)
-class VisualParams:
-    """The ``visual`` featurizer's settings (paper section 5.1)."""
-
-    vision_frames: int = hyper(600, "random-play frames to fit on", interval=AT_LEAST_1, kind=int)
-    vision_every: int = hyper(20, "keep every k-th frame", interval=AT_LEAST_1, kind=int)
-    vision_clusters: int = hyper(10, "keypoint codebook size", interval=AT_LEAST_1, kind=int)
-    vision_detector: str = hyper("sift", "keypoint detector", options=("sift", "orb"), kind=str)
-    vision_max_keypoints: int = hyper(
-        200, "strongest key points kept per frame", interval=AT_LEAST_1, kind=int
-    )
-
-
-def build_visual_featurizer(params: VisualParams, context: BuildContext) -> Featurizer:
-    """The paper's keypoint featurizer: restored from saved arrays, or fit on the env now."""
-    from geql.vision import VisualFeaturizer, fit_visual_featurizer
-
-    if not context.fit:
-        return VisualFeaturizer.from_arrays(context.arrays, prefix="featurizer_")
-    return fit_visual_featurizer(
-        context.env,
-        n_frames=params.vision_frames,
-        every=params.vision_every,
-        n_keypoint_clusters=params.vision_clusters,
-        detector=params.vision_detector,
-        max_keypoints=params.vision_max_keypoints,
-        seed=context.seed_sequence(13),
-    )

@@ -283,9 +283,9 @@ register(
 register(
     "featurizer",
     "visual",
-    "geql.featurizers:build_visual_featurizer",
+    "geql.vision.features:build_visual_featurizer",
     "the paper's keypoint pipeline, fit on the env (section 5.1)",
-    params="geql.featurizers:VisualParams",
+    params="geql.vision.features:VisualParams",
 )
 register("preset", "paper", "geql.presets:PAPER", "Algorithm 1 with the paper's constants")
 register("preset", "geql", "geql.presets:GEQL", "geql's measured defaults")

@@ -9,6 +9,10 @@ features for ``k = 10``, as in the paper.
 
 A key point belongs to the cell that holds its position. A cell without key points (plain sky)
 gets the codebook's ``empty_distance`` for every centre (see :class:`geql.vision.Codebook`).
+
+The registry's ``visual`` featurizer is built here too (:class:`VisualParams`,
+:func:`build_visual_featurizer`), beside the class it builds: :mod:`geql.featurizers` below
+holds only what every featurizer shares, so the two do not import each other.
 """
 
 from __future__ import annotations
@@ -16,14 +20,17 @@ from __future__ import annotations
 import hashlib
 from collections import OrderedDict
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from geql.config import Interval, hyper
 from geql.errors import ConfigError, EnvironmentMismatchError
 from geql.featurizers import Featurizer
+from geql.registry import BuildContext
 from geql.vision.codebook import exploration_frames, fit_codebook, squared_distances
 from geql.vision.keypoints import DEFAULT_CONTRAST_THRESHOLD, DESCRIPTOR_SIZES, KeypointDetector
 
@@ -324,4 +331,35 @@ def fit_visual_featurizer(
         n_occupancy=n_occupancy,
         frame_shape=frame_shape,
         cache_size=cache_size,
+    )
+
+
+AT_LEAST_1 = Interval(1, 10**6)
+
+
+@dataclass(frozen=True)
+class VisualParams:
+    """The ``visual`` featurizer's settings (paper section 5.1)."""
+
+    vision_frames: int = hyper(600, "random-play frames to fit on", interval=AT_LEAST_1, kind=int)
+    vision_every: int = hyper(20, "keep every k-th frame", interval=AT_LEAST_1, kind=int)
+    vision_clusters: int = hyper(10, "keypoint codebook size", interval=AT_LEAST_1, kind=int)
+    vision_detector: str = hyper("sift", "keypoint detector", options=("sift", "orb"), kind=str)
+    vision_max_keypoints: int = hyper(
+        200, "strongest key points kept per frame", interval=AT_LEAST_1, kind=int
+    )
+
+
+def build_visual_featurizer(params: VisualParams, context: BuildContext) -> VisualFeaturizer:
+    """The paper's keypoint featurizer: restored from saved arrays, or fit on the env now."""
+    if not context.fit:
+        return VisualFeaturizer.from_arrays(context.arrays, prefix="featurizer_")
+    return fit_visual_featurizer(
+        context.env,
+        n_frames=params.vision_frames,
+        every=params.vision_every,
+        n_keypoint_clusters=params.vision_clusters,
+        detector=params.vision_detector,
+        max_keypoints=params.vision_max_keypoints,
+        seed=context.seed_sequence(13),
     )
