@@ -10,16 +10,14 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from geql.config import Interval, hyper
 from geql.errors import ConfigError
+from geql.evaluation import random_states
+from geql.registry import BuildContext
 from geql.schedules import EpsilonParams, HarmonicSchedule
-
-if TYPE_CHECKING:
-    from geql.registry import BuildContext
 
 # The IAUU collapser's random stream (a fixed spawn key of the agent's seed).
 COLLAPSER_SEED_KEY = 11
@@ -244,8 +242,6 @@ class IAUU(Explorer):
         elif context.extras.get("collapser") is not None:  # the task's shared one
             collapser = context.extras["collapser"]
         elif context.fit:
-            from geql.evaluation import random_states
-
             seq = context.seed_sequence(COLLAPSER_SEED_KEY)
             states = random_states(context.env, context.featurizer, params.collapser_samples, seq)
             collapser = StateCollapser(params.n_clusters)

@@ -4,15 +4,13 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections import deque
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from geql.errors import ConfigError
+from geql.registry import BuildContext
 from geql.transitions import Transitions
-
-if TYPE_CHECKING:
-    from geql.registry import BuildContext
 
 
 class QFunction(ABC):

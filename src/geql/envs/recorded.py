@@ -28,6 +28,7 @@ from typing import Any
 import gymnasium as gym
 from gymnasium.envs.registration import EnvSpec, WrapperSpec
 
+import geql.envs  # noqa: F401  (registers the geql/ ids, so that they count as registered)
 from geql.errors import CorruptFileError, EnvironmentMismatchError, UnsafeFileError
 
 # The stored spec's fields that are metadata only (never imported or called): checked for type.
@@ -71,8 +72,6 @@ def make_recorded_env(
     CorruptFileError
         The stored spec is not well-formed data.
     """
-    import geql.envs  # noqa: F401  (registers the geql/ ids, so that they count as registered)
-
     if spec_json is None and env_id is None:
         raise EnvironmentMismatchError(
             f"{where} does not record the env it was trained on; pass the env"

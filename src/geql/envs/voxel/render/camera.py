@@ -6,23 +6,18 @@ physics and occupancy grid work (and are tested) without compiling it.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 from gymnasium import spaces
 
+from geql.envs.voxel.render.renderer import Renderer
+from geql.envs.voxel.render.skylight import SkyLight
 from geql.envs.voxel.sim.weather import Weather
 from geql.envs.voxel.sim.world import World
 from geql.errors import ConfigError
 
-if TYPE_CHECKING:
-    from geql.envs.voxel.render.skylight import SkyLight
-
 
 def sky_light(weather: Weather) -> SkyLight:
     """The renderer's frozen ``SkyLight`` for the world's current time of day and weather."""
-    from geql.envs.voxel.render.skylight import SkyLight
-
     return SkyLight(
         time_of_day=weather.time_of_day,
         fog=weather.fog,
@@ -74,8 +69,6 @@ class Camera:
     @property
     def renderer(self):
         if self._renderer is None:
-            from geql.envs.voxel.render.renderer import Renderer
-
             self._renderer = Renderer(
                 width=self.width,
                 height=self.height,

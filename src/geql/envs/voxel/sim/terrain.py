@@ -12,15 +12,13 @@ on cliffs, snow on peaks. Every air cell below the sea level above the ground is
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from geql.envs.voxel.sim.blocks import Block
+from geql.envs.voxel.sim.creatures import Herd
+from geql.envs.voxel.sim.weather import Weather
+from geql.envs.voxel.sim.world import World
 from geql.errors import ConfigError
-
-if TYPE_CHECKING:
-    from geql.envs.voxel.sim.world import World
 
 DEFAULT_SIZE = (128, 128, 64)
 DEFAULT_SEA_LEVEL = 20
@@ -249,10 +247,6 @@ def generate_terrain(
     The agent is dropped into the middle column facing north; ``animals`` of them are spawned
     around it; the sky starts at noon. The seed fixes the whole world, animals and weather too.
     """
-    from geql.envs.voxel.sim.creatures import Herd
-    from geql.envs.voxel.sim.weather import Weather
-    from geql.envs.voxel.sim.world import World
-
     blocks = generate_blocks(seed, size, sea_level)
     sky_seed, herd_seed = np.random.SeedSequence([int(seed), 0x5C1E]).spawn(2)
     sky = Weather(
