@@ -17,6 +17,10 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import NoReturn
 
+from geql import __version__
+from geql.cli import experiments as experiment_cli
+from geql.cli import train as agent_cli
+from geql.cli import voxel as voxel_cli
 from geql.errors import GeqlError
 
 
@@ -65,11 +69,6 @@ def _sigterm_raises() -> Iterator[None]:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``geql`` parser with every subcommand registered."""
-    from geql import __version__
-    from geql.cli import experiments as experiment_cli
-    from geql.cli import train as agent_cli
-    from geql.cli import voxel as voxel_cli
-
     parser = OneLineParser(
         prog="geql",
         description="Exploratory gradient boosting for reinforcement learning (GEQL).",

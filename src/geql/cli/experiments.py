@@ -6,8 +6,13 @@ import argparse
 import sys
 from pathlib import Path
 
+from geql.api import choose
 from geql.cli.types import bounded_int, positive_int
-from geql.experiments.specs import SCALES
+from geql.errors import ConfigError
+from geql.experiments.backends import make_backend
+from geql.experiments.report import check_index_path, write_index, write_report
+from geql.experiments.runner import make_plan, run_experiment
+from geql.experiments.specs import SCALES, available_specs, load_spec
 
 # Far more than any machine's cores; a cluster of more CPUs runs Ray tasks, not local processes.
 MAX_WORKERS = 1024
@@ -70,9 +75,6 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _run_one(spec_name: str, args: argparse.Namespace, backend) -> int:
-    from geql.experiments.runner import make_plan, run_experiment
-    from geql.experiments.specs import load_spec
-
     plan = make_plan(load_spec(spec_name), args.scale, args.trials, args.episodes)
     run_dir = Path(args.out) / plan.folder_name
     summary = run_experiment(
@@ -116,15 +118,11 @@ def _run_one(spec_name: str, args: argparse.Namespace, backend) -> int:
 
 
 def _backend(args: argparse.Namespace):
-    from geql.experiments.backends import make_backend
-
     return make_backend(args.backend, args.workers, args.ray_address)
 
 
 def _check_out_folder(out: str) -> None:
     """A one-line ConfigError, before any work, if ``--out`` (or a folder above it) is a file."""
-    from geql.errors import ConfigError
-
     path = Path(out)
     for folder in (path, *path.parents):
         if folder.exists() or folder.is_symlink():
@@ -135,8 +133,6 @@ def _check_out_folder(out: str) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from geql.experiments.specs import load_spec
-
     _check_out_folder(args.out)
     load_spec(args.spec)  # a wrong name fails before a pool or Ray is started
     backend = _backend(args)
@@ -147,8 +143,6 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from geql.experiments.report import write_report
-
     summary = write_report(args.run_dir)
     for warning in summary.warnings:
         print(f"geql: warning: {args.run_dir}: {warning}", file=sys.stderr)
@@ -161,10 +155,6 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from geql.experiments.report import check_index_path, write_index, write_report
-    from geql.experiments.runner import make_plan
-    from geql.experiments.specs import available_specs, load_spec
-
     _check_out_folder(args.out)
     check_index_path(args.out)  # before any run: never replace a README geql did not write
     status = 0
@@ -193,9 +183,6 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 def _reproduce_skip(spec, scale: str) -> str:
     """Why ``reproduce`` leaves ``spec`` out at ``scale`` ("" if it runs it)."""
-    from geql.api import choose
-    from geql.errors import ConfigError
-
     if scale not in spec.scales:
         return f"it has no {scale} scale; it runs at {', '.join(sorted(spec.scales))} scale"
     for config in spec.configs:
@@ -209,8 +196,6 @@ def _reproduce_skip(spec, scale: str) -> str:
 
 
 def _list(args: argparse.Namespace) -> int:
-    from geql.experiments.specs import available_specs, load_spec
-
     for name in available_specs():
         spec = load_spec(name)
         scales = ", ".join(

@@ -10,16 +10,21 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+import geql
+from geql import registry
+from geql.api import make_env
 from geql.atomic import check_distinct_outputs, check_output_path
+from geql.callbacks import EvalCallback
 from geql.cli.types import non_negative_int, positive_int, seed_int, step_count
+from geql.envs import SHORT_NAMES
 from geql.errors import ConfigError, EnvironmentMismatchError
 from geql.evaluation import MAX_EVAL_STEPS, GreedyRollouts, greedy_rollouts
+from geql.presets import DEFAULT_PRESET
+from geql.tensorboard_log import check_log_root
 
 
 def resolve_env_id(name: str) -> str:
     """A CLI env name (short like ``blackjack`` or a full Gymnasium id) as a registered id."""
-    from geql.envs import SHORT_NAMES
-
     env_id = SHORT_NAMES.get(name, name)
     if env_id not in gym.registry:
         known = ", ".join(sorted(SHORT_NAMES))
@@ -98,9 +103,6 @@ DEFAULT_EPISODES = 500  # the budget without --episodes or --steps
 
 
 def _train(args: argparse.Namespace) -> int:
-    import geql
-    from geql.api import make_env
-
     env_id = resolve_env_id(args.env)
     _check_outputs(args)
     env = make_env(env_id)  # a missing package (Box2D, ...) is one line, before any work
@@ -117,8 +119,6 @@ def _train(args: argparse.Namespace) -> int:
     )
     callback = None
     if args.eval_every:
-        from geql.callbacks import EvalCallback
-
         callback = EvalCallback(
             agent,
             make_env(env_id),
@@ -188,8 +188,6 @@ def _check_outputs(args: argparse.Namespace) -> None:
     if args.save_best is not None:
         check_output_path(args.save_best, "--save-best")
     if args.tensorboard is not None:
-        from geql.tensorboard_log import check_log_root
-
         check_log_root(args.tensorboard)
     check_distinct_outputs(
         {"--save": args.save, "--save-best": args.save_best}, {"--tensorboard": args.tensorboard}
@@ -215,9 +213,6 @@ def _check_eval_every(args: argparse.Namespace, env: gym.Env) -> None:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    import geql
-    from geql.api import make_env
-
     if args.env is None:  # the env the file records, as it was made (id, arguments, time limit)
         agent = geql.load(args.model)  # made by gym.make, so it has a spec
         env_id, play_env = agent.env.spec.id, gym.make(agent.env.spec)
@@ -244,9 +239,6 @@ def _print_greedy(rollouts: GreedyRollouts) -> None:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``geql train`` and ``geql evaluate`` to the ``geql`` parser."""
-    from geql import registry
-    from geql.presets import DEFAULT_PRESET
-
     train = subparsers.add_parser(
         "train",
         help="train one agent on one environment and print a learning summary",

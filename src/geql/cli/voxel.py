@@ -11,19 +11,21 @@ from pathlib import Path
 from typing import Any
 
 import cv2
+import gymnasium as gym
+import imageio.v3 as iio
 import numpy as np
 
+import geql
 from geql.atomic import atomic_path, atomic_write_bytes, check_distinct_outputs, check_output_path
 from geql.cli.types import bounded_float, bounded_int, seed_int
-from geql.envs.voxel.render.mapview import IMAGE_EXTENSIONS
+from geql.envs import SHORT_NAMES
+from geql.envs.voxel.render.mapview import IMAGE_EXTENSIONS, save_map, top_down_map
 from geql.errors import ConfigError, GeqlError
 
 PANEL_WIDTH = 170
 
 
 def _resolve_id(name: str) -> str:
-    from geql.envs import SHORT_NAMES
-
     env_id = SHORT_NAMES.get(name, name)
     if env_id not in ("geql/VisualGridWorld-v0", "geql/VisualHillClimbing-v0"):
         raise ConfigError(
@@ -34,10 +36,6 @@ def _resolve_id(name: str) -> str:
 
 def make_voxel_env(name: str, args: argparse.Namespace):
     """``gym.make`` a voxel env by short name or id, with the CLI's size and world options."""
-    import gymnasium as gym
-
-    import geql.envs  # noqa: F401  (registers the ids)
-
     env_id = _resolve_id(name)
     kwargs: dict[str, Any] = {"render_mode": "rgb_array"}
     if args.width is not None:
@@ -52,8 +50,6 @@ def make_voxel_env(name: str, args: argparse.Namespace):
 
 
 def _save_png(path: str | Path, rgb: np.ndarray) -> Path:
-    from geql.envs.voxel.render.mapview import save_map
-
     return save_map(path, rgb)
 
 
@@ -80,8 +76,6 @@ def _check_frame_args(args: argparse.Namespace, output: str) -> None:
 
 
 def _render(args: argparse.Namespace) -> int:
-    from geql.envs.voxel.render.mapview import top_down_map
-
     check_output_path(args.out, "--out", IMAGE_EXTENSIONS)
     _check_frame_args(args, "--out")
     env = make_voxel_env(args.env, args)
@@ -123,8 +117,6 @@ def _policy(args: argparse.Namespace, env):
     if args.agent == "random":
         rng = np.random.default_rng(args.seed)
         return lambda obs: int(rng.integers(env.action_space.n))
-    import geql
-
     model = Path(args.agent)
     if not model.exists():
         raise GeqlError(f"agent file {model} does not exist (or use --agent random)")
@@ -138,8 +130,6 @@ VIDEO_EXTENSIONS = (".gif", ".mp4")
 def _write_video(path: Path, frames: list[np.ndarray], fps: float) -> None:
     """Encode ``frames`` to ``path`` atomically: a failure leaves the old file as it was."""
     if path.suffix.lower() == ".gif":
-        import imageio.v3 as iio
-
         data = iio.imwrite(
             "<bytes>", np.stack(frames), extension=".gif", duration=1000.0 / fps, loop=0
         )
@@ -156,8 +146,6 @@ def _write_video(path: Path, frames: list[np.ndarray], fps: float) -> None:
 
 
 def _play(args: argparse.Namespace) -> int:
-    from geql.envs.voxel.render.mapview import top_down_map
-
     record = check_output_path(args.record, "--record", VIDEO_EXTENSIONS)
     _check_frame_args(args, "--record")
     env = make_voxel_env(args.env, args)
