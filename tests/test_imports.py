@@ -5,8 +5,9 @@ modules collected, at module level and hidden ones (inside a function, or under
 ``if TYPE_CHECKING:``), with relative imports resolved and ``from geql import x`` read as the
 submodule ``geql.x`` when there is one. Three rules follow:
 
-1. no hidden import of a geql module: a cycle or an upward arrow hidden behind a local import
-   is still one, and a module's dependencies belong in its first lines;
+1. no hidden import of a geql module (in a function or under ``TYPE_CHECKING``): a cycle or
+   an upward arrow hidden so is still one, and a module's dependencies belong in its first
+   lines;
 2. no import cycle among geql modules, hidden imports included;
 3. arrows point down only: a module imports modules of lower layers (:data:`LAYERS`) or of its
    own top-level package, never a higher layer nor a sibling of its own layer.
@@ -311,7 +312,7 @@ def test_every_top_level_module_has_a_layer() -> None:
     assert len(LAYER_OF) == sum(map(len, LAYERS)), "a module is in two layers"
 
 
-def test_no_geql_module_is_imported_inside_a_function() -> None:
+def test_every_geql_import_is_at_module_level() -> None:
     hidden = _hidden(checked(IMPORTS))
     assert not hidden, (
         "import these at the top of the module; if that makes a cycle, move what both sides "
