@@ -5,12 +5,15 @@ modules collected, at module level and hidden ones (inside a function, or under
 ``if TYPE_CHECKING:``), with relative imports resolved and ``from geql import x`` read as the
 submodule ``geql.x`` when there is one. Three rules follow:
 
-1. no hidden import of a geql module (in a function or under ``TYPE_CHECKING``): a cycle or
-   an upward arrow hidden so is still one, and a module's dependencies belong in its first
-   lines;
-2. no import cycle among geql modules, hidden imports included;
-3. arrows point down only: a module imports modules of lower layers (:data:`LAYERS`) or of its
-   own top-level package, never a higher layer nor a sibling of its own layer.
+1. no import of a geql module inside a function: a cycle or an upward arrow hidden so is still
+   one, and a module's dependencies belong in its first lines;
+2. no import cycle among geql modules, function-level imports included. An import under
+   ``if TYPE_CHECKING:`` stands at the top and never runs, so it cannot make one: it is how a
+   module of a package names, for its annotations, a class of the same package that imports it
+   (``agents/model_file.py`` and ``agents/base.py``);
+3. arrows point down only, ``TYPE_CHECKING`` imports included: a module imports modules of lower
+   layers (:data:`LAYERS`) or of its own top-level package, never a higher layer nor a sibling
+   of its own layer.
 
 Imports by name at run time (the registry's ``"module:attribute"`` entry points, Gymnasium's
 env entry points) are not imports here: they are how lower layers name higher ones on purpose.
@@ -48,8 +51,10 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     # The agents (the one learning loop and its variants), and the fitted visual system (a
     # visual featurizer and IAUU's state collapser) an agent can be built on.
     ("agents", "visual_system"),
-    # What a Q-learning agent is made of: Q-functions and explorers.
-    ("approximators", "exploration"),
+    # What a Q-learning agent is made of: Q-functions and explorers; and the assembly of an
+    # agent from registered names (make_agent's and Agent.load's), which reaches the
+    # components through their registry entry points, never by import.
+    ("approximators", "exploration", "assembly"),
     # Independent of each other and of everything above: the boosted trees' public fit API and
     # kernels, the environments (Gymnasium), the paper's vision pipeline.
     ("trees", "envs", "vision"),
@@ -77,10 +82,6 @@ LOCAL_IMPORT_ALLOWED: frozenset[str] = frozenset()
 # add to it.
 KNOWN_ELSEWHERE: frozenset[tuple[str, str]] = frozenset(
     {
-        ("geql.agents.base", "geql.api"),
-        ("geql.agents.sb3", "geql.registry"),
-        ("geql.api", "geql.envs"),
-        ("geql.api", "geql.visual_system"),
         ("geql.experiments.report", "geql.experiments.robust"),
         ("geql.experiments.report", "geql.experiments.trials"),
         ("geql.experiments.runner", "geql"),
@@ -103,7 +104,6 @@ KNOWN_ELSEWHERE: frozenset[tuple[str, str]] = frozenset(
         ("geql.experiments.trials", "geql.experiments.shared"),
         ("geql.experiments.trials", "geql.tensorboard_log"),
         ("geql.experiments.trials", "geql.visual_system"),
-        ("geql.presets", "geql.registry"),
     }
 )
 
@@ -285,7 +285,7 @@ def checked(imports: Iterable[Import]) -> list[Import]:
 
 
 def _hidden(imports: Iterable[Import]) -> list[Import]:
-    return [i for i in imports if i.where != "module" and i.imported not in LOCAL_IMPORT_ALLOWED]
+    return [i for i in imports if i.where == "function" and i.imported not in LOCAL_IMPORT_ALLOWED]
 
 
 def _upward(imports: Iterable[Import]) -> list[Import]:
@@ -321,7 +321,7 @@ def test_every_geql_import_is_at_module_level() -> None:
 
 
 def test_no_import_cycle() -> None:
-    imports = checked(IMPORTS)
+    imports = [i for i in checked(IMPORTS) if i.where != "type-checking"]
     cycles = find_cycles(i.edge for i in imports)
     assert not cycles, "import cycles:\n" + "\n".join(_describe(c, imports) for c in cycles)
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -23,9 +23,6 @@ from geql.config import defaults, validate
 from geql.errors import ConfigError, EnvironmentMismatchError
 from geql.featurizers import Featurizer
 from geql.registry import BuildContext, Component
-
-if TYPE_CHECKING:  # for the annotations only: the agent classes come through the registry
-    from geql.agents.base import Agent
 
 
 @dataclass(frozen=True)
@@ -205,8 +202,11 @@ def build_agent(
     fit: bool,
     arrays: dict[str, np.ndarray] | None = None,
     collapser: Any = None,
-) -> Agent:
+) -> Any:
     """Build ``choice``'s components for ``env``, featurizer first, the agent last.
+
+    Returns the agent (a :class:`geql.Agent`): its class comes from the registry, so this
+    module, below the agents, does not name it.
 
     ``fit`` is False when a saved agent is restored: learned state then comes from ``arrays``
     (the components read what they need at build time; the agent's own arrays are put back by

@@ -15,6 +15,7 @@ from __future__ import annotations
 from types import MappingProxyType
 from typing import Any
 
+from geql import registry
 from geql.errors import ConfigError
 
 # Algorithm 1 and section 4.1, as the paper states them: one depth-2 tree per action per episode,
@@ -256,8 +257,6 @@ def preset(name: str) -> dict[str, Any]:
     Presets are registered components of kind ``preset``; an unknown name is a ConfigError that
     names the choices.
     """
-    from geql import registry
-
     if not isinstance(name, str) or name not in registry.names("preset"):
         raise ConfigError(
             f"unknown preset {name!r}; choose one of {list(registry.names('preset'))}"
