@@ -18,6 +18,7 @@ import numpy as np
 from geql.atomic import atomic_write_bytes
 from geql.errors import ConfigError, CorruptFileError, GeqlError
 from geql.experiments.claims import ClaimResult, evaluate_claims
+from geql.experiments.layout import CPU_TIME_COLUMN, GREEDY_COLUMN, MODEL_BYTES_COLUMN
 from geql.experiments.plots import (
     plot_performance_profile,
     plot_running_average,
@@ -25,6 +26,7 @@ from geql.experiments.plots import (
     style_for,
 )
 from geql.experiments.provenance import tally
+from geql.experiments.robust import robust_stats
 from geql.experiments.specs import ExperimentSpec, spec_from_dict
 from geql.experiments.stats import (
     TrialMetrics,
@@ -200,8 +202,6 @@ def _greedy_section(spec: ExperimentSpec, present: dict[str, Any]) -> str:
 
     Mean +- standard error over trials; empty unless the spec evaluates them (``greedy_episodes``).
     """
-    from geql.experiments.trials import GREEDY_COLUMN
-
     if not spec.greedy_episodes:
         return ""
     lines = [
@@ -235,8 +235,6 @@ def _compute_section(spec: ExperimentSpec, present: dict[str, Any], run_dir: Pat
     With the spec's ``compute``, also the saved model's size and the returns against wall-clock
     time.
     """
-    from geql.experiments.trials import CPU_TIME_COLUMN, MODEL_BYTES_COLUMN
-
     if not present:
         return ""
     lines = [
@@ -367,8 +365,6 @@ def _robust_section(
     spec: ExperimentSpec, metrics: dict[str, TrialMetrics], claims: list, run_dir: Path
 ) -> str:
     """IQMs, probabilities of improvement and the performance profile (rliable)."""
-    from geql.experiments.robust import robust_stats
-
     pairs = []
     for result in claims:
         for pair in result.claim.pairs:

@@ -19,11 +19,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
+from tqdm import tqdm
+
+import geql.envs  # noqa: F401  (registers the geql/ ids)
+from geql import __version__
+from geql.api import _check_action_space, choose
+from geql.errors import ConfigError, EnvironmentMismatchError, GeqlError
 from geql.experiments.backends import Backend, TaskCrashed
+from geql.experiments.provenance import tally
 from geql.experiments.shared import prepare_shared
-from geql.experiments.specs import ExperimentSpec
+from geql.experiments.specs import ExperimentSpec, check_env_registered
 from geql.experiments.store import ResultStore
 from geql.experiments.trials import TrialFn, TrialJob, run_chunk, run_trial
+from geql.featurizers import default_featurizer
+from geql.tensorboard_log import check_log_root
 
 SEEDING = "numpy.random.SeedSequence(entropy=root_seed, spawn_key=(config_index, trial_index))"
 MAX_CHUNK = 256
@@ -49,8 +59,6 @@ class RunPlan:
 
     def jobs(self) -> list[TrialJob]:
         """All trial jobs, interleaved across configs so that chunks mix cheap and dear ones."""
-        import gymnasium as gym
-
         env_spec = gym.spec(self.spec.env_id)  # registered: the spec was validated
         return [
             TrialJob(
@@ -76,8 +84,6 @@ class RunPlan:
 
     def manifest(self) -> dict[str, Any]:
         """What ``manifest.json`` records about this run."""
-        from geql import __version__
-
         now = time.strftime("%Y-%m-%dT%H:%M:%S%z")
         return {
             "spec_name": self.spec.name,
@@ -110,9 +116,6 @@ def make_plan(
     episodes: int | None = None,
 ) -> RunPlan:
     """The plan for ``spec`` at ``scale``, with optional trial/episode overrides."""
-    from geql.errors import ConfigError
-    from geql.experiments.specs import check_env_registered
-
     check_env_registered(spec)
     base = spec.scale(scale)
     trials = base.trials if trials is None else trials
@@ -141,13 +144,6 @@ def check_runnable(spec: ExperimentSpec) -> None:
     need an observation space a tabular featurizer can number. Agent options were checked when
     the spec was loaded.
     """
-    import gymnasium as gym
-
-    import geql.envs  # noqa: F401  (registers the geql/ ids)
-    from geql.api import _check_action_space, choose
-    from geql.errors import ConfigError, EnvironmentMismatchError, GeqlError
-    from geql.featurizers import default_featurizer
-
     where = f"spec {spec.name!r}"
     try:
         env = gym.make(spec.env_id, **spec.env_kwargs)
@@ -203,8 +199,6 @@ class RunSummary:
 
     def note_environment(self, environment: Any) -> None:
         """Count one trial under ``environment`` (a trial's recorded dict, or None)."""
-        from geql.experiments.provenance import tally
-
         tally(self.environments, environment)
 
 
@@ -248,16 +242,12 @@ def run_experiment(
     retried up to ``retries`` times and then listed in the summary and ``failures.json``. With
     ``tensorboard``, every trial run logs its episodes under ``tensorboard/<run folder>``.
     """
-    from geql.errors import ConfigError
-
     if retries < 0:
         raise ConfigError(f"--retries must be >= 0, got {retries}")
     start = time.perf_counter()
     check_runnable(plan.spec)
     board_root = None
     if tensorboard is not None:
-        from geql.tensorboard_log import check_log_root
-
         board_root = str(check_log_root(tensorboard).resolve() / Path(run_dir).name)
     store = ResultStore(run_dir)
     with store.lock():
@@ -324,8 +314,6 @@ def _execute(
     target: float,
     label: str,
 ) -> None:
-    from tqdm import tqdm
-
     solo: deque[TrialJob] = deque()  # retried trials go alone, so a crash names its culprit
     attempts: dict[tuple[str, int], int] = {}
     running: dict[int, list[TrialJob]] = {}

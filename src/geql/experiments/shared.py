@@ -9,30 +9,26 @@ features and the same ``phi``, as in the paper.
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
+import numpy as np
+
+import geql.envs  # noqa: F401  (registers the geql/ ids)
+from geql.errors import ConfigError, CorruptFileError
+from geql.experiments.layout import FIT_OPTIONS, VISUAL_SYSTEM, shared_path
 from geql.experiments.specs import ExperimentSpec
 from geql.experiments.store import ResultStore
+from geql.visual_system import VisualSystem, fit_visual_system
 
-VISUAL_SYSTEM = "visual-system.npz"
+__all__ = ["VISUAL_SYSTEM", "prepare_shared", "shared_path", "visual_system_options"]
+
 # The visual system's seed: the spec's root seed with a key no trial uses (trials use pairs).
 VISUAL_SYSTEM_SEED_KEY = 1 << 20
-# The spec-wide options that shape the shared system, and its fit's keyword for each.
-FIT_OPTIONS = {
-    "vision_frames": "n_frames",
-    "vision_every": "every",
-    "vision_clusters": "n_keypoint_clusters",
-    "vision_detector": "detector",
-    "vision_max_keypoints": "max_keypoints",
-    "n_clusters": "n_clusters",
-}
 
 
 def visual_system_options(spec: ExperimentSpec) -> dict[str, Any]:
     """The fit's options from the spec's shared ``agent_kwargs`` (validated when it loaded)."""
-    from geql.errors import ConfigError
-
     for config in spec.configs:
         own = sorted(set(config.agent_kwargs) & set(FIT_OPTIONS))
         if own:
@@ -47,13 +43,6 @@ def prepare_shared(spec: ExperimentSpec, store: ResultStore) -> dict[str, str]:
     """Fit or verify the run's shared artefacts; ``file name -> SHA-256`` (empty if none)."""
     if spec.featurizer != "visual":
         return {}
-    import gymnasium as gym
-    import numpy as np
-
-    import geql.envs  # noqa: F401  (registers the geql/ ids)
-    from geql.errors import CorruptFileError
-    from geql.visual_system import VisualSystem, fit_visual_system
-
     manifest = store.read_manifest() or {}
     recorded = manifest.get("shared", {}).get(VISUAL_SYSTEM)
     path = shared_path(store.run_dir, VISUAL_SYSTEM)
@@ -76,8 +65,3 @@ def prepare_shared(spec: ExperimentSpec, store: ResultStore) -> dict[str, str]:
     manifest["shared"] = {VISUAL_SYSTEM: digest}
     store.write_manifest(manifest)
     return {VISUAL_SYSTEM: digest}
-
-
-def shared_path(run_dir: str | Path, name: str) -> Path:
-    """Where the shared artefact ``name`` of a run lives."""
-    return Path(run_dir) / "shared" / name

@@ -36,7 +36,7 @@ import pyarrow.parquet as pq
 
 from geql.atomic import atomic_write_bytes
 from geql.errors import ConfigError, CorruptFileError
-from geql.experiments.trials import CORE_COLUMNS
+from geql.experiments.layout import CORE_COLUMNS
 
 MANIFEST = "manifest.json"
 FAILURES = "failures.json"

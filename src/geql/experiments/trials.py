@@ -1,14 +1,15 @@
 """The worker side of a run: one trial job, and a chunk of them run in one task.
 
-This module is what worker processes import (the fork server preloads it), so it stays light:
-NumPy only at import time, geql and Gymnasium inside :func:`run_trial`. In particular it must not
-import PyArrow, whose allocator starts a background thread that a fork would copy mid-flight.
+This module is what worker processes import (the fork server preloads it), so it imports geql's
+learning side and nothing of the results side: in particular never PyArrow (the store), whose
+allocator starts a background thread that a fork would copy mid-flight.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
+import tempfile
 import time
 import traceback
 from collections.abc import Callable
@@ -16,10 +17,22 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
-# The per-episode columns every trial has; agents may add any others (e.g. "final_elevation").
-CORE_COLUMNS = {"return": np.float64, "length": np.int64, "wall_time": np.float64}
+from geql.api import make_agent
+from geql.evaluation import evaluate_greedy
+from geql.experiments.layout import (
+    CORE_COLUMNS,
+    FIT_OPTIONS,
+    GREEDY_COLUMN,
+    MODEL_BYTES_COLUMN,
+    VISUAL_SYSTEM,
+    shared_path,
+)
+from geql.experiments.provenance import software_environment
+from geql.tensorboard_log import TensorBoardLog, fresh_folder
+from geql.visual_system import VisualSystem
 
 
 @dataclass(frozen=True)
@@ -49,14 +62,10 @@ class TrialJob:
 
     def make_env(self) -> Any:
         """A fresh env for this trial (a ``gymnasium.Env``)."""
-        import gymnasium as gym
-
         return gym.make(self.env_spec or self.env_id, **self.env_kwargs)
 
     def with_shared(self, run_dir: Path, shared: dict[str, str]) -> TrialJob:
         """The job, told where the run's shared artefacts are (see geql.experiments.shared)."""
-        from geql.experiments.shared import VISUAL_SYSTEM, shared_path
-
         if VISUAL_SYSTEM not in shared:
             return self
         path = str(shared_path(run_dir, VISUAL_SYSTEM).resolve())
@@ -91,14 +100,10 @@ TrialFn = Callable[[TrialJob], dict[str, np.ndarray]]
 
 def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
     """Train one agent for ``job.episodes`` episodes and return its per-episode columns."""
-    import geql
-
     env = job.make_env()
     try:
         kwargs = dict(job.agent_kwargs)
         if job.visual_system is not None:
-            from geql.experiments.shared import FIT_OPTIONS
-
             system = _load_visual_system(job.visual_system, job.visual_system_sha256)
             kwargs["visual_system"] = system
             for key in FIT_OPTIONS:  # they shaped the shared system already
@@ -106,15 +111,13 @@ def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
                     kwargs.pop(key, None)
         elif job.featurizer:
             kwargs["featurizer"] = job.featurizer
-        agent = geql.make_agent(
+        agent = make_agent(
             env, job.approximator, job.exploration, seed=job.seed_sequence(), **kwargs
         )
         if job.step_info is not None:
             agent.record_step_info(job.step_info)
         board = None
         if job.tensorboard_dir is not None:
-            from geql.tensorboard_log import TensorBoardLog, fresh_folder
-
             # A trial recomputed after an interrupted attempt gets a folder of its own.
             folder = Path(job.tensorboard_dir) / job.config
             board = TensorBoardLog(fresh_folder(folder, f"trial-{job.trial}", first=None))
@@ -134,23 +137,7 @@ def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
         env.close()
 
 
-# The greedy policy's mean return over ``greedy_episodes`` fresh episodes after the run, kept in
-# the last row of this column (NaN elsewhere), so the store's per-episode layout is unchanged.
-GREEDY_COLUMN = "greedy_return"
-
-
-# CPU seconds per episode (``EpisodeRecord.cpu_time``), an extra column: results written before
-# it was recorded lack it, and their reports say n/a.
-CPU_TIME_COLUMN = "cpu_time"
-
-
-# The size in bytes of the trial's saved model (``agent.save``), in the last row of this column.
-MODEL_BYTES_COLUMN = "model_bytes"
-
-
 def _model_bytes_column(agent: Any, job: TrialJob) -> np.ndarray:
-    import tempfile
-
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "model.npz"
         agent.save(path)
@@ -162,8 +149,6 @@ def _model_bytes_column(agent: Any, job: TrialJob) -> np.ndarray:
 
 def _greedy_column(agent: Any, job: TrialJob) -> np.ndarray:
     """The column holding the greedy evaluation (fresh env, its own seed from the trial's)."""
-    from geql.evaluation import evaluate_greedy
-
     env = job.make_env()
     try:
         stream = np.random.SeedSequence(job.root_seed, spawn_key=(*job.spawn_key, 1 << 16))
@@ -177,17 +162,13 @@ def _greedy_column(agent: Any, job: TrialJob) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=4)
-def _load_visual_system(path: str, sha256: str | None):  # noqa: ANN202 - a VisualSystem
+def _load_visual_system(path: str, sha256: str | None) -> VisualSystem:
     """The run's shared visual system, read once per worker process and checked by hash."""
-    from geql.visual_system import VisualSystem
-
     return VisualSystem.load(path, sha256)
 
 
 def run_chunk(trial_fn: TrialFn, jobs: list[TrialJob]) -> list[TrialOutcome]:
     """Run several trials in one task; a failing trial is reported, the others still run."""
-    from geql.experiments.provenance import software_environment
-
     outcomes = []
     for job in jobs:
         start = time.perf_counter()
