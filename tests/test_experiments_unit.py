@@ -12,10 +12,10 @@ import pytest
 from geql.errors import ConfigError, CorruptFileError
 from geql.experiments.claims import evaluate_claim
 from geql.experiments.plots import plot_running_average, style_for
+from geql.experiments.spec_rules import validate_claim
 from geql.experiments.specs import (
     ClaimSpec,
     ConfigSpec,
-    _validate_claim,
     available_specs,
     load_spec,
     spec_from_dict,
@@ -313,7 +313,7 @@ def test_claim_kinds_decide_correctly_on_clear_data():
     barely = metrics_for({"good": 0.02}, trials=5)  # positive, but not significantly
     assert evaluate_claim(positive, barely).holds is False
     with pytest.raises(ConfigError, match="'positive' takes 'configs'"):
-        _validate_claim(
+        validate_claim(
             SimpleNamespace(name="x", configs=[SimpleNamespace(name="good")]),
             ClaimSpec("p", "positive", "positive", pairs=(("good", "bad"),)),
         )
