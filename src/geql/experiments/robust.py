@@ -21,7 +21,8 @@ from geql.experiments.stats import TrialMetrics
 
 # Bootstrap resamples per interval, and thresholds of the profile: rliable's bootstraps loop in
 # Python (a Mann-Whitney test per resample for P(A > B), a vectorized call per threshold for the
-# profile), so these keep a report of 10 configs to seconds; the intervals move by about 0.01.
+# profile), so a report's cost grows with these; they are as small as intervals shown to two
+# or three decimals allow.
 REPS_IQM = 1000
 REPS_IMPROVEMENT = 500
 REPS_PROFILE = 300

@@ -5,8 +5,8 @@ Seeding: trial ``t`` of the spec's ``c``-th config uses
 neither the worker that ran it, nor the order, nor the chunking, nor the total trial count.
 
 Work is sent to the backend in chunks of several trials, sized from measured trial times so that
-a task takes about ``target_task_seconds``: thousands of millisecond-long n-Chain trials then cost
-a few hundred task round trips, while second-long Blackjack trials go out one by one.
+a task takes about ``target_task_seconds``: many short trials then share one task's round trip
+to a worker, while long ones go out one by one.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ from geql.experiments.provenance import tally
 from geql.experiments.shared import prepare_shared
 from geql.experiments.specs import ExperimentSpec, check_env_registered
 from geql.experiments.store import ResultStore
-from geql.experiments.trials import TrialFn, TrialJob, run_chunk, run_trial
+from geql.experiments.trials import TrialFn, TrialJob, TrialOutcome, run_chunk, run_trial
 from geql.featurizers import default_featurizer
 from geql.tensorboard_log import check_log_root
 
@@ -302,6 +302,22 @@ def _restore_manifest(store: ResultStore, summary: RunSummary) -> None:
         summary.manifest_restored.append(what)
 
 
+def _store_outcome(
+    store: ResultStore,
+    job: TrialJob,
+    outcome: TrialOutcome,
+    meta: dict[str, Any],
+    summary: RunSummary,
+) -> None:
+    """Write a finished trial with its identity, and count it."""
+    environment = {"environment": outcome.environment} if outcome.environment else {}
+    identity = {**meta, "spawn_key": list(job.spawn_key), **environment}
+    store.write_trial(job.config, job.trial, outcome.columns, identity)
+    summary.completed += 1
+    summary.note_environment(outcome.environment)
+    _restore_manifest(store, summary)
+
+
 def _execute(
     store: ResultStore,
     pending: deque[TrialJob],
@@ -365,19 +381,7 @@ def _execute(
                     if outcome.error is not None:
                         fail(job, outcome.error)
                         continue
-                    store.write_trial(
-                        job.config,
-                        job.trial,
-                        outcome.columns,
-                        {
-                            **meta,
-                            "spawn_key": list(job.spawn_key),
-                            **({"environment": outcome.environment} if outcome.environment else {}),
-                        },
-                    )
-                    summary.completed += 1
-                    summary.note_environment(outcome.environment)
-                    _restore_manifest(store, summary)
+                    _store_outcome(store, job, outcome, meta, summary)
                     bar.update(1)
     finally:
         bar.set_postfix(running=0, failed=len(summary.failed))
