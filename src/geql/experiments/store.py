@@ -31,16 +31,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
 
 from geql.atomic import atomic_write_bytes
 from geql.errors import ConfigError, CorruptFileError
-from geql.experiments.layout import CORE_COLUMNS
+from geql.experiments.trial_files import decode_trial, encode_trial
 
 MANIFEST = "manifest.json"
 FAILURES = "failures.json"
-_META_KEY = b"geql.trial"
 _TMP_SUFFIX = ".tmp"
 
 
@@ -89,65 +86,6 @@ class TrialMismatch(CorruptFileError):
     def __init__(self, path: Path, problems: list[str]) -> None:
         super().__init__(f"{path}: " + "; ".join(problems))
         self.problems = problems
-
-
-# The Arrow types a trial file may hold (what columns_to_table writes); anything else, an
-# extension type above all (whose deserializer may be arbitrary code), is refused unread.
-def _plain_number(kind: pa.DataType) -> bool:
-    return pa.types.is_integer(kind) or pa.types.is_floating(kind) or pa.types.is_boolean(kind)
-
-
-def _names_extension(field: pa.Field) -> bool:
-    """Whether ``field`` asks for an extension type (geql writes no field metadata)."""
-    return any(key.startswith(b"ARROW:extension") for key in (field.metadata or {}))
-
-
-def _allowed_type(kind: pa.DataType) -> bool:
-    if pa.types.is_fixed_size_list(kind) or pa.types.is_list(kind):
-        return _plain_number(kind.value_type)
-    return _plain_number(kind)
-
-
-def columns_to_table(columns: dict[str, np.ndarray]) -> pa.Table:
-    """Arrow table of per-episode columns.
-
-    2-D arrays (episodes, k) become fixed-size lists; object arrays of float arrays (per-step
-    values, one array per episode) become variable-size lists.
-    """
-    arrays = {}
-    for name, values in columns.items():
-        values = np.asarray(values)
-        if values.dtype == object:
-            arrays[name] = pa.array(
-                [np.asarray(v, dtype=np.float64) for v in values], type=pa.list_(pa.float64())
-            )
-        elif values.ndim == 1:
-            arrays[name] = pa.array(values)
-        elif values.ndim == 2:
-            flat = pa.array(np.ascontiguousarray(values).reshape(-1))
-            arrays[name] = pa.FixedSizeListArray.from_arrays(flat, values.shape[1])
-        else:
-            raise ValueError(f"column {name!r} must be 1-D or 2-D, got shape {values.shape}")
-    return pa.table(arrays)
-
-
-def table_to_columns(table: pa.Table) -> dict[str, np.ndarray]:
-    """Inverse of :func:`columns_to_table`."""
-    columns = {}
-    for name in table.column_names:
-        chunked = table.column(name).combine_chunks()
-        if pa.types.is_fixed_size_list(chunked.type):
-            width = chunked.type.list_size
-            columns[name] = chunked.flatten().to_numpy(zero_copy_only=False).reshape(-1, width)
-        elif pa.types.is_list(chunked.type):
-            offsets = chunked.offsets.to_numpy()
-            flat = chunked.values.to_numpy(zero_copy_only=False).astype(np.float64)
-            ragged = np.empty(len(chunked), dtype=object)
-            ragged[:] = [flat[offsets[i] : offsets[i + 1]] for i in range(len(chunked))]
-            columns[name] = ragged
-        else:
-            columns[name] = chunked.to_numpy(zero_copy_only=False)
-    return columns
 
 
 class ResultStore:
@@ -313,14 +251,10 @@ class ResultStore:
         self, config: str, trial: int, columns: dict[str, np.ndarray], meta: dict[str, Any]
     ) -> Path:
         """Atomically store one trial's per-episode columns with its identity ``meta``."""
-        table = columns_to_table(columns)
-        identity = {**meta, "config": config, "trial": trial, "columns": table.column_names}
-        table = table.replace_schema_metadata({_META_KEY: json.dumps(identity).encode()})
-        sink = pa.BufferOutputStream()
-        pq.write_table(table, sink, compression="none", write_page_checksum=True)
+        data = encode_trial(columns, {**meta, "config": config, "trial": trial})
         path = self.trial_path(config, trial)
         path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_bytes(path, sink.getvalue().to_pybytes())
+        atomic_write_bytes(path, data)
         return path
 
     def read_trial(
@@ -340,44 +274,19 @@ class ResultStore:
         path = self.trial_path(config, trial)
         try:
             data = read_regular_file(path)
-            parquet = pq.ParquetFile(pa.BufferReader(data), page_checksum_verification=True)
-            # The schema is checked before any column is read: only plain numbers and lists
-            # of them, never an extension type (pyarrow >= 14.0.1 no longer unpickles those,
-            # CVE-2023-47248; the check keeps it so whatever pyarrow does).
-            odd = [
-                f"{f.name}: {f.type}"
-                for f in parquet.schema_arrow
-                if not _allowed_type(f.type) or _names_extension(f)
-            ]
-            if odd:
-                raise CorruptFileError(f"{path}: not a geql trial file (columns {odd})")
-            table = parquet.read()
-            identity = json.loads((table.schema.metadata or {})[_META_KEY])
-            if not isinstance(identity, dict):
-                raise ValueError("its geql.trial record is not a JSON object")
         except (FileNotFoundError, CorruptFileError):
             raise
-        except (OSError, KeyError, ValueError, RecursionError, pa.ArrowException) as error:
+        except OSError as error:  # a folder, a loop of links, no permission: not a trial file
             raise CorruptFileError(f"{path}: not a readable trial file ({error})") from error
-        if identity.get("columns") != table.column_names:
-            raise CorruptFileError(
-                f"{path}: its columns {table.column_names} differ from its own record"
-            )
-        columns = table_to_columns(table)
-        damage = [
-            f"column {name!r} is missing or not {np.dtype(dtype)}"
-            for name, dtype in CORE_COLUMNS.items()
-            if name not in columns or columns[name].dtype != dtype
-        ]
-        if damage:
-            raise CorruptFileError(f"{path}: " + "; ".join(damage))
+        columns, identity = decode_trial(path, data)
         problems = []
         if identity.get("spec_hash") != spec_hash:
             problems.append("its spec hash differs from the manifest's")
         if identity.get("config") != config or identity.get("trial") != trial:
             problems.append("it belongs to another config or trial")
-        if table.num_rows != episodes:
-            problems.append(f"it has {table.num_rows} rows, expected {episodes}")
+        rows = len(columns["return"])
+        if rows != episodes:
+            problems.append(f"it has {rows} rows, expected {episodes}")
         if problems:
             raise TrialMismatch(path, problems)
         return columns, identity
