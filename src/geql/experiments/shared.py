@@ -15,11 +15,11 @@ import gymnasium as gym
 import numpy as np
 
 import geql.envs  # noqa: F401  (registers the geql/ ids)
+from geql import visual_system  # looked up at each call, so a test can count the fits
 from geql.errors import ConfigError, CorruptFileError
 from geql.experiments.layout import FIT_OPTIONS, VISUAL_SYSTEM, shared_path
 from geql.experiments.specs import ExperimentSpec
 from geql.experiments.store import ResultStore
-from geql.visual_system import VisualSystem, fit_visual_system
 
 __all__ = ["VISUAL_SYSTEM", "prepare_shared", "shared_path", "visual_system_options"]
 
@@ -47,12 +47,12 @@ def prepare_shared(spec: ExperimentSpec, store: ResultStore) -> dict[str, str]:
     recorded = manifest.get("shared", {}).get(VISUAL_SYSTEM)
     path = shared_path(store.run_dir, VISUAL_SYSTEM)
     if recorded is not None and path.is_file():
-        VisualSystem.load(path, recorded)  # refuses a changed or corrupt file
+        visual_system.VisualSystem.load(path, recorded)  # refuses a changed or corrupt file
         return {VISUAL_SYSTEM: recorded}
     env = gym.make(spec.env_id, **spec.env_kwargs)
     try:
         seed = np.random.SeedSequence(spec.seed, spawn_key=(VISUAL_SYSTEM_SEED_KEY,))
-        system = fit_visual_system(env, seed, **visual_system_options(spec))
+        system = visual_system.fit_visual_system(env, seed, **visual_system_options(spec))
     finally:
         env.close()
     path.parent.mkdir(parents=True, exist_ok=True)
