@@ -253,3 +253,15 @@ def test_train_says_which_policy_policy_selection_kept(capsys, monkeypatch) -> N
     ) in out
     assert main(["train", "nchain", "-n", "5", "--set", "selection_steps=0"]) == 0
     assert "selected policy" not in capsys.readouterr().out  # none kept: nothing said
+
+
+def test_the_cli_starts_without_loading_scipy_stats() -> None:
+    """Only the claims' t-tests need scipy.stats, a heavy import: others start without it."""
+    done = subprocess.run(
+        [sys.executable, "-c", "import sys, geql.cli; print('scipy.stats' in sys.modules)"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "False"

@@ -26,8 +26,6 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-import pytest
-
 SOURCE = Path(__file__).resolve().parents[1] / "src" / "geql"
 
 # The layers, top down, each a set of geql's top-level modules and packages (``geql`` is the
@@ -74,38 +72,6 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 # wrapper (agents/sb3.py, experiments/backends.py, tensorboard_log.py) imports the heavy
 # package inside its own functions, so importing the wrapper itself costs nothing.
 LOCAL_IMPORT_ALLOWED: frozenset[str] = frozenset()
-
-# Violations in files other engineers are changing in issue 34 (agents/base.py <-> api.py,
-# experiments/, presets.py): (importer, imported) edges, exempt from the rules until their
-# work is merged. Each one is also an expected failure below, strict: once an edge is gone,
-# that test fails until the edge is deleted here. Empty this set when the work lands; never
-# add to it.
-KNOWN_ELSEWHERE: frozenset[tuple[str, str]] = frozenset(
-    {
-        ("geql.experiments.report", "geql.experiments.robust"),
-        ("geql.experiments.report", "geql.experiments.trials"),
-        ("geql.experiments.runner", "geql"),
-        ("geql.experiments.runner", "geql.api"),
-        ("geql.experiments.runner", "geql.envs"),
-        ("geql.experiments.runner", "geql.errors"),
-        ("geql.experiments.runner", "geql.experiments.provenance"),
-        ("geql.experiments.runner", "geql.experiments.specs"),
-        ("geql.experiments.runner", "geql.featurizers"),
-        ("geql.experiments.runner", "geql.tensorboard_log"),
-        ("geql.experiments.shared", "geql.envs"),
-        ("geql.experiments.shared", "geql.errors"),
-        ("geql.experiments.shared", "geql.visual_system"),
-        ("geql.experiments.specs", "geql.api"),
-        ("geql.experiments.specs", "geql.config"),
-        ("geql.experiments.specs", "geql.presets"),
-        ("geql.experiments.trials", "geql"),
-        ("geql.experiments.trials", "geql.evaluation"),
-        ("geql.experiments.trials", "geql.experiments.provenance"),
-        ("geql.experiments.trials", "geql.experiments.shared"),
-        ("geql.experiments.trials", "geql.tensorboard_log"),
-        ("geql.experiments.trials", "geql.visual_system"),
-    }
-)
 
 
 @dataclass(frozen=True)
@@ -279,11 +245,6 @@ def _cycle_in(graph: dict[str, set[str]], group: set[str]) -> list[str]:
     raise AssertionError(f"no cycle in the strongly connected group {sorted(group)}")
 
 
-def checked(imports: Iterable[Import]) -> list[Import]:
-    """The imports the rules apply to: all but the known violations in others' files."""
-    return [i for i in imports if i.edge not in KNOWN_ELSEWHERE]
-
-
 def _hidden(imports: Iterable[Import]) -> list[Import]:
     return [i for i in imports if i.where == "function" and i.imported not in LOCAL_IMPORT_ALLOWED]
 
@@ -313,7 +274,7 @@ def test_every_top_level_module_has_a_layer() -> None:
 
 
 def test_every_geql_import_is_at_module_level() -> None:
-    hidden = _hidden(checked(IMPORTS))
+    hidden = _hidden(IMPORTS)
     assert not hidden, (
         "import these at the top of the module; if that makes a cycle, move what both sides "
         "need into a lower module:\n" + "\n".join(map(str, hidden))
@@ -321,31 +282,15 @@ def test_every_geql_import_is_at_module_level() -> None:
 
 
 def test_no_import_cycle() -> None:
-    imports = [i for i in checked(IMPORTS) if i.where != "type-checking"]
+    imports = [i for i in IMPORTS if i.where != "type-checking"]
     cycles = find_cycles(i.edge for i in imports)
     assert not cycles, "import cycles:\n" + "\n".join(_describe(c, imports) for c in cycles)
 
 
 def test_imports_point_down_the_layers() -> None:
-    upward = _upward(checked(IMPORTS))
+    upward = _upward(IMPORTS)
     lines = [f"{i}: {unit(i.importer)} may not import {unit(i.imported)}" for i in upward]
     assert not upward, "imports against the layers (see LAYERS):\n" + "\n".join(lines)
-
-
-@pytest.mark.parametrize(
-    "edge", sorted(KNOWN_ELSEWHERE) or [pytest.param(None, marks=pytest.mark.skip("none left"))]
-)
-@pytest.mark.xfail(
-    strict=True, reason="a known violation in another engineer's files; gone: delete the edge"
-)
-def test_known_violation_elsewhere(edge: tuple[str, str]) -> None:
-    imports = [i for i in IMPORTS if i.edge == edge]
-    everything = [i for i in IMPORTS if i.edge not in KNOWN_ELSEWHERE or i.edge == edge]
-    in_cycle = any(
-        edge in zip(c, c[1:], strict=False) for c in find_cycles(i.edge for i in everything)
-    )
-    still = bool(imports) and bool(_hidden(imports) or _upward(imports) or in_cycle)
-    assert not still, f"{edge} breaks a rule (expected until its owner's work is merged)"
 
 
 # -- the reader itself, on small sources ------------------------------------------------------

@@ -22,7 +22,6 @@ from geql.assembly import (
     Choice,
     all_defaults,
     build_agent,
-    check_action_space,
     choose,
     flat_parameters,
     make_env,
@@ -54,9 +53,6 @@ __all__ = [
 # registry.names("explorer") see later registrations too).
 APPROXIMATORS = registry.methods()
 EXPLORATIONS = registry.names("explorer")
-
-# The experiments' runner checks a spec's env with it under this name.
-_check_action_space = check_action_space
 
 
 def __getattr__(name: str) -> Any:

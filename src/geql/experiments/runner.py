@@ -24,7 +24,8 @@ from tqdm import tqdm
 
 import geql.envs  # noqa: F401  (registers the geql/ ids)
 from geql import __version__
-from geql.api import _check_action_space, choose
+from geql.api import choose
+from geql.assembly import check_action_space
 from geql.errors import ConfigError, EnvironmentMismatchError, GeqlError
 from geql.experiments.backends import Backend, TaskCrashed
 from geql.experiments.provenance import tally
@@ -152,7 +153,7 @@ def check_runnable(spec: ExperimentSpec) -> None:
     except (gym.error.Error, TypeError, ValueError, ImportError) as error:
         raise ConfigError(f"{where}: cannot make env {spec.env_id!r}: {error}") from error
     try:
-        _check_action_space(env)
+        check_action_space(env)
         if spec.featurizer == "visual" and not (
             isinstance(env.observation_space, gym.spaces.Dict)
             and "rgb" in env.observation_space.spaces

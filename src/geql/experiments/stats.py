@@ -25,7 +25,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy import stats as scipy_stats
 
 
 def running_average(returns: np.ndarray) -> np.ndarray:
@@ -103,6 +102,17 @@ def _degenerate_p(a: np.ndarray, b: np.ndarray) -> float:
     return 0.0 if not np.isclose(a.mean(), b.mean()) else 1.0
 
 
+def _scipy_test(name: str) -> Callable[..., Any]:
+    """``scipy.stats.<name>``, imported on first use.
+
+    scipy.stats is imported where a test runs, not with this module: the report, and so every
+    ``geql`` command, imports this module, and only the claims need the tests.
+    """
+    from scipy import stats
+
+    return getattr(stats, name)
+
+
 def _quietly(test: Callable[..., Any], *samples: np.ndarray, **kwargs: Any) -> Any:
     """``test(*samples)`` without scipy's warning on samples that are nearly constant.
 
@@ -124,7 +134,7 @@ def welch_test(a: np.ndarray, b: np.ndarray, name_a: str = "a", name_b: str = "b
     if a.var() == 0.0 and b.var() == 0.0:
         t, p = math.nan, _degenerate_p(a, b)
     else:
-        result = _quietly(scipy_stats.ttest_ind, a, b, equal_var=False)
+        result = _quietly(_scipy_test("ttest_ind"), a, b, equal_var=False)
         t, p = float(result.statistic), float(result.pvalue)
     return Comparison(name_a, name_b, float(a.mean()), float(b.mean()), t, p)
 
@@ -139,7 +149,7 @@ def paired_test(after: np.ndarray, before: np.ndarray, name: str = "") -> Compar
     if diff.var() == 0.0:
         t, p = math.nan, (0.0 if diff.mean() != 0.0 else 1.0)
     else:
-        result = _quietly(scipy_stats.ttest_rel, after, before)
+        result = _quietly(_scipy_test("ttest_rel"), after, before)
         t, p = float(result.statistic), float(result.pvalue)
     return Comparison(name, name, float(after.mean()), float(before.mean()), t, p)
 
