@@ -13,11 +13,12 @@ import numpy as np
 import pytest
 
 import geql
+from geql import registry
 from geql.api import choose
 from geql.approximators.booster import BoostedQ, n_step_targets
 from geql.envs.blackjack import BlackjackEnv, decision_regret, policy_value
 from geql.errors import ConfigError
-from geql.presets import GEQL, GEQL_V1, PAPER, PRESETS, preset
+from geql.presets import GEQL, GEQL_V1, PAPER, preset
 from geql.schedules import HarmonicSchedule
 from geql.transitions import Transitions
 from geql.trees._kernels import presort
@@ -60,6 +61,10 @@ def test_paper_preset_is_algorithm_1_step_by_step() -> None:
     expected = [[0.15 + 0.1425 * a1, a1], [0.1425 * a1, a1], [0.1425 * a1, a1]]
     np.testing.assert_allclose(q.values(grid), expected)
     assert q.n_trees == 4
+
+
+# Every registered preset, by name: the registry's table is the one list.
+PRESETS = {name: preset(name) for name in registry.names("preset")}
 
 
 def test_presets_are_complete_and_overridable() -> None:

@@ -2,7 +2,8 @@
 
 A preset fills in every hyperparameter it names; keyword arguments passed to
 :func:`geql.make_agent` override it. Each preset is one complete, flat table, written once below
-(a preset is read without resolving any other), and :data:`PRESETS` lists them once, by name.
+(a preset is read without resolving any other). The list of presets, with a line on when to use
+each, is their registration in :mod:`geql.registry`, as for every other component.
 ``"geql"`` is the default. The earlier defaults, ``"geql-v1"`` to ``"geql-v4"``, are kept so that
 the results run with them stay reproducible (the specs that were run with one name it).
 
@@ -12,7 +13,6 @@ booster's step size is not the tabular learner's.
 
 from __future__ import annotations
 
-from types import MappingProxyType
 from typing import Any
 
 from geql import registry
@@ -236,18 +236,6 @@ GEQL_V4: dict[str, Any] = {
 
 
 # Every preset, by name.
-PRESETS = MappingProxyType(
-    {
-        "paper": MappingProxyType(PAPER),
-        "geql": MappingProxyType(GEQL),
-        "geql-long-horizon": MappingProxyType(GEQL_LONG_HORIZON),
-        "geql-long-run": MappingProxyType(GEQL_LONG_RUN),
-        "geql-v1": MappingProxyType(GEQL_V1),
-        "geql-v2": MappingProxyType(GEQL_V2),
-        "geql-v3": MappingProxyType(GEQL_V3),
-        "geql-v4": MappingProxyType(GEQL_V4),
-    }
-)
 DEFAULT_PRESET = "geql"
 
 

@@ -239,6 +239,11 @@ def _print_greedy(rollouts: GreedyRollouts) -> None:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``geql train`` and ``geql evaluate`` to the ``geql`` parser."""
+    _register_train(subparsers)
+    _register_evaluate(subparsers)
+
+
+def _register_train(subparsers: argparse._SubParsersAction) -> None:
     train = subparsers.add_parser(
         "train",
         help="train one agent on one environment and print a learning summary",
@@ -259,16 +264,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="epsilon-greedy exploration: uniform (the default, as make_agent's) or iauu (the "
         "paper's count-based exploration over k-means state clusters)",
     )
+    presets = registry.names("preset")
     train.add_argument(
         "--preset",
         default=DEFAULT_PRESET,
-        choices=registry.names("preset"),
-        help="hyperparameter bundle: geql (measured defaults), paper (Algorithm 1 with the "
-        "paper's constants), geql-long-horizon (for rewards long after the decisions, as "
-        "Acrobot's), geql-long-run (more backups, and a policy that holds as they accumulate), "
-        "geql-v1 (geql's first defaults, for short runs), geql-v2 (the "
-        "defaults before L2-penalized leaves), geql-v3 (before a round per 35 steps) or "
-        "geql-v4 (before policy selection); --set overrides single values",
+        choices=presets,
+        help="hyperparameter bundle: "
+        + "; ".join(f"{name}: {registry.get('preset', name).summary}" for name in presets)
+        + f" (default: {DEFAULT_PRESET}); --set overrides single values",
     )
     budget = train.add_mutually_exclusive_group()
     budget.add_argument(
@@ -283,12 +286,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "ended)",
     )
     train.add_argument("--seed", "-s", type=seed_int, default=0)
+    _add_settings_options(train)
+    _add_output_options(train)
+    train.set_defaults(handler=_train)
+
+
+def _add_settings_options(train: argparse.ArgumentParser) -> None:
     train.add_argument(
         "--set",
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override a hyperparameter, e.g. --set rho=0.5 (repeatable)",
+        help="override a hyperparameter, e.g. --set max_depth=3 (repeatable)",
     )
     train.add_argument(
         "--featurizer",
@@ -297,6 +306,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="observation features: default (by observation space) or visual (the paper's "
         "keypoint pipeline, for the visual tasks)",
     )
+
+
+def _add_output_options(train: argparse.ArgumentParser) -> None:
     train.add_argument(
         "--eval",
         type=non_negative_int,
@@ -324,8 +336,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="DIR",
         help="log every episode to TensorBoard, in a new run folder under DIR",
     )
-    train.set_defaults(handler=_train)
 
+
+def _register_evaluate(subparsers: argparse._SubParsersAction) -> None:
     evaluate = subparsers.add_parser(
         "evaluate",
         help="play a saved agent's greedy policy and print its mean return",
