@@ -1,8 +1,28 @@
 #!/usr/bin/env bash
 # The test suite: sets up .venv if needed, checks style with ruff, then runs pytest.
+#
+#   ./scripts/test.sh                   everything, the slow tests too (what CI runs)
+#   ./scripts/test.sh --fast            the fast lane: pytest -m "not slow" (the edit-test loop)
+#   ./scripts/test.sh [--fast] ARGS...  pytest ARGS on top: -m slow, -k NAME, a test file, ...
+#
+# With arguments (a lane, a marker or name expression, a file), no test collected (pytest's exit
+# code 5) means the selection is empty and is not a failure; the whole suite, run without
+# arguments as CI does, collecting nothing is one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+lane=()
+args_given=$#
+if [ "${1:-}" = "--fast" ]; then
+  shift
+  lane=(-m "not slow")
+fi
 bash scripts/setup.sh compare
 .venv/bin/ruff check src tests benchmarks scripts docs/images
 .venv/bin/ruff format --check src tests benchmarks scripts docs/images
-.venv/bin/python -m pytest "$@"
+status=0
+.venv/bin/python -m pytest "${lane[@]}" "$@" || status=$?
+if [ "$status" -eq 5 ] && [ "$args_given" -gt 0 ]; then
+  echo "test.sh: no test matches the selection" >&2
+  status=0
+fi
+exit "$status"

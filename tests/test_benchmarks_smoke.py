@@ -18,6 +18,7 @@ def _run(*args: str) -> subprocess.CompletedProcess:
     )
 
 
+@pytest.mark.slow
 def test_compare_geql_methods_print_a_table() -> None:
     done = _run(
         "compare_sb3.py", "--seeds", "2", "--tasks", "blackjack,nchain",
@@ -41,6 +42,7 @@ def test_compare_geql_methods_print_a_table() -> None:
     assert 0 <= float(tests[0].rsplit("= ", 1)[1]) <= 1, tests[0]
 
 
+@pytest.mark.slow
 def test_compare_uniform_random_is_the_floor_row() -> None:
     done = _run(
         "compare_sb3.py", "--seeds", "2", "--tasks", "blackjack,nchain",
@@ -62,6 +64,7 @@ def test_compare_uniform_random_is_the_floor_row() -> None:
     assert float(rows["n-Chain"][5].replace(",", "")) > 0, rows["n-Chain"]
 
 
+@pytest.mark.slow
 def test_compare_refuses_unknown_names_before_running() -> None:
     done = _run("compare_sb3.py", "--tasks", "pong")
     assert done.returncode == 2 and "unknown tasks ['pong']" in done.stderr
@@ -71,6 +74,7 @@ def test_compare_refuses_unknown_names_before_running() -> None:
     assert done.returncode == 2 and "must be >= 0, got -1" in done.stderr
 
 
+@pytest.mark.slow
 def test_compare_settings_reach_the_geql_methods_and_are_checked_first() -> None:
     common = ("compare_sb3.py", "--seeds", "1", "--tasks", "blackjack",
               "--methods", "geql default preset")  # fmt: skip
@@ -96,6 +100,7 @@ def test_compare_settings_reach_the_geql_methods_and_are_checked_first() -> None
     assert done.returncode == 2 and "must be >= 1, got 0" in done.stderr
 
 
+@pytest.mark.slow
 def test_compare_with_stable_baselines3_and_gbrl() -> None:
     pytest.importorskip("stable_baselines3", reason="the [compare] extra is not installed")
     pytest.importorskip("gbrl", reason="the [compare] extra is not installed")
@@ -106,6 +111,7 @@ def test_compare_with_stable_baselines3_and_gbrl() -> None:
     assert "| n-Chain | sb3 dqn |" in done.stdout and "| n-Chain | gbrl ppo |" in done.stdout
 
 
+@pytest.mark.slow
 def test_ablation_runs_one_variant() -> None:
     done = _run(
         "ablation_defaults.py", "--seeds", "2", "--blackjack-seeds", "2", "--variants", "paper"
@@ -114,6 +120,7 @@ def test_ablation_runs_one_variant() -> None:
     assert "| paper |" in done.stdout
 
 
+@pytest.mark.slow
 def test_visual_grid_ablation_runs_one_variant() -> None:
     done = _run("ablation_visual_grid.py", "--seeds", "1", "--episodes", "2", "--variants", "geql")
     assert done.returncode == 0, done.stderr
@@ -129,6 +136,7 @@ def test_version_comparison_refuses_bad_input_before_any_work() -> None:
     assert done.returncode == 2 and "not a registered Gymnasium id" in done.stderr
 
 
+@pytest.mark.slow
 def test_version_comparison_of_a_revision_with_itself_trains_the_same_model() -> None:
     if subprocess.run(["git", "-C", str(BENCHMARKS), "rev-parse"], capture_output=True).returncode:
         pytest.skip("not a git checkout")
@@ -143,6 +151,7 @@ def test_version_comparison_of_a_revision_with_itself_trains_the_same_model() ->
         assert "same model in 2 of 2" in done.stdout, done.stdout
 
 
+@pytest.mark.slow
 def test_blackjack_regret_splits_the_gap() -> None:
     done = _run("blackjack_regret.py", "--seeds", "2", "--episodes", "30")
     assert done.returncode == 0, done.stderr
@@ -177,6 +186,7 @@ def test_value_horizon_prints_refreshes_bound_and_values() -> None:
         assert 0.5 <= float(share) <= 1.0 and seeds in ("0 of 1)", "1 of 1)"), row
 
 
+@pytest.mark.slow
 def test_value_horizon_refuses_bad_input_before_training() -> None:
     for args, message in (
         (("--budgets", "2000,1000"), "budgets must increase"),
@@ -188,6 +198,7 @@ def test_value_horizon_refuses_bad_input_before_training() -> None:
         assert done.returncode == 2 and message in done.stderr, (args, done.stderr)
 
 
+@pytest.mark.slow
 def test_keep_best_prints_the_final_and_the_kept_policy() -> None:
     done = _run("keep_best.py", "--seeds", "1", "--budget", "2000", "--eval-every", "1000")
     assert done.returncode == 0, done.stderr
@@ -208,6 +219,7 @@ def test_keep_best_prints_the_final_and_the_kept_policy() -> None:
         assert done.returncode == 2 and message in done.stderr, (args, done.stderr)
 
 
+@pytest.mark.slow
 def test_segment_ablation_prints_a_row_per_setting_and_refuses_bad_segments() -> None:
     done = _run("ablation_segments.py", "--seeds", "2", "--budget", "1500", "--segments", "300,0")
     assert done.returncode == 0, done.stderr
@@ -223,6 +235,7 @@ def test_segment_ablation_prints_a_row_per_setting_and_refuses_bad_segments() ->
         assert done.returncode == 2 and "--segments" in done.stderr
 
 
+@pytest.mark.slow
 def test_selection_ablation_pairs_the_final_and_the_selected_policy() -> None:
     done = _run("ablation_selection.py", "--seeds", "2", "--tasks", "blackjack,nchain",
                 "--settings", '[{}, {"preset": "geql-long-horizon"}]',

@@ -38,6 +38,7 @@ def run_cli(*args: str) -> subprocess.CompletedProcess:
     )
 
 
+@pytest.mark.slow
 def test_deep_rl_configs_run_resume_and_report_through_the_cli(tmp_path) -> None:
     from geql.experiments.report import write_report
     from geql.experiments.specs import spec_from_dict

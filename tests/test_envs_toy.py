@@ -21,6 +21,8 @@ from geql.errors import ConfigError
 # Fixed seeds make the statistical tests deterministic; the thresholds leave a wide margin anyway.
 Z_MAX = 4.5
 N_EPISODES = 200_000
+# The fast lane plays fewer episodes where the test still holds (the same test, less power).
+EPISODE_COUNTS = [20_000, pytest.param(N_EPISODES, marks=pytest.mark.slow)]
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -74,6 +76,7 @@ def _z(a: np.ndarray, b: np.ndarray) -> float:
     return (a.mean() - b.mean()) / se
 
 
+@pytest.mark.slow
 def test_blackjack_matches_gymnasium_sab() -> None:
     ours = gym.make("geql/Blackjack-v0").unwrapped
     reference = gym.make("Blackjack-v1", sab=True).unwrapped
@@ -153,10 +156,11 @@ def _z_exact(returns: np.ndarray, exact: Fraction) -> float:
     return (returns.mean() - float(exact)) / (returns.std(ddof=1) / math.sqrt(len(returns)))
 
 
-def test_blackjack_always_stick_matches_exact_value() -> None:
+@pytest.mark.parametrize("episodes", EPISODE_COUNTS)
+def test_blackjack_always_stick_matches_exact_value(episodes: int) -> None:
     exact = _exact_value(hit_below=0)
     assert float(exact) == pytest.approx(-0.183, abs=0.001)
-    returns, _ = _play(gym.make("geql/Blackjack-v0"), lambda obs: 0, N_EPISODES, seed=3)
+    returns, _ = _play(gym.make("geql/Blackjack-v0"), lambda obs: 0, episodes, seed=3)
     assert abs(_z_exact(returns, exact)) < Z_MAX
 
 

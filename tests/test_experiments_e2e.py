@@ -132,6 +132,7 @@ def test_failing_trials_are_retried_reported_and_exit_nonzero(tmp_path, capsys):
     assert "FAILED rmax trial 0" in (out / "nchain-quick" / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_blackjack_reproduce_writes_reports_and_index(tmp_path):
     out = tmp_path / "results"
     code = main(
@@ -163,6 +164,22 @@ def test_blackjack_reproduce_writes_reports_and_index(tmp_path):
     )
 
 
+def test_reproduce_writes_the_reports_and_the_index_of_the_specs_it_finds(tmp_path, monkeypatch):
+    """The fast lane's reproduce: the same command on n-Chain alone (the visual specs' shared
+    systems and Blackjack's ten-config report are what make the whole reproduction slow)."""
+    monkeypatch.setattr("geql.experiments.specs.available_specs", lambda: ["nchain"])
+    out = tmp_path / "results"
+    args = ["reproduce", "--scale", "quick", "--trials", "2", "--episodes", "12"]
+    assert main([*args, "--workers", "2", "--no-progress", "--out", str(out)]) == 0
+    index = (out / "README.md").read_text()
+    assert "n-Chain" in index and "Blackjack" not in index
+    assert (out / "nchain-quick" / "report.md").exists()
+    assert (out / "nchain-quick" / "running-average.png").exists()
+    assert not [p for p in out.iterdir() if p.name.startswith(("blackjack", "visual", "hill"))]
+    assert len(returns_in(out / "nchain-quick", "nchain", 2, 12)) == 10
+
+
+@pytest.mark.slow
 def test_kill_minus_nine_then_resume_equals_an_uninterrupted_run(tmp_path):
     trials, episodes = 150, 30
     args = [*NCHAIN, "--trials", str(trials), "--episodes", str(episodes)]
@@ -223,7 +240,9 @@ def _alive(pid: int) -> bool:
 
 
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process tree from /proc")
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+@pytest.mark.parametrize(
+    "sig", [signal.SIGTERM, pytest.param(signal.SIGKILL, marks=pytest.mark.slow)]
+)
 def test_killing_a_run_leaves_no_worker_processes_behind(tmp_path, sig):
     # Only the run's own process gets the signal (not its process group), as from `kill PID`.
     proc = subprocess.Popen(
@@ -263,6 +282,7 @@ def test_killing_a_run_leaves_no_worker_processes_behind(tmp_path, sig):
                 os.kill(pid, signal.SIGKILL)
 
 
+@pytest.mark.slow
 def test_ray_backend_gives_the_local_results(tmp_path):
     pytest.importorskip("ray")
     args = [

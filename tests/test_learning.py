@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
+import pytest
 from scipy import stats
 
 import geql
@@ -35,6 +36,7 @@ def _mean_returns(
     return np.array(means), agents
 
 
+@pytest.mark.slow
 def test_blackjack_default_booster_beats_linear_and_always_stick() -> None:
     """geql's default preset, no hyperparameters passed."""
     seeds = range(20)
@@ -48,6 +50,7 @@ def test_blackjack_default_booster_beats_linear_and_always_stick() -> None:
     assert greedy.mean() >= ALWAYS_STICK + 0.05, greedy.mean()
 
 
+@pytest.mark.slow
 def test_blackjack_paper_preset_booster_stays_at_always_stick() -> None:
     """A finding, kept honest: Algorithm 1 as written cannot learn from one-row trees."""
     seeds = range(5)
@@ -56,6 +59,7 @@ def test_blackjack_paper_preset_booster_stays_at_always_stick() -> None:
     assert greedy.mean() < ALWAYS_STICK + 0.02, greedy
 
 
+@pytest.mark.slow
 def test_cartpole_default_booster_learns() -> None:
     """geql's default preset on the first env a user tries: far above random (about 22)."""
     seeds = range(3)
@@ -72,6 +76,7 @@ def test_cartpole_default_booster_learns() -> None:
     assert greedy.mean() > 150, greedy
 
 
+@pytest.mark.slow
 def test_long_horizon_preset_swings_acrobot_up() -> None:
     """Acrobot's reward comes about 100 steps after the decisions that earn it: the long-horizon
     preset's greedy policy after 30,000 env steps (as benchmarks/compare_sb3.py evaluates it)."""
@@ -86,6 +91,7 @@ def test_long_horizon_preset_swings_acrobot_up() -> None:
     assert np.mean(greedy) > -100 and min(greedy) > -115, greedy
 
 
+@pytest.mark.slow
 def test_long_run_preset_keeps_its_cartpole_policy() -> None:
     """Under the defaults CartPole's greedy policy peaks after about 50 target refreshes and falls
     as more accumulate; the long-run preset's final policy (no policy selection: the model the
@@ -103,6 +109,7 @@ def test_long_run_preset_keeps_its_cartpole_policy() -> None:
     assert np.mean(greedy) > 400 and min(greedy) > 300, greedy
 
 
+@pytest.mark.slow
 def test_nchain_rmax_beats_iauu_beats_uniform() -> None:
     seeds = range(200)
     chain = {"env_kwargs": {"max_episode_steps": 100}}
@@ -114,6 +121,18 @@ def test_nchain_rmax_beats_iauu_beats_uniform() -> None:
     assert stats.ttest_ind(iauu, uniform, equal_var=False).pvalue < 0.01
 
 
+def test_nchain_rmax_beats_uniform_at_small_scale() -> None:
+    """The fast lane's share of the claim above: RMax's lead over uniform exploration is wide
+    enough to show on a few seeds and short episodes."""
+    seeds = range(20)
+    chain = {"env_kwargs": {"max_episode_steps": 50}}
+    rmax, _ = _mean_returns("geql/NChain-v0", "rmax", None, seeds, 20, **chain)
+    uniform, _ = _mean_returns("geql/NChain-v0", "tabular", "uniform", seeds, 20, **chain)
+    assert rmax.mean() > uniform.mean()
+    assert stats.ttest_ind(rmax, uniform, equal_var=False).pvalue < 0.01
+
+
+@pytest.mark.slow
 def test_tabular_keeps_learning_in_long_runs_under_geql_defaults() -> None:
     """The paper's alpha_t = 0.15 / (1 + 0.04 t) is 0.002 by episode 2000 and learning stalls;
     geql's constant step keeps improving. Measured (10 seeds, mean return per 50-step episode,
