@@ -2,7 +2,8 @@
 # The test suite: sets up .venv if needed, checks style with ruff, then runs pytest.
 #
 #   ./scripts/test.sh                   everything, the slow tests too (what CI runs)
-#   ./scripts/test.sh --fast            the fast lane: pytest -m "not slow" (the edit-test loop)
+#   ./scripts/test.sh --fast            the fast lane: pytest -m "not slow" on two workers
+#                                       (pytest-xdist; the edit-test loop)
 #   ./scripts/test.sh [--fast] ARGS...  pytest ARGS on top: -m slow, -k NAME, a test file, ...
 #
 # With arguments (a lane, a marker or name expression, a file), no test collected (pytest's exit
@@ -14,7 +15,10 @@ lane=()
 args_given=$#
 if [ "${1:-}" = "--fast" ]; then
   shift
-  lane=(-m "not slow")
+  # Two workers, one per core: the fast tests are independent. The full run stays in one
+  # process: its kill, SIGTERM and resume tests start worker pools of their own and wait for
+  # them against deadlines.
+  lane=(-m "not slow" -n 2)
 fi
 bash scripts/setup.sh compare
 .venv/bin/ruff check src tests benchmarks scripts docs/images

@@ -14,6 +14,7 @@ from pathlib import Path
 import fixture_envs  # noqa: F401  (registers Broken-v0 and Counting-v0, in code as specs need)
 import numpy as np
 import pytest
+from processes import alive, descendants
 
 from geql.cli import main
 from geql.experiments.runner import make_plan
@@ -167,7 +168,7 @@ def test_blackjack_reproduce_writes_reports_and_index(tmp_path):
 def test_reproduce_writes_the_reports_and_the_index_of_the_specs_it_finds(tmp_path, monkeypatch):
     """The fast lane's reproduce: the same command on n-Chain alone (the visual specs' shared
     systems and Blackjack's ten-config report are what make the whole reproduction slow)."""
-    monkeypatch.setattr("geql.experiments.specs.available_specs", lambda: ["nchain"])
+    monkeypatch.setattr("geql.cli.experiments.available_specs", lambda: ["nchain"])
     out = tmp_path / "results"
     args = ["reproduce", "--scale", "quick", "--trials", "2", "--episodes", "12"]
     assert main([*args, "--workers", "2", "--no-progress", "--out", str(out)]) == 0
@@ -214,31 +215,6 @@ def test_kill_minus_nine_then_resume_equals_an_uninterrupted_run(tmp_path):
     )
 
 
-def _descendants(pid: int) -> set[int]:
-    """Every live process below ``pid`` (read from /proc)."""
-    children: dict[int, list[int]] = {}
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
-    found, todo = set(), [pid]
-    while todo:
-        for child in children.get(todo.pop(), []):
-            found.add(child)
-            todo.append(child)
-    return found
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process tree from /proc")
 @pytest.mark.parametrize(
     "sig", [signal.SIGTERM, pytest.param(signal.SIGKILL, marks=pytest.mark.slow)]
@@ -268,16 +244,16 @@ def test_killing_a_run_leaves_no_worker_processes_behind(tmp_path, sig):
         while time.monotonic() < deadline and not list(tmp_path.glob("*/*/trial-*.parquet")):
             assert proc.poll() is None
             time.sleep(0.05)
-        workers = _descendants(proc.pid)
+        workers = descendants(proc.pid)
         assert len(workers) >= 3  # the fork server and its two workers, at least
         proc.send_signal(sig)
         proc.wait(timeout=30)
         deadline = time.monotonic() + 15
-        while time.monotonic() < deadline and any(_alive(p) for p in workers):
+        while time.monotonic() < deadline and any(alive(p) for p in workers):
             time.sleep(0.1)
-        assert not [p for p in workers if _alive(p)], "worker processes outlived the run"
+        assert not [p for p in workers if alive(p)], "worker processes outlived the run"
     finally:
-        for pid in _descendants(proc.pid) | {proc.pid}:
+        for pid in descendants(proc.pid) | {proc.pid}:
             with contextlib.suppress(ProcessLookupError):
                 os.kill(pid, signal.SIGKILL)
 

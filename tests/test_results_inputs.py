@@ -22,6 +22,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
+from processes import alive, descendants
 from test_experiments_fakes import fake_trial
 
 from geql.cli import main
@@ -176,28 +177,6 @@ def test_report_warns_about_trial_files_the_manifest_does_not_list(tmp_path, cap
 # -- 2. SIGTERM ends a run as Ctrl-C does ----------------------------------------------------
 
 
-def _descendants(pid: int) -> set[int]:
-    children: dict[int, list[int]] = {}
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        with contextlib.suppress(OSError, IndexError):
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-            children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
-    found, todo = set(), [pid]
-    while todo:
-        for child in children.get(todo.pop(), []):
-            found.add(child)
-            todo.append(child)
-    return found
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process tree from /proc")
 def test_sigterm_ends_a_run_with_one_line_exit_143_and_a_resumable_folder(tmp_path):
     args = ["run", "nchain", "--scale", "quick", "--workers", "2", "--no-progress"]
@@ -214,17 +193,17 @@ def test_sigterm_ends_a_run_with_one_line_exit_143_and_a_resumable_folder(tmp_pa
             assert proc.poll() is None, proc.stderr.read()
             assert time.monotonic() < deadline, "no trial file within two minutes"
             time.sleep(0.02)
-        workers = _descendants(proc.pid)
+        workers = descendants(proc.pid)
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=60)
         assert proc.returncode == 143
         assert one_line(err) == "geql: terminated"  # and no leaked-semaphore warning
         deadline = time.monotonic() + 15
-        while time.monotonic() < deadline and any(_alive(p) for p in workers):
+        while time.monotonic() < deadline and any(alive(p) for p in workers):
             time.sleep(0.05)
-        assert not [p for p in workers if _alive(p)], "worker processes outlived the run"
+        assert not [p for p in workers if alive(p)], "worker processes outlived the run"
     finally:
-        for pid in _descendants(proc.pid) | workers | {proc.pid}:
+        for pid in descendants(proc.pid) | workers | {proc.pid}:
             with contextlib.suppress(ProcessLookupError):
                 os.kill(pid, signal.SIGKILL)
         proc.wait()
