@@ -33,3 +33,17 @@ def test_the_docs_site_builds_strictly(tmp_path) -> None:
     assert done.returncode == 0, done.stdout + done.stderr
     assert (tmp_path / "site" / "index.html").exists()
     assert (tmp_path / "site" / "api" / "geql" / "index.html").exists()
+
+
+def test_the_preset_guide_names_every_registered_preset_and_no_other() -> None:
+    """The decision table in docs/guide/presets.md against the registry, the one list."""
+    import re
+
+    from geql import registry
+
+    text = (ROOT / "docs" / "guide" / "presets.md").read_text()
+    table = text.split("| preset | use it when |", 1)[1].split("\n\n", 1)[0]
+    named = set(re.findall(r"^\| `([a-z0-9-]+)`", table, re.M))
+    if "geql-v1` ... `geql-v4" in table:  # one row for the earlier defaults
+        named |= {f"geql-v{k}" for k in range(1, 5)}
+    assert named == set(registry.names("preset"))
