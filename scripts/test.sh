@@ -2,8 +2,10 @@
 # The test suite: sets up .venv if needed, checks style with ruff, then runs pytest.
 #
 #   ./scripts/test.sh                   everything, the slow tests too (what CI runs)
-#   ./scripts/test.sh --fast            the fast lane: pytest -m "not slow" on two workers
-#                                       (pytest-xdist; the edit-test loop)
+#   ./scripts/test.sh --fast            the fast lane: pytest -m "not slow" (the edit-test loop)
+#
+# pytest runs on two workers (pytest-xdist), one per core of the machines we test on; the
+# slowest tests are listed at the end.
 #   ./scripts/test.sh [--fast] ARGS...  pytest ARGS on top: -m slow, -k NAME, a test file, ...
 #
 # With arguments (a lane, a marker or name expression, a file), no test collected (pytest's exit
@@ -15,16 +17,15 @@ lane=()
 args_given=$#
 if [ "${1:-}" = "--fast" ]; then
   shift
-  # Two workers, one per core: the fast tests are independent. The full run stays in one
-  # process: its kill, SIGTERM and resume tests start worker pools of their own and wait for
-  # them against deadlines.
-  lane=(-m "not slow" -n 2)
+  lane=(-m "not slow")
 fi
 bash scripts/setup.sh compare
 .venv/bin/ruff check src tests benchmarks scripts docs/images
 .venv/bin/ruff format --check src tests benchmarks scripts docs/images
 status=0
-.venv/bin/python -m pytest "${lane[@]}" "$@" || status=$?
+# Every test is independent of the others; the kill, SIGTERM and resume tests, which start
+# worker pools of their own, wait for them against deadlines that hold on a loaded machine.
+.venv/bin/python -m pytest -n 2 --durations=15 "${lane[@]}" "$@" || status=$?
 if [ "$status" -eq 5 ] && [ "$args_given" -gt 0 ]; then
   echo "test.sh: no test matches the selection" >&2
   status=0
