@@ -21,9 +21,16 @@ nav:
       - Choosing a preset: guide/presets.md
       - Python API: guide/python-api.md
       - Command line: guide/cli.md
-      - Environments: guide/environments.md
+      - Environments:
+          - guide/environments.md
+          - Blackjack: guide/environments/blackjack.md
+          - n-Chain: guide/environments/nchain.md
+          - Visual Grid World: guide/environments/visual-grid.md
+          - Visual Hill Climbing: guide/environments/hill-climbing.md
+          - Any Gymnasium env: guide/environments/gymnasium.md
       - Experiments and specs: experiments.md
       - The voxel world: voxel.md
+      - Reproducibility and provenance: guide/reproducibility.md
       - Security and trust model: security.md
       - Writing your own component, env or spec: guide/extending.md
   - Algorithms:
