@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,10 +13,12 @@ from test_experiments_fakes import fake_trial, flaky_trial
 
 from geql.errors import ConfigError
 from geql.experiments.backends import LocalBackend
-from geql.experiments.report import write_report
+from geql.experiments.report import SUMMARY, validate_summary, write_report
 from geql.experiments.runner import make_plan, run_chunk, run_experiment
 from geql.experiments.specs import spec_from_dict
 from geql.experiments.store import ResultStore
+
+RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
 
 
 def toy_spec(seed=11):
@@ -191,6 +194,30 @@ def test_report_checks_claims_on_fake_data(tmp_path, backend):
     assert row.strip("|").split("|")[3].strip() == "n/a", row
     assert (tmp_path / "run" / "running-average.png").stat().st_size > 1000
     assert summary.trials_loaded == summary.trials_expected == 60
+
+
+def test_report_writes_a_summary_with_the_committed_summaries_schema(tmp_path, backend):
+    plan = make_plan(toy_spec(), "quick", trials=4)
+    run_experiment(plan, tmp_path / "run", backend, progress=False, trial_fn=fake_trial)
+    write_report(tmp_path / "run")
+    summary = json.loads((tmp_path / "run" / SUMMARY).read_text())
+    assert validate_summary(summary) == []
+    spec = toy_spec()
+    returns = returns_of(tmp_path / "run", spec, 4, 10)
+    rmax = next(row for row in summary["final"] if row["config"] == "rmax")
+    per_trial = [np.mean(returns["rmax", t]) for t in range(4)]
+    assert rmax["trials"] == 4
+    assert rmax["whole_run"]["mean"] == pytest.approx(np.mean(per_trial))
+    assert rmax["whole_run"]["stderr"] == pytest.approx(np.std(per_trial, ddof=1) / 2)
+    assert [c["verdict"] for c in summary["claims"]] == ["holds", "does not hold"]
+    assert summary["provenance"]["spec_hash"] == spec.spec_hash(10)
+    assert summary["provenance"]["scale"] == "quick"
+    # The committed reports' summaries (parsed from their report.md) have the same schema, so
+    # the script that builds the docs' tables reads a fresh run's summary as it reads them.
+    committed = sorted(RESULTS.glob("*/summary.json"))
+    assert len(committed) == len(list(RESULTS.glob("*/report.md"))) > 0
+    for path in committed:
+        assert validate_summary(json.loads(path.read_text())) == [], path
 
 
 def test_force_never_moves_aside_a_folder_another_run_is_filling(tmp_path, backend):

@@ -9,7 +9,7 @@ from geql.experiments.report.compute import ComputeRow, MeanAndError, ReportData
 from geql.experiments.report.figures import Figures
 from geql.experiments.report.load import LoadedRun
 from geql.experiments.report.markdown import document, image, section, table
-from geql.experiments.specs import ClaimSpec
+from geql.experiments.report.summary import claim_test
 
 
 def _f(value: float | None, digits: int = 3) -> str:
@@ -122,22 +122,9 @@ def welch_tests(run: LoadedRun, data: ReportData) -> list[str]:
     )
 
 
-def _claim_test(c: ClaimSpec) -> str:
-    """What the claim's verdict is decided by, in words."""
-    if c.kind == "greater":
-        return f"A > B, Welch p < {c.alpha} ({c.metric})"
-    if c.kind == "no_difference":
-        return f"Welch p >= {c.alpha} ({c.metric})"
-    if c.kind == "learns":
-        if c.from_episode:
-            return f"last-k > the k from episode {c.from_episode + 1}, paired p < {c.alpha}"
-        return f"last-k > first-k, paired p < {c.alpha}"
-    return f"mean > 0, one-sample t-test p < {c.alpha} ({c.metric})"  # "positive"
-
-
 def claims(results: list[ClaimResult]) -> list[str]:
     """Each of the paper's claims, its test, what was measured and the verdict."""
-    rows = [[r.claim.text, _claim_test(r.claim), r.measured, f"**{r.verdict}**"] for r in results]
+    rows = [[r.claim.text, claim_test(r.claim), r.measured, f"**{r.verdict}**"] for r in results]
     return section(
         "The paper's claims", table(["claim", "test", "measured", "verdict"], "llll", rows)
     )

@@ -14,6 +14,7 @@ from geql.experiments.report.figures import draw_figures
 from geql.experiments.report.load import load_run
 from geql.experiments.report.markdown import document, section, table
 from geql.experiments.report.sections import render
+from geql.experiments.report.summary import SUMMARY, summarize, summary_bytes
 
 REPORT = "report.md"
 INDEX_HEADING = "geql reproduction"
@@ -38,12 +39,18 @@ class ReportSummary:
 
 
 def write_report(run_dir: str | Path) -> ReportSummary:
-    """Write ``report.md`` and its figures into ``run_dir``: load, compute, draw, render."""
+    """Write ``report.md``, ``summary.json`` and the figures into ``run_dir``.
+
+    ``summary.json`` holds the report's tables as numbers (see
+    :mod:`geql.experiments.report.summary`), for the scripts that build the docs' tables.
+    """
     run = load_run(run_dir)
     run_dir = Path(run_dir)
     data = compute(run)
     figures = draw_figures(run.spec, data, run_dir)
-    text = render(run, data, figures, written=time.strftime("%Y-%m-%d %H:%M:%S"))
+    written = time.strftime("%Y-%m-%d %H:%M:%S")
+    text = render(run, data, figures, written=written)
+    atomic_write_bytes(run_dir / SUMMARY, summary_bytes(summarize(run, data, written)))
     atomic_write_bytes(run_dir / REPORT, text.encode())
     return ReportSummary(
         run_dir,
