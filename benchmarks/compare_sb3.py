@@ -22,21 +22,28 @@ steps, about 100 episodes; greedy over 3 episodes).
 
     pip install -e '.[compare]'
     python benchmarks/compare_sb3.py [--seeds 3] [--first-seed 0] [--tasks cartpole,acrobot]
-        [--methods ...] [--settings '{"double_q": true}'] [--budget 60000]
+        [--methods ...] [--settings '{"double_q": true}'] [--budget 60000] [--json PATH]
 
 ``--settings`` passes keyword arguments to every geql method (over its preset), so a variant of
 the defaults is measured on exactly this protocol; ``--budget`` replaces every task's budget.
 
 After the table, Welch's t-test over seeds of the first method listed against each other one.
+``--json PATH`` also writes every row (with its per-seed returns) and every test to PATH: the
+files under ``docs/data/compare_sb3/`` that ``scripts/docs_tables.py`` builds the docs' tables
+from.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
+import json
+import shlex
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -45,6 +52,7 @@ from gymnasium import spaces
 
 import geql
 import geql.envs  # noqa: F401  (registers the geql/ ids)
+from geql.atomic import atomic_write_bytes, check_output_path
 from geql.cli.types import bounded_int, json_object, positive_int, step_count
 from geql.envs.blackjack import policy_value
 from geql.errors import ConfigError
@@ -253,7 +261,18 @@ def main() -> None:
         "--settings", type=json_object, default={}, help="keyword arguments for the geql methods"
     )
     parser.add_argument("--budget", type=step_count, help="env steps for every task")
+    parser.add_argument(
+        "--json",
+        type=Path,
+        metavar="PATH",
+        help="also write the results (per-seed returns, times, tests) to PATH, for docs/data/",
+    )
     args = parser.parse_args()
+    if args.json is not None:
+        try:
+            check_output_path(args.json, "--json")
+        except ConfigError as error:
+            parser.error(str(error))
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     for kind, names, known in (("tasks", tasks, TASKS), ("methods", methods, METHODS)):
@@ -291,6 +310,7 @@ def main() -> None:
     )
     print("|---|---|---:|---:|---:|---:|")
     scores_of: dict[str, dict[str, list[float]]] = {}
+    records: list[dict[str, Any]] = []
     for key in tasks:
         task = replace(TASKS[key], settings=args.settings)
         if args.budget:
@@ -320,21 +340,56 @@ def main() -> None:
                 f"{np.mean(walls):.1f} s | {np.mean(cpus):.1f} s | {np.mean(rates):,.0f} |",
                 flush=True,
             )
-    print_tests(scores_of)
+            records.append(
+                {
+                    "task": task.name,
+                    "method": method,
+                    "budget": task.budget,
+                    "exact": task.exact is not None,
+                    "seeds": [seeds[0], seeds[-1]],
+                    "greedy_return": {"mean": float(np.mean(scores)), "stderr": float(se)},
+                    "digits": digits,
+                    "wall_s": float(np.mean(walls)),
+                    "cpu_s": float(np.mean(cpus)),
+                    "steps_per_s": float(np.mean(rates)),
+                    "returns": [float(s) for s in scores],
+                }
+            )
+    tests = print_tests(scores_of)
+    if args.json is not None:
+        result = {
+            "script": "benchmarks/compare_sb3.py",
+            "command": shlex.join(["python", "benchmarks/compare_sb3.py", *sys.argv[1:]]),
+            "measured": time.strftime("%Y-%m-%d"),
+            "provenance": f"written by the script (geql {geql.__version__})",
+            "results": records,
+            "tests": tests,
+        }
+        text = json.dumps(result, indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+        atomic_write_bytes(args.json, text.encode())
 
 
-def print_tests(scores_of: dict[str, dict[str, list[float]]]) -> None:
+def print_tests(scores_of: dict[str, dict[str, list[float]]]) -> list[dict[str, Any]]:
     """Welch's t-test of the first method listed against each other one, per task.
 
     With a few seeds and wide spreads a ranking in the table is often noise; the test says
     whether the seeds can tell the two apart (two-sided p-value; n/a under two seeds).
     """
-    lines = []
+    lines, tests = [], []
     for task, by_method in scores_of.items():
         names = list(by_method)
         for other in names[1:]:
             test = welch_test(np.array(by_method[names[0]]), np.array(by_method[other]))
             p = "n/a" if np.isnan(test.p) else f"{test.p:.3g}"
+            tests.append(
+                {
+                    "task": task,
+                    "a": names[0],
+                    "b": other,
+                    "difference": float(test.difference),
+                    "p": None if np.isnan(test.p) else float(test.p),
+                }
+            )
             lines.append(
                 f"{task}: {names[0]} {test.mean_a:.4g} vs {other} {test.mean_b:.4g}, "
                 f"difference {test.difference:+.4g}, Welch p = {p}"
@@ -342,6 +397,7 @@ def print_tests(scores_of: dict[str, dict[str, list[float]]]) -> None:
     if lines:
         print("\nWelch's t-test over seeds, the first method listed against each other:")
         print("\n".join(lines))
+    return tests
 
 
 if __name__ == "__main__":

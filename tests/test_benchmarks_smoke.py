@@ -3,6 +3,7 @@ README; the full runs take minutes to hours)."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -19,12 +20,23 @@ def _run(*args: str) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.slow
-def test_compare_geql_methods_print_a_table() -> None:
+def test_compare_geql_methods_print_a_table(tmp_path) -> None:
     done = _run(
         "compare_sb3.py", "--seeds", "2", "--tasks", "blackjack,nchain",
-        "--methods", "geql default preset,geql paper preset",
+        "--methods", "geql default preset,geql paper preset", "--json", str(tmp_path / "r.json"),
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
+    # --json: the rows the table printed, with their seeds' returns, for docs/data/.
+    written = json.loads((tmp_path / "r.json").read_text())
+    assert [(r["task"], r["method"]) for r in written["results"]] == [
+        (task, method)
+        for task in ("Blackjack", "n-Chain")
+        for method in ("geql default preset", "geql paper preset")
+    ]
+    paper = written["results"][1]
+    assert paper["greedy_return"]["mean"] == pytest.approx(-0.1829, abs=1e-4)
+    assert paper["seeds"] == [0, 1] and len(paper["returns"]) == 2 and paper["digits"] == 4
+    assert [t["task"] for t in written["tests"]] == ["Blackjack", "n-Chain"]
     rows = [line for line in done.stdout.splitlines() if line.startswith("| Blackjack |")]
     assert len(rows) == 2 and "geql paper preset | -0.1829" in rows[1]
     assert "| training wall time | training CPU time |" in done.stdout
@@ -66,6 +78,8 @@ def test_compare_uniform_random_is_the_floor_row() -> None:
 
 @pytest.mark.slow
 def test_compare_refuses_unknown_names_before_running() -> None:
+    done = _run("compare_sb3.py", "--json", "no-such-folder/r.json", "--seeds", "1")
+    assert done.returncode == 2 and "--json" in done.stderr, done.stderr
     done = _run("compare_sb3.py", "--tasks", "pong")
     assert done.returncode == 2 and "unknown tasks ['pong']" in done.stderr
     done = _run("compare_sb3.py", "--seeds", "0")
