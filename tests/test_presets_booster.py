@@ -63,21 +63,15 @@ def test_paper_preset_is_algorithm_1_step_by_step() -> None:
     assert q.n_trees == 4
 
 
-# Every registered preset, by name: the registry's table is the one list.
-PRESETS = {name: preset(name) for name in registry.names("preset")}
+# Every registered preset, public and archived, by name: the registry's table is the one list.
+PRESETS = {
+    name: preset(name) for name in registry.names("preset") + registry.archived("preset")
+}
 
 
 def test_presets_are_complete_and_overridable() -> None:
-    assert set(PRESETS) == {
-        "paper",
-        "geql",
-        "geql-long-horizon",
-        "geql-long-run",
-        "geql-v1",
-        "geql-v2",
-        "geql-v3",
-        "geql-v4",
-    }
+    assert registry.names("preset") == ("geql", "paper", "geql-long-horizon", "geql-long-run")
+    assert registry.archived("preset") == ("geql-v1", "geql-v2", "geql-v3", "geql-v4")
     assert set(PAPER) == set(GEQL_V1) <= set(geql.DEFAULTS)
     for name, bundle in PRESETS.items():
         plain = {k for k in bundle if "." not in k}
@@ -139,11 +133,15 @@ def test_presets_are_complete_and_overridable() -> None:
 def test_each_flat_preset_equals_what_its_layered_definition_resolved_to() -> None:
     # tests/data/presets_layered.json holds every preset as the layered definitions (GEQL = V4 |
     # ..., V4 = V3 | ...) of commit 01d7657 resolved it: the flat tables are the same bundles,
-    # key for key and in the same order.
+    # key for key and in the same order (the presets themselves are listed in another order
+    # now: the public ones first, the default first). An archived preset loads the same bundle
+    # by its bare name and as "archive:<name>".
     layered = json.loads((Path(__file__).parent / "data" / "presets_layered.json").read_text())
-    assert list(PRESETS) == list(layered)
+    assert sorted(PRESETS) == sorted(layered)
     for name, bundle in layered.items():
         assert list(PRESETS[name].items()) == list(bundle.items()), name
+    for name in registry.archived("preset"):
+        assert list(preset(f"archive:{name}").items()) == list(layered[name].items()), name
 
 
 def test_schedule_floor_and_constant() -> None:
@@ -373,7 +371,8 @@ def test_cli_train_with_preset() -> None:
     done = subprocess.run(run + ["paper"], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0 and "preset paper" in done.stdout
     bad = subprocess.run(run + ["fastest"], capture_output=True, text=True, timeout=120)
-    assert bad.returncode == 2 and "invalid choice" in bad.stderr
+    assert bad.returncode == 2 and "unknown preset 'fastest'" in bad.stderr
+    assert len(bad.stderr.splitlines()) == 1 and "geql-v" not in bad.stderr  # archived: unoffered
     negative = subprocess.run(
         [sys.executable, "-m", "geql", "train", "blackjack", "-n", "-3"],
         capture_output=True,

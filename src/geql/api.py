@@ -30,7 +30,7 @@ from geql.assembly import (
 )
 from geql.errors import ConfigError
 from geql.featurizers import Featurizer
-from geql.presets import DEFAULT_PRESET
+from geql.presets import DEFAULT_PRESET, canonical_name
 
 if TYPE_CHECKING:
     from geql.visual_system import VisualSystem
@@ -86,9 +86,11 @@ def make_agent(
     :data:`EXPLORATIONS`), ignored by standalone agents. ``featurizer`` is a
     :class:`~geql.featurizers.Featurizer`, a registered name, or ``None`` for the default one of
     the observation space. ``preset`` names a registered bundle of hyperparameters, one of
-    ``geql.registry.names("preset")``: each is registered with a one-line summary in
-    :mod:`geql.registry`, its values are in :mod:`geql.presets` (``"geql"``, the default, and
-    ``"paper"``, Algorithm 1 with the paper's constants, among them); ``hyperparameters``
+    ``geql.registry.names("preset")`` (``"geql"``, the default, ``"paper"``, Algorithm 1 with
+    the paper's constants, ``"geql-long-horizon"``, ``"geql-long-run"``; each is registered with
+    a line on when to use it, and ``geql.config.preset_table(name)`` lists its values), or one
+    of geql's archived earlier defaults, as ``"archive:geql-v1"`` or by its bare name (the
+    agent's ``config["preset"]`` records the bare name either way); ``hyperparameters``
     override it, and each must be a parameter of one of the chosen components
     (their dataclasses in :mod:`geql.registry` say which, with ranges).
     ``visual_system`` (a :class:`~geql.visual_system.VisualSystem`) gives the paper's shared
@@ -108,7 +110,7 @@ def make_agent(
     choice.agent.check_requirements()  # a missing optional package, before any work
     env = make_env(env)
     config = {
-        "preset": preset,
+        "preset": canonical_name(preset),
         "approximator": approximator,
         "exploration": exploration,
         "seed_entropy": int(seed_seq.generate_state(1, np.uint64)[0]),

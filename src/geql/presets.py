@@ -4,8 +4,13 @@ A preset fills in every hyperparameter it names; keyword arguments passed to
 :func:`geql.make_agent` override it. Each preset is one complete, flat table, written once below
 (a preset is read without resolving any other). The list of presets, with a line on when to use
 each, is their registration in :mod:`geql.registry`, as for every other component.
-``"geql"`` is the default. The earlier defaults, ``"geql-v1"`` to ``"geql-v4"``, are kept so that
-the results run with them stay reproducible (the specs that were run with one name it).
+
+Four are public, the ones to choose among: ``"geql"`` (the default), ``"paper"``,
+``"geql-long-horizon"`` and ``"geql-long-run"``. geql's earlier defaults, ``"geql-v1"`` to
+``"geql-v4"``, are archived: kept so that the results run with them stay reproducible, never
+offered as a choice. One loads as ``"archive:geql-v1"``, the explicit form, or by its bare name,
+which the committed specs and benchmarks that ran one spell out (a spec's hash covers its text,
+so those specs keep it); both give the same table.
 
 A key ``"<method>.<name>"`` sets ``name`` for one approximator (or standalone agent) only: the
 booster's step size is not the tabular learner's.
@@ -235,21 +240,49 @@ GEQL_V4: dict[str, Any] = {
 }
 
 
-# Every preset, by name.
 DEFAULT_PRESET = "geql"
+ARCHIVE_PREFIX = "archive:"  # "archive:geql-v1": an archived preset, named as such
+
+
+def canonical_name(name: str) -> str:
+    """The registered name ``name`` means: ``"archive:geql-v1"`` is ``"geql-v1"``.
+
+    A public preset, an archived one by its bare name, or ``"archive:<archived name>"``;
+    anything else is a one-line ConfigError naming the public presets (and how to list the
+    archived ones), or, for ``"archive:<public name>"``, saying to write the name plainly.
+    """
+    public, archived = registry.names("preset"), registry.archived("preset")
+    if isinstance(name, str) and name.startswith(ARCHIVE_PREFIX):
+        bare = name[len(ARCHIVE_PREFIX) :]
+        if bare in archived:
+            return bare
+        if bare in public:
+            raise ConfigError(f"preset {bare!r} is not archived: name it {bare!r}")
+        raise ConfigError(
+            f"unknown archived preset {name!r}; the archived presets are "
+            f"{[ARCHIVE_PREFIX + n for n in archived]}"
+        )
+    if isinstance(name, str) and (name in public or name in archived):
+        return name
+    raise ConfigError(
+        f"unknown preset {name!r}; choose one of {list(public)} (`geql presets --all` lists the "
+        "archived earlier defaults too)"
+    )
+
+
+def is_archived(name: str) -> bool:
+    """Whether ``name`` (either spelling) is one of geql's archived earlier defaults."""
+    return canonical_name(name) in registry.archived("preset")
 
 
 def preset(name: str) -> dict[str, Any]:
     """A copy of the named preset's hyperparameters.
 
-    Presets are registered components of kind ``preset``; an unknown name is a ConfigError that
-    names the choices.
+    ``name`` is a public preset (``geql.registry.names("preset")``) or an archived one, as
+    ``"archive:<name>"`` or by its bare name (see the module docstring); an unknown name is a
+    one-line ConfigError that names the public presets.
     """
-    if not isinstance(name, str) or name not in registry.names("preset"):
-        raise ConfigError(
-            f"unknown preset {name!r}; choose one of {list(registry.names('preset'))}"
-        )
-    return dict(registry.get("preset", name).load())
+    return dict(registry.get("preset", canonical_name(name)).load())
 
 
 def for_method(bundle: dict[str, Any], method: str) -> dict[str, Any]:

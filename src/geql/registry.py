@@ -44,6 +44,7 @@ class Component:
     label: str | None = None
     requires: tuple[str, ...] = ()  # importable modules it needs beyond geql's own
     extra: str | None = None  # the pip extra that installs them
+    archived: bool = False  # kept so earlier results reproduce; never offered as a choice
 
     def check_requirements(self) -> None:
         """A one-line ConfigError if a module the component needs is not installed."""
@@ -129,8 +130,14 @@ def register(
     label: str | None = None,
     requires: tuple[str, ...] = (),
     extra: str | None = None,
+    archived: bool = False,
 ) -> Component:
-    """Add a component; a name already taken within its kind is an error."""
+    """Add a component; a name already taken within its kind is an error.
+
+    An ``archived`` component still loads by its name but is left out of :func:`names`, so no
+    list of choices (``--help``, argparse's choices, an error's "choose one of") offers it;
+    :func:`archived` lists them.
+    """
     if kind not in KINDS:
         raise ConfigError(f"unknown component kind {kind!r}; choose one of {KINDS}")
     if name in _REGISTRY[kind]:
@@ -146,24 +153,35 @@ def register(
         label or name,
         tuple(requires),
         extra,
+        archived,
     )
     _REGISTRY[kind][name] = component
     return component
 
 
 def names(kind: str) -> tuple[str, ...]:
-    """The registered names of one kind, in registration order."""
-    return tuple(_REGISTRY[kind])
+    """The registered names of one kind a user chooses among, in registration order.
+
+    Archived components (:func:`archived`) are left out.
+    """
+    return tuple(name for name, c in _REGISTRY[kind].items() if not c.archived)
+
+
+def archived(kind: str) -> tuple[str, ...]:
+    """The archived names of one kind: loadable, never offered (geql's earlier default presets)."""
+    return tuple(name for name, c in _REGISTRY[kind].items() if c.archived)
 
 
 def get(kind: str, name: str) -> Component:
-    """The component ``name`` of ``kind``, or a ConfigError naming the choices."""
+    """The component ``name`` of ``kind`` (archived ones too), or a ConfigError naming the choices.
+
+    The choices named are :func:`names`', without the archived ones.
+    """
     try:
         return _REGISTRY[kind][name]
     except KeyError:
-        raise ConfigError(
-            f"unknown {kind} {name!r}; choose one of {list(_REGISTRY.get(kind, ()))}"
-        ) from None
+        choices = list(names(kind)) if kind in _REGISTRY else []
+        raise ConfigError(f"unknown {kind} {name!r}; choose one of {choices}") from None
 
 
 def methods() -> tuple[str, ...]:
@@ -287,27 +305,58 @@ register(
     "the paper's keypoint pipeline, fit on the env (section 5.1)",
     params="geql.vision.features:VisualParams",
 )
-register("preset", "paper", "geql.presets:PAPER", "Algorithm 1 with the paper's constants")
-register("preset", "geql", "geql.presets:GEQL", "geql's measured defaults")
+# The presets a user chooses among, each with its "use it when" (docs/guide/presets.md has the
+# evidence), then geql's earlier defaults, archived: they load by name (the specs and benchmarks
+# that ran one spell it out) or as "archive:<name>", and no list of choices offers them.
+register(
+    "preset",
+    "geql",
+    "geql.presets:GEQL",
+    "start here: a new task, or runs of about 30,000 env steps",
+)
+register(
+    "preset",
+    "paper",
+    "geql.presets:PAPER",
+    "you want Algorithm 1 exactly as the paper states it (it does not learn the control tasks)",
+)
 register(
     "preset",
     "geql-long-horizon",
     "geql.presets:GEQL_LONG_HORIZON",
-    "geql's defaults for rewards long after the decisions (Acrobot)",
+    "rewards come a hundred or more steps after the decisions that earn them (Acrobot)",
 )
 register(
     "preset",
     "geql-long-run",
     "geql.presets:GEQL_LONG_RUN",
-    "geql's defaults for long runs: more backups, a policy that holds as they accumulate",
-)
-register("preset", "geql-v1", "geql.presets:GEQL_V1", "geql's first defaults (no frozen target)")
-register(
-    "preset", "geql-v2", "geql.presets:GEQL_V2", "geql's second defaults (no L2-penalized leaves)"
+    "the run goes well past 30,000 env steps, or the task needs more backups than CartPole's",
 )
 register(
-    "preset", "geql-v3", "geql.presets:GEQL_V3", "geql's third defaults (a round per 50 steps)"
+    "preset",
+    "geql-v1",
+    "geql.presets:GEQL_V1",
+    "geql's first defaults (no frozen target; what the two deep-RL reports ran)",
+    archived=True,
 )
 register(
-    "preset", "geql-v4", "geql.presets:GEQL_V4", "geql's fourth defaults (no policy selection)"
+    "preset",
+    "geql-v2",
+    "geql.presets:GEQL_V2",
+    "geql's second defaults (no L2-penalized leaves)",
+    archived=True,
+)
+register(
+    "preset",
+    "geql-v3",
+    "geql.presets:GEQL_V3",
+    "geql's third defaults (a round per 50 steps)",
+    archived=True,
+)
+register(
+    "preset",
+    "geql-v4",
+    "geql.presets:GEQL_V4",
+    "geql's fourth defaults (no policy selection)",
+    archived=True,
 )
