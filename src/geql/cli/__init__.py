@@ -19,6 +19,7 @@ from typing import NoReturn
 
 from geql import __version__
 from geql.cli import experiments as experiment_cli
+from geql.cli import presets as preset_cli  # geql presets
 from geql.cli import train as agent_cli
 from geql.cli import voxel as voxel_cli
 from geql.errors import GeqlError
@@ -77,6 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     agent_cli.register(subparsers)
     experiment_cli.register(subparsers)
+    preset_cli.register(subparsers)
     voxel_cli.register(subparsers)
     return parser
 

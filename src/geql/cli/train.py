@@ -15,6 +15,7 @@ from geql import registry
 from geql.api import make_env
 from geql.atomic import check_distinct_outputs, check_output_path
 from geql.callbacks import EvalCallback
+from geql.cli import presets as preset_cli
 from geql.cli.types import non_negative_int, positive_int, seed_int, step_count
 from geql.envs import SHORT_NAMES
 from geql.errors import ConfigError, EnvironmentMismatchError
@@ -104,6 +105,7 @@ DEFAULT_EPISODES = 500  # the budget without --episodes or --steps
 
 def _train(args: argparse.Namespace) -> int:
     env_id = resolve_env_id(args.env)
+    preset_cli.note_if_archived("train", args.preset)
     _check_outputs(args)
     env = make_env(env_id)  # a missing package (Box2D, ...) is one line, before any work
     if args.eval_every:
@@ -264,14 +266,15 @@ def _register_train(subparsers: argparse._SubParsersAction) -> None:
         help="epsilon-greedy exploration: uniform (the default, as make_agent's) or iauu (the "
         "paper's count-based exploration over k-means state clusters)",
     )
-    presets = registry.names("preset")
     train.add_argument(
         "--preset",
         default=DEFAULT_PRESET,
-        choices=presets,
+        type=preset_cli.preset_name,
+        metavar=preset_cli.public_metavar(),
         help="hyperparameter bundle: "
-        + "; ".join(f"{name}: {registry.get('preset', name).summary}" for name in presets)
-        + f" (default: {DEFAULT_PRESET}); --set overrides single values",
+        + preset_cli.public_help()
+        + f" (default: {DEFAULT_PRESET}); `geql presets NAME` prints its values; --set overrides "
+        "single values",
     )
     budget = train.add_mutually_exclusive_group()
     budget.add_argument(
