@@ -19,6 +19,7 @@ nav:
       - Coming from Stable-Baselines3: get-started/from-sb3.md
   - Guide:
       - Choosing a preset: guide/presets.md
+      - Hyperparameter reference: guide/hyperparameters.md
       - Python API: guide/python-api.md
       - Command line: guide/cli.md
       - Environments: guide/environments.md

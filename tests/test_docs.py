@@ -36,14 +36,19 @@ def test_the_docs_site_builds_strictly(tmp_path) -> None:
 
 
 def test_the_preset_guide_names_every_registered_preset_and_no_other() -> None:
-    """The decision table in docs/guide/presets.md against the registry, the one list."""
+    """docs/guide/presets.md against the registry, the one list: the decision table names the
+    public presets, the "Earlier defaults" table the archived ones, each exactly."""
     import re
 
     from geql import registry
 
     text = (ROOT / "docs" / "guide" / "presets.md").read_text()
-    table = text.split("| preset | use it when |", 1)[1].split("\n\n", 1)[0]
-    named = set(re.findall(r"^\| `([a-z0-9-]+)`", table, re.M))
-    if "geql-v1` ... `geql-v4" in table:  # one row for the earlier defaults
-        named |= {f"geql-v{k}" for k in range(1, 5)}
-    assert named == set(registry.names("preset"))
+
+    def first_column(header: str) -> set[str]:
+        table = text.split(header, 1)[1].split("\n\n", 1)[0]
+        return set(re.findall(r"^\| `([a-z0-9-]+)`", table, re.M))
+
+    assert first_column("| preset | use it when |") == set(registry.names("preset"))
+    earlier = text.split("\n## Earlier defaults\n", 1)[1]
+    assert first_column("| archived preset |") == set(registry.archived("preset"))
+    assert "| archived preset |" in earlier
