@@ -64,9 +64,7 @@ def test_paper_preset_is_algorithm_1_step_by_step() -> None:
 
 
 # Every registered preset, public and archived, by name: the registry's table is the one list.
-PRESETS = {
-    name: preset(name) for name in registry.names("preset") + registry.archived("preset")
-}
+PRESETS = {name: preset(name) for name in registry.names("preset") + registry.archived("preset")}
 
 
 def test_presets_are_complete_and_overridable() -> None:
