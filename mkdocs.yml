@@ -51,6 +51,7 @@ nav:
       - geql: api/geql.md
       - geql.errors: api/geql.errors.md
       - geql.config: api/geql.config.md
+      - geql.reference: api/geql.reference.md
       - geql.envs: api/geql.envs.md
       - geql.experiments: api/geql.experiments.md
   - Changelog: changelog.md

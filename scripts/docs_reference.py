@@ -1,7 +1,7 @@
 """Write the hyperparameter reference page from the registry's parameter declarations.
 
 ``python scripts/docs_reference.py`` writes docs/guide/hyperparameters.md from
-:func:`geql.config.reference_markdown` (every component's declared parameters, the paper's
+:func:`geql.reference.reference_markdown` (every component's declared parameters, the paper's
 value and each public preset's); ``--check`` only compares, and exits 1 if the committed page
 differs. tests/test_presets_archive.py runs the same comparison, so a changed declaration or
 preset fails the tests until the page is regenerated.
@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from geql.atomic import atomic_write_bytes
-from geql.config import reference_markdown
+from geql.reference import reference_markdown
 
 PAGE = Path(__file__).resolve().parent.parent / "docs" / "guide" / "hyperparameters.md"
 

@@ -57,15 +57,14 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     # kernels, the environments (Gymnasium), the paper's vision pipeline.
     ("trees", "envs", "vision"),
     # Helpers shared by several layers: step-size and epsilon schedules, policy rollouts, the
-    # featurizer base class and default featurizers.
-    ("schedules", "evaluation", "featurizers"),
-    # Leaves over the registry: parameter declaration and validation (whose descriptions show
-    # the presets' values beside the paper's), atomic file writes, the TensorBoard event writer.
-    ("config", "atomic", "tensorboard_log"),
+    # featurizer base class and default featurizers; the declared hyperparameters described
+    # under each preset (geql presets, the reference page).
+    ("schedules", "evaluation", "featurizers", "reference"),
     # The preset tables, looked up through the registry.
     ("presets",),
-    # The registry of component names (entry points, imported only when used).
-    ("registry",),
+    # Leaves over the errors: parameter declaration and validation, atomic file writes, the
+    # registry of component names, the TensorBoard event writer.
+    ("config", "atomic", "registry", "tensorboard_log"),
     # Leaves importing no geql module: the error types, transition batches and TD targets,
     # numba's cache folder (set before anything imports numba).
     ("errors", "transitions", "_numba_cache"),

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 import geql
-from geql import config, presets, registry
+from geql import presets, reference, registry
 from geql.agents.q_learning import QLearningParams
 from geql.approximators.booster.params import BoosterParams
 from geql.cli import build_parser
@@ -142,7 +142,7 @@ def test_geql_presets_name_prints_each_setting_beside_the_paper() -> None:
     assert "max_bins" not in booster  # not set by the preset: left out
     loop = out.split("agent q_learning\n", 1)[1].split("\n\n", 1)[0]
     assert re.search(r"^\* selection_steps +0 \(booster: 2000\) +0$", loop, re.M)
-    assert out == config.format_preset_table("geql") + "\n"
+    assert out == reference.format_preset_table("geql") + "\n"
     archived = geql_cli("presets", "archive:geql-v1")
     assert archived.returncode == 0 and archived.stdout.startswith("preset archive:geql-v1: ")
     assert re.search(r"^\* steps_per_tree +50 +0$", archived.stdout, re.M)
@@ -156,19 +156,19 @@ def test_geql_presets_with_a_bad_name_is_one_line_and_exit_2() -> None:
 
 
 def test_preset_table_lists_what_each_preset_fixes() -> None:
-    rows = config.preset_table("geql-long-run")
+    rows = reference.preset_table("geql-long-run")
     booster = {r.name: r for r in rows if r.component == "booster"}
     assert booster["advantage_learning"].value == 0.9 and booster["advantage_learning"].paper == 0
     assert booster["steps_per_tree"].value == 17 and booster["steps_per_tree"].differs
     assert all(r.fixed for r in rows)
-    every = config.preset_table("geql-long-run", every=True)
+    every = reference.preset_table("geql-long-run", every=True)
     assert len(every) > len(rows) and {r.name for r in every} >= {"max_bins", "selection_z"}
     # The paper preset fixes every parameter at the paper's value, so nothing differs.
-    assert not any(r.differs for r in config.preset_table("paper"))
+    assert not any(r.differs for r in reference.preset_table("paper"))
 
 
 def test_describe_shows_the_effective_defaults_beside_the_papers() -> None:
-    rows = {r.name: r for r in config.describe(BoosterParams)}
+    rows = {r.name: r for r in reference.describe(BoosterParams)}
     # What make_agent gives with no preset (the geql preset's), not the dataclass default.
     agent = geql.make_agent("CartPole-v1", "booster", seed=0)
     for name in ("alpha0", "steps_per_tree", "target_every", "l2_regularization", "max_bins"):
@@ -176,16 +176,16 @@ def test_describe_shows_the_effective_defaults_beside_the_papers() -> None:
     assert (rows["alpha0"].default, rows["alpha0"].paper) == (0.2, 0.15)
     assert rows["alpha0"].differs and not rows["max_depth"].differs
     assert rows["max_depth"].constraint == "an integer in [1, 20]"
-    loop = {r.name: r for r in config.describe(QLearningParams)}
+    loop = {r.name: r for r in reference.describe(QLearningParams)}
     assert loop["gamma"].default == 0.99 and loop["gamma"].paper == 0.95
     assert loop["selection_steps"].overrides == (("booster", 2000),)
     assert loop["selection_steps"].shown() == "0 (booster: 2000)"
     # Under the paper preset the effective defaults are the paper's.
-    assert not any(r.differs for r in config.describe(BoosterParams, preset="paper"))
+    assert not any(r.differs for r in reference.describe(BoosterParams, preset="paper"))
 
 
 def test_the_hyperparameter_reference_page_is_the_generated_one() -> None:
     page = ROOT / "docs" / "guide" / "hyperparameters.md"
-    assert page.read_text() == config.reference_markdown(), (
+    assert page.read_text() == reference.reference_markdown(), (
         "docs/guide/hyperparameters.md is stale: run scripts/docs_reference.py"
     )

@@ -88,7 +88,7 @@ def make_agent(
     the observation space. ``preset`` names a registered bundle of hyperparameters, one of
     ``geql.registry.names("preset")`` (``"geql"``, the default, ``"paper"``, Algorithm 1 with
     the paper's constants, ``"geql-long-horizon"``, ``"geql-long-run"``; each is registered with
-    a line on when to use it, and ``geql.config.preset_table(name)`` lists its values), or one
+    a line on when to use it, and ``geql.reference.preset_table(name)`` lists its values), or one
     of geql's archived earlier defaults, as ``"archive:geql-v1"`` or by its bare name (the
     agent's ``config["preset"]`` records the bare name either way); ``hyperparameters``
     override it, and each must be a parameter of one of the chosen components

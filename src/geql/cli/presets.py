@@ -14,8 +14,8 @@ import argparse
 import sys
 
 from geql import presets, registry
-from geql.config import format_preset_table
 from geql.errors import ConfigError
+from geql.reference import format_preset_table
 
 
 def preset_name(text: str) -> str:
