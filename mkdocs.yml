@@ -19,6 +19,7 @@ nav:
       - Coming from Stable-Baselines3: get-started/from-sb3.md
   - Guide:
       - Choosing a preset: guide/presets.md
+      - Hyperparameter reference: guide/hyperparameters.md
       - Python API: guide/python-api.md
       - Command line: guide/cli.md
       - Environments:
@@ -57,6 +58,7 @@ nav:
       - geql: api/geql.md
       - geql.errors: api/geql.errors.md
       - geql.config: api/geql.config.md
+      - geql.reference: api/geql.reference.md
       - geql.envs: api/geql.envs.md
       - geql.experiments: api/geql.experiments.md
   - Changelog: changelog.md

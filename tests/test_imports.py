@@ -57,8 +57,11 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     # kernels, the environments (Gymnasium), the paper's vision pipeline.
     ("trees", "envs", "vision"),
     # Helpers shared by several layers: step-size and epsilon schedules, policy rollouts, the
-    # featurizer base class and default featurizers, the preset tables.
-    ("schedules", "evaluation", "featurizers", "presets"),
+    # featurizer base class and default featurizers; the declared hyperparameters described
+    # under each preset (geql presets, the reference page).
+    ("schedules", "evaluation", "featurizers", "reference"),
+    # The preset tables, looked up through the registry.
+    ("presets",),
     # Leaves over the errors: parameter declaration and validation, atomic file writes, the
     # registry of component names, the TensorBoard event writer.
     ("config", "atomic", "registry", "tensorboard_log"),

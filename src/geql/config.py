@@ -4,7 +4,8 @@ A field is declared once with :func:`hyper` (its default, a one-line doc, and it
 an interval, a set of options, integer-ness, whether ``None`` is allowed); :func:`validate` checks
 a mapping of values against the dataclass in one place (type, range, NaN, infinity, unknown keys)
 and returns an instance. The model is scikit-learn's ``_parameter_constraints`` and CleanRL's
-documented ``Args`` dataclass. This module imports nothing heavy.
+documented ``Args`` dataclass. This module imports nothing heavy; what the declarations say
+under each preset (``geql presets``, the hyperparameter reference) is :mod:`geql.reference`.
 """
 
 from __future__ import annotations
@@ -72,7 +73,8 @@ def hyper(
     return dataclasses.field(default=default, metadata=metadata)
 
 
-def _kind_name(kind: type) -> str:
+def kind_name(kind: type) -> str:
+    """A kind of value (``float``, ``int``, ``bool``, ``str``) in words, as errors say it."""
     return {float: "a number", int: "an integer", bool: "true or false", str: "a string"}[kind]
 
 
@@ -82,7 +84,7 @@ def check_value(where: str, name: str, value: Any, metadata: Mapping[str, Any]) 
     if value is None:
         if metadata["nullable"]:
             return None
-        raise ConfigError(f"{where}: {name} must be {_kind_name(kind)}, got None")
+        raise ConfigError(f"{where}: {name} must be {kind_name(kind)}, got None")
     if kind is bool:
         if not isinstance(value, bool):
             raise ConfigError(f"{where}: {name} must be true or false, got {value!r}")
@@ -95,7 +97,7 @@ def check_value(where: str, name: str, value: Any, metadata: Mapping[str, Any]) 
     # Python's; bools are ints to Python but never a number here. Converting to int or float
     # keeps configs JSON-serializable (agent.save writes them).
     elif isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ConfigError(f"{where}: {name} must be {_kind_name(kind)}, got {value!r}")
+        raise ConfigError(f"{where}: {name} must be {kind_name(kind)}, got {value!r}")
     elif kind is int:
         # A float is refused even when whole (3.0), as Python's own integer arguments are
         # (range, list indices): whether a value is accepted should not hang on its digits.
@@ -158,19 +160,3 @@ def validate(cls: type[P], values: Mapping[str, Any], where: str) -> P:
     if check is not None:
         check(where)
     return instance
-
-
-def describe(cls: type) -> list[tuple[str, Any, str, str]]:
-    """``(name, default, constraint, doc)`` for every parameter: the README's tables."""
-    rows = []
-    for name, f in param_fields(cls).items():
-        meta = f.metadata
-        constraint = _kind_name(meta["kind"])
-        if meta["options"] is not None:
-            constraint = "one of " + ", ".join(map(str, meta["options"]))
-        elif meta["interval"] is not None:
-            constraint += f" in {meta['interval']}"
-        if meta["nullable"]:
-            constraint += " or None"
-        rows.append((name, f.default, constraint, meta["doc"]))
-    return rows
