@@ -55,12 +55,20 @@ def hyper(
     options: tuple[Any, ...] | None = None,
     kind: type = float,
     nullable: bool = False,
+    search: tuple[float, float] | bool | None = None,
+    log: bool = False,
 ) -> Any:
     """A dataclass field for a hyperparameter, with its documentation and constraints.
 
     ``kind`` is ``float``, ``int``, ``bool`` or ``str``. Integers are accepted for floats, not
     floats for integers (``3.0`` is refused for an ``int``); numpy's integer and float scalars
     are accepted wherever Python's are, and stored as Python's.
+
+    ``search`` and ``log`` are hints for ``geql tune`` (:mod:`geql.tuning`): the range
+    ``(low, high)`` worth searching for a number (on a log scale with ``log=True``), inside
+    ``interval``, which says what is valid, not what is sensible; ``search=False`` keeps an
+    option or a bool (searched by default) out of the default search space. A number without
+    a ``search`` range is not searched unless a space file asks for it.
     """
     metadata = {
         "doc": doc,
@@ -68,6 +76,8 @@ def hyper(
         "options": options,
         "kind": kind,
         "nullable": nullable,
+        "search": search,
+        "log": log,
     }
     return dataclasses.field(default=default, metadata=metadata)
 

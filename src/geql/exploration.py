@@ -73,13 +73,22 @@ class Explorer(ABC):
 class IAUUParams(EpsilonParams):
     """IAUU's hyperparameters: the epsilon schedule, the Gibbs temperature and ``phi``."""
 
-    rho: float = hyper(1.0, "Gibbs temperature", interval=Interval(0, 1e6, "right"))
-    n_clusters: int = hyper(16, "clusters of phi (k-means)", interval=Interval(1, 10**4), kind=int)
+    rho: float = hyper(
+        1.0, "Gibbs temperature", interval=Interval(0, 1e6, "right"), search=(0.01, 100.0), log=True
+    )
+    n_clusters: int = hyper(
+        16,
+        "clusters of phi (k-means)",
+        interval=Interval(1, 10**4),
+        kind=int,
+        search=(2, 64),
+        log=True,
+    )
     collapser_samples: int = hyper(
         2000, "random-play states phi is fit on", interval=Interval(1, 10**6), kind=int
     )
     uniform_mix: float = hyper(
-        0.0, "uniform share of the exploration draw", interval=Interval(0, 1)
+        0.0, "uniform share of the exploration draw", interval=Interval(0, 1), search=(0.0, 1.0)
     )
     count: str = hyper("all", "which steps are counted", options=("all", "exploration"), kind=str)
 

@@ -48,7 +48,13 @@ def _check_schedule(where: str, prefix: str, initial: float, minimum: float) -> 
 class StepSizeParams:
     """The step size ``alpha_t`` of an approximator that adds ``alpha_t`` times each update."""
 
-    alpha0: float = hyper(0.15, "initial step size alpha_0", interval=Interval(0, 1, "right"))
+    alpha0: float = hyper(
+        0.15,
+        "initial step size alpha_0",
+        interval=Interval(0, 1, "right"),
+        search=(0.02, 0.5),
+        log=True,
+    )
     alpha_decay: float = hyper(0.04, "harmonic decay of alpha per episode", interval=NON_NEGATIVE)
     alpha_min: float = hyper(0.0, "floor of alpha_t", interval=Interval(0, 1))
 
@@ -65,11 +71,19 @@ class StepSizeParams:
 class EpsilonParams:
     """The exploration rate ``epsilon_t`` of an epsilon-greedy explorer."""
 
-    epsilon0: float = hyper(0.4, "initial exploration rate", interval=Interval(0, 1))
-    epsilon_decay: float = hyper(
-        0.04, "harmonic decay of epsilon per episode", interval=NON_NEGATIVE
+    epsilon0: float = hyper(
+        0.4, "initial exploration rate", interval=Interval(0, 1), search=(0.05, 1.0)
     )
-    epsilon_min: float = hyper(0.0, "floor of epsilon_t", interval=Interval(0, 1))
+    epsilon_decay: float = hyper(
+        0.04,
+        "harmonic decay of epsilon per episode",
+        interval=NON_NEGATIVE,
+        search=(0.001, 1.0),
+        log=True,
+    )
+    epsilon_min: float = hyper(
+        0.0, "floor of epsilon_t", interval=Interval(0, 1), search=(0.0, 0.05)
+    )
 
     def check(self, where: str) -> None:
         """Cross-field rule: the floor is not above the start."""

@@ -30,7 +30,9 @@ ACTION_IGNORED = "action_ignored"
 class QLearningParams:
     """What the Q-learning loop itself takes (the approximator and explorer take the rest)."""
 
-    gamma: float = hyper(0.95, "discount of the TD targets", interval=Interval(0, 1, "left"))
+    gamma: float = hyper(
+        0.95, "discount of the TD targets", interval=Interval(0, 1, "left"), search=(0.95, 0.999)
+    )
     segment_steps: int = hyper(
         1_000,
         "an episode longer than this is learned in segments: Q is updated after every this many "

@@ -54,7 +54,7 @@ def value_iteration(
 class RMaxParams:
     """RMax's hyperparameters."""
 
-    gamma: float = hyper(0.95, "discount", interval=Interval(0, 1, "left"))
+    gamma: float = hyper(0.95, "discount", interval=Interval(0, 1, "left"), search=(0.95, 0.999))
     rmax_m: int = hyper(5, "tries before a pair is known", interval=Interval(1, 10**6), kind=int)
     rmax_rmax: float | None = hyper(
         None,

@@ -58,16 +58,25 @@ COUNT = Interval(1, 10**8)
 class SB3Params:
     """What both SB3 agents take."""
 
-    policy_input: str = hyper("features", "what the network sees", options=POLICY_INPUTS, kind=str)
+    policy_input: str = hyper(
+        "features", "what the network sees", options=POLICY_INPUTS, kind=str, search=False
+    )
     frame_size: int = hyper(
         84, "side of the downsampled frame (pixels input)", interval=Interval(36, 1024), kind=int
     )
-    gamma: float = hyper(0.95, "discount", interval=Interval(0, 1, "left"))
-    minibatch: int = hyper(64, "minibatch size (SB3's batch_size)", interval=COUNT, kind=int)
+    gamma: float = hyper(0.95, "discount", interval=Interval(0, 1, "left"), search=(0.95, 0.999))
+    minibatch: int = hyper(
+        64,
+        "minibatch size (SB3's batch_size)",
+        interval=COUNT,
+        kind=int,
+        search=(16, 512),
+        log=True,
+    )
     threads: int = hyper(1, "torch threads", interval=Interval(1, 256), kind=int)
     hidden: int = hyper(
         256, "width of the two hidden layers after the inputs", interval=Interval(1, 4096),
-        kind=int,
+        kind=int, search=(32, 512), log=True,
     )  # fmt: skip
 
 
@@ -75,33 +84,61 @@ class SB3Params:
 class DQNParams(SB3Params):
     """SB3 DQN's settings (RL Zoo's CartPole-v1, with learning starting after 500 steps)."""
 
-    dqn_learning_rate: float = hyper(2.3e-3, "DQN's Adam step size", interval=POSITIVE)
-    buffer_size: int = hyper(100_000, "replay buffer size", interval=COUNT, kind=int)
-    learning_starts: int = hyper(
-        500, "steps before learning", interval=Interval(0, 10**8), kind=int
+    dqn_learning_rate: float = hyper(
+        2.3e-3, "DQN's Adam step size", interval=POSITIVE, search=(1e-5, 1e-2), log=True
     )
-    target_update_interval: int = hyper(10, "steps between target syncs", interval=COUNT, kind=int)
-    train_freq: int = hyper(256, "steps between training phases", interval=COUNT, kind=int)
+    buffer_size: int = hyper(
+        100_000,
+        "replay buffer size",
+        interval=COUNT,
+        kind=int,
+        search=(10_000, 1_000_000),
+        log=True,
+    )
+    learning_starts: int = hyper(
+        500, "steps before learning", interval=Interval(0, 10**8), kind=int, search=(0, 5_000)
+    )
+    target_update_interval: int = hyper(
+        10, "steps between target syncs", interval=COUNT, kind=int, search=(1, 10_000), log=True
+    )
+    # train_freq and gradient_steps bounded so a trial does at most 8 gradient steps per env step
+    # (RL Zoo ties the two through a subsampling factor to the same end).
+    train_freq: int = hyper(
+        256, "steps between training phases", interval=COUNT, kind=int, search=(16, 512), log=True
+    )
     gradient_steps: int = hyper(
         128, "gradient steps per phase (-1: as many as steps)", interval=Interval(-1, 10**6),
-        kind=int,
+        kind=int, search=(4, 128), log=True,
     )  # fmt: skip
     exploration_fraction: float = hyper(
-        0.16, "share of the run over which epsilon falls", interval=Interval(0, 1)
+        0.16,
+        "share of the run over which epsilon falls",
+        interval=Interval(0, 1),
+        search=(0.0, 0.5),
     )
-    exploration_final_eps: float = hyper(0.04, "final epsilon", interval=Interval(0, 1))
+    exploration_final_eps: float = hyper(
+        0.04, "final epsilon", interval=Interval(0, 1), search=(0.0, 0.2)
+    )
 
 
 @dataclass(frozen=True)
 class PPOParams(SB3Params):
     """SB3 PPO's settings (RL Zoo's MiniGrid, one env)."""
 
-    ppo_learning_rate: float = hyper(2.5e-4, "PPO's Adam step size", interval=POSITIVE)
-    n_steps: int = hyper(128, "steps per rollout", interval=Interval(2, 10**7), kind=int)
-    n_epochs: int = hyper(10, "epochs per rollout", interval=Interval(1, 1000), kind=int)
-    gae_lambda: float = hyper(0.95, "GAE lambda", interval=Interval(0, 1))
-    clip_range: float = hyper(0.2, "PPO clip range", interval=Interval(0, 10, "right"))
-    ent_coef: float = hyper(0.0, "entropy bonus", interval=Interval(0, 10))
+    ppo_learning_rate: float = hyper(
+        2.5e-4, "PPO's Adam step size", interval=POSITIVE, search=(1e-5, 1e-2), log=True
+    )
+    n_steps: int = hyper(
+        128, "steps per rollout", interval=Interval(2, 10**7), kind=int, search=(16, 2048), log=True
+    )
+    n_epochs: int = hyper(
+        10, "epochs per rollout", interval=Interval(1, 1000), kind=int, search=(1, 20)
+    )
+    gae_lambda: float = hyper(0.95, "GAE lambda", interval=Interval(0, 1), search=(0.8, 1.0))
+    clip_range: float = hyper(
+        0.2, "PPO clip range", interval=Interval(0, 10, "right"), search=(0.1, 0.4)
+    )
+    ent_coef: float = hyper(0.0, "entropy bonus", interval=Interval(0, 10), search=(0.0, 0.1))
 
 
 def _check_sb3() -> None:

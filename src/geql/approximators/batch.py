@@ -43,7 +43,9 @@ class BatchParams:
         kind=int,
         nullable=True,
     )
-    max_depth: int = hyper(2, "depth of each tree", interval=Interval(1, 20), kind=int)
+    max_depth: int = hyper(
+        2, "depth of each tree", interval=Interval(1, 20), kind=int, search=(1, 6)
+    )
     learning_rate: float = hyper(0.1, "batchboost's shrinkage", interval=Interval(0, 1, "right"))
 
 

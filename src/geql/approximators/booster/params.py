@@ -37,7 +37,9 @@ class BoosterParams(StepSizeParams):
     ``max_bins``) and how large the model may grow (``max_trees``).
     """
 
-    max_depth: int = hyper(2, "depth of each regression tree", interval=Interval(1, 20), kind=int)
+    max_depth: int = hyper(
+        2, "depth of each regression tree", interval=Interval(1, 20), kind=int, search=(1, 6)
+    )
     action_encoding: str = hyper(
         "per_action", "how the action enters a tree", options=ACTION_ENCODINGS, kind=str
     )
@@ -45,16 +47,28 @@ class BoosterParams(StepSizeParams):
         1, "fit on at least this many latest episodes", interval=AT_LEAST_1, kind=int
     )
     min_transitions: int = hyper(
-        0, "fit on at least this many latest transitions", interval=AT_LEAST_0, kind=int
+        0,
+        "fit on at least this many latest transitions",
+        interval=AT_LEAST_0,
+        kind=int,
+        search=(1_000, 100_000),
+        log=True,
     )
     steps_per_tree: int = hyper(
         0,
         "a boosting round per this many steps (0: one per episode)",
         interval=AT_LEAST_0,
         kind=int,
+        search=(5, 100),
+        log=True,
     )
     target_every: int = hyper(
-        0, "refresh a frozen target every k rounds (0: none)", interval=AT_LEAST_0, kind=int
+        0,
+        "refresh a frozen target every k rounds (0: none)",
+        interval=AT_LEAST_0,
+        kind=int,
+        search=(1, 100),
+        log=True,
     )
     double_q: bool = hyper(False, "Double-Q targets on the frozen target", kind=bool)
     target_warmup: int = hyper(
@@ -86,18 +100,22 @@ class BoosterParams(StepSizeParams):
         0.0,
         "L2 penalty on leaf values, in samples: a leaf is sum / (count + lambda) (0: the mean)",
         interval=Interval(0, 10**8),
+        search=(0.1, 1000.0),
+        log=True,
     )
     advantage_learning: float = hyper(
         0.0,
         "advantage learning: targets lose beta * (max_b T(s, b) - T(s, a)), stretching the "
         "action gaps 1 / (1 - beta) times (0: Q-learning)",
         interval=Interval(0, 1, "left"),
+        search=(0.0, 0.95),
     )
     persistent_advantage: bool = hyper(
         False,
         "persistent advantage learning: no target below r + gamma T(s', a) (needs "
         "advantage_learning > 0 and n_step 1)",
         kind=bool,
+        search=False,  # valid only with advantage_learning > 0: the preset's value is kept
     )
 
     def check(self, where: str) -> None:
