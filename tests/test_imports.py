@@ -37,6 +37,8 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("__main__",),
     # Every subcommand: the only layer that prints and exits.
     ("cli",),
+    # Hyperparameter search (``geql tune``): drives experiments' backends and agents by name.
+    ("tuning",),
     # Specs, runner, backends, store, stats, plots, report: drive agents by name, never reach
     # inside one.
     ("experiments",),

@@ -10,6 +10,7 @@ when it is first read, since it imports every component's module.
 from __future__ import annotations
 
 import os
+import tomllib
 from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
@@ -43,6 +44,7 @@ __all__ = [
     "all_defaults",
     "choose",
     "load",
+    "load_params",
     "make_agent",
     "make_env",
     "options_taken",
@@ -128,3 +130,47 @@ def load(
     Without ``env``, in a fresh copy of the env the file records (its Gymnasium spec).
     """
     return Agent.load(path, env, featurizer)
+
+
+PARAMS_FILE_KEYS = ("preset", "approximator", "exploration", "params")
+
+
+def load_params(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """``make_agent``'s keyword arguments from a parameter file (``geql tune``'s ``best.toml``).
+
+    The file (TOML) names ``approximator`` (default ``"booster"``), ``exploration`` (default
+    ``"uniform"``; ignored by standalone agents), ``preset`` (default ``"geql"``) and a
+    ``[params]`` table of hyperparameters over the preset. Everything is validated as
+    ``make_agent`` would: a one-line ConfigError names what is wrong. Use it as
+    ``make_agent(env, **geql.load_params("best.toml"))``.
+    """
+    try:
+        with open(path, "rb") as handle:
+            data = tomllib.load(handle)
+    except FileNotFoundError:
+        raise ConfigError(f"parameter file {path}: no such file") from None
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"parameter file {path}: not valid TOML ({error})") from None
+    unknown = sorted(set(data) - set(PARAMS_FILE_KEYS))
+    if unknown:
+        raise ConfigError(
+            f"parameter file {path}: unknown key(s) {unknown}; it takes {list(PARAMS_FILE_KEYS)}"
+        )
+    approximator = data.get("approximator", "booster")
+    exploration = data.get("exploration", "uniform")
+    preset = data.get("preset", DEFAULT_PRESET)
+    params = data.get("params", {})
+    for name, value in (
+        ("approximator", approximator),
+        ("exploration", exploration),
+        ("preset", preset),
+    ):
+        if not isinstance(value, str):
+            raise ConfigError(f"parameter file {path}: {name} must be a string, got {value!r}")
+    if not isinstance(params, dict):
+        raise ConfigError(f"parameter file {path}: [params] must be a table")
+    if registry.standalone_agent(approximator) is not None:
+        exploration = None
+    choice = choose(approximator, exploration)
+    resolve_parameters(choice, preset, params, where=f"parameter file {path}")
+    return {"approximator": approximator, "exploration": exploration, "preset": preset} | params

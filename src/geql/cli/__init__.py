@@ -1,4 +1,4 @@
-"""The ``geql`` command line: ``geql train | run | report | reproduce | list | render | play``.
+"""The ``geql`` command line: ``geql train | run | tune | report | reproduce | list | ...``.
 
 Each group of subcommands is a module of this package (``train``: train and evaluate;
 ``experiments``: run, report, reproduce, list; ``voxel``: render and play) that registers itself
@@ -20,6 +20,7 @@ from typing import NoReturn
 from geql import __version__
 from geql.cli import experiments as experiment_cli
 from geql.cli import train as agent_cli
+from geql.cli import tune as tune_cli
 from geql.cli import voxel as voxel_cli
 from geql.errors import GeqlError
 
@@ -77,6 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     agent_cli.register(subparsers)
     experiment_cli.register(subparsers)
+    tune_cli.register(subparsers)
     voxel_cli.register(subparsers)
     return parser
 

@@ -104,6 +104,7 @@ DEFAULT_EPISODES = 500  # the budget without --episodes or --steps
 
 def _train(args: argparse.Namespace) -> int:
     env_id = resolve_env_id(args.env)
+    settings = _apply_config(args)
     _check_outputs(args)
     env = make_env(env_id)  # a missing package (Box2D, ...) is one line, before any work
     if args.eval_every:
@@ -115,7 +116,7 @@ def _train(args: argparse.Namespace) -> int:
         seed=args.seed,
         featurizer=args.featurizer,
         preset=args.preset,
-        **parse_settings(args.set),
+        **settings,
     )
     callback = None
     if args.eval_every:
@@ -288,7 +289,41 @@ def _register_train(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--seed", "-s", type=seed_int, default=0)
     _add_settings_options(train)
     _add_output_options(train)
+    _add_config_option(train)
     train.set_defaults(handler=_train)
+
+
+class _Unset(str):
+    """An option's default, told apart from the same value given on the command line."""
+
+
+CONFIG_CHOICES = ("approximator", "exploration", "preset")
+
+
+def _add_config_option(train: argparse.ArgumentParser) -> None:
+    """``--config FILE`` (a ``geql tune`` best.toml); explicit options override what it says."""
+    train.add_argument(
+        "--config",
+        metavar="FILE",
+        help="a parameter file (geql tune's best.toml: preset, approximator, exploration, "
+        "[params]); --approximator, --exploration, --preset and --set given too override it",
+    )
+    for action in train._actions:
+        if action.dest in CONFIG_CHOICES and isinstance(action.default, str):
+            action.default = _Unset(action.default)
+
+
+def _apply_config(args: argparse.Namespace) -> dict[str, Any]:
+    """The hyperparameters to train with: --config's, then --set's over them."""
+    settings = parse_settings(args.set)
+    if args.config is None:
+        return settings
+    bundle = geql.load_params(args.config)
+    for name in CONFIG_CHOICES:
+        if isinstance(getattr(args, name), _Unset) and bundle[name] is not None:
+            setattr(args, name, bundle[name])
+    params = {k: v for k, v in bundle.items() if k not in CONFIG_CHOICES}
+    return params | settings
 
 
 def _add_settings_options(train: argparse.ArgumentParser) -> None:
