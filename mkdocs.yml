@@ -23,6 +23,7 @@ nav:
       - Command line: guide/cli.md
       - Environments: guide/environments.md
       - Experiments and specs: experiments.md
+      - Tuning hyperparameters: guide/tuning.md
       - The voxel world: voxel.md
       - Security and trust model: security.md
       - Writing your own component, env or spec: guide/extending.md
@@ -52,6 +53,7 @@ nav:
       - geql.config: api/geql.config.md
       - geql.envs: api/geql.envs.md
       - geql.experiments: api/geql.experiments.md
+      - geql.tuning: api/geql.tuning.md
   - Changelog: changelog.md
 
 # The experiment reports under results/ are reached from the reproduction pages, not the nav.

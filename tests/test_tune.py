@@ -200,7 +200,9 @@ def test_kill_9_then_rerun_resumes_without_repeating_a_completed_trial(tmp_path)
     space = _only_depth(tmp_path)
     script = tmp_path / "study.py"
     script.write_text(
-        SCRIPT.format(tests=str(ROOT / "tests"), trials=8, space=str(space), out=str(out))
+        SCRIPT.format(
+            tests=str(ROOT / "tests"), trials=8, space=str(space), out=str(out), log=str(log)
+        )
     )
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
     process = subprocess.Popen([sys.executable, str(script)], env=env, start_new_session=True)
@@ -224,19 +226,11 @@ def test_kill_9_then_rerun_resumes_without_repeating_a_completed_trial(tmp_path)
     assert sorted(t.number for t in interrupted) == sorted(running)
     counted = [t for t in study.trials if not t.user_attrs.get("geql_interrupted")]
     assert len([t for t in counted if t.state.name in ("COMPLETE", "PRUNED", "FAIL")]) == 8
-    # No (parameters, seed) of a trial completed before the kill was computed again.
+    # No (parameters, seed) of a trial completed before the kill was computed again: its
+    # parameters (max_depth alone varies) are never run in the second process.
+    depths_done = {params["max_depth"] for params in complete.values()}
     second = _log_lines(log)[first_run:]
-    done_before = {json.dumps(p, sort_keys=True) for p in complete.values()}
-    repeated = [
-        line for line in second
-        if json.dumps({"max_depth": line["params"]["max_depth"]}, sort_keys=True) in done_before
-        and line["seed"] in (1000, 1001, 1002)
-        and _completed_key(line, complete)
-    ]  # fmt: skip
+    tuning = [line for line in second if line["seed"] >= 1000]  # not the held-out evaluation
+    repeated = [line for line in tuning if line["params"]["max_depth"] in depths_done]
     assert not repeated, repeated
     assert (out / "best.toml").exists() and (out / "report.md").exists()
-
-
-def _completed_key(line: dict, complete: dict) -> bool:
-    """Whether the logged computation belongs to a trial completed before the kill."""
-    return any(line["params"].get("max_depth") == p["max_depth"] for p in complete.values())
