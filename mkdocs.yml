@@ -30,6 +30,7 @@ nav:
           - Visual Hill Climbing: guide/environments/hill-climbing.md
           - Any Gymnasium env: guide/environments/gymnasium.md
       - Experiments and specs: experiments.md
+      - Tuning hyperparameters: guide/tuning.md
       - The voxel world: voxel.md
       - Reproducibility and provenance: guide/reproducibility.md
       - Security and trust model: security.md
@@ -61,6 +62,7 @@ nav:
       - geql.reference: api/geql.reference.md
       - geql.envs: api/geql.envs.md
       - geql.experiments: api/geql.experiments.md
+      - geql.tuning: api/geql.tuning.md
   - Changelog: changelog.md
 
 # The experiment reports under results/ are reached from the reproduction pages, not the nav.
