@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import json
 import re
 import sys
 from pathlib import Path
@@ -16,15 +17,24 @@ sys.modules["docs_tables"] = docs_tables
 _spec.loader.exec_module(docs_tables)
 
 # Pages whose every measured table is generated: a table row with a "mean ± error" there must
-# sit between markers. (The design notes and the performance page are not converted yet.)
+# sit between markers.
 CONVERTED = [
     "README.md",
     "docs/algorithms/geql.md",
     "docs/benchmarks/deep-rl.md",
     "docs/benchmarks/index.md",
+    "docs/benchmarks/performance.md",
     "docs/benchmarks/sb3.md",
+    "docs/design-notes/defaults.md",
+    "docs/design-notes/exploration.md",
+    "docs/design-notes/horizon.md",
+    "docs/design-notes/long-runs.md",
+    "docs/guide/environments/gymnasium.md",
     "docs/reproduction.md",
+    "docs/voxel.md",
 ]
+# Every table kept as data says where it came from.
+PROVENANCE = ("command", "measured", "published", "provenance")
 MEASURED = re.compile(r"^\|.*\d (±|\+-) \d", re.M)
 # Decision tables: each row a choice and why, where the why may quote a measurement in prose.
 DECISION = "| choice | value | why |"
@@ -76,3 +86,46 @@ def test_the_deep_rl_rows_name_the_preset_they_ran():
     page = (ROOT / "docs" / "benchmarks" / "deep-rl.md").read_text(encoding="utf-8")
     assert page.count("| GEQL, `geql-v1` preset |") == 2
     assert "geql-v1 defaults |" not in page
+
+
+@pytest.mark.parametrize("name", sorted(docs_tables.transcribed.files()))
+def test_every_data_table_names_its_source(name):
+    data = json.loads(docs_tables.transcribed.files()[name].read_text(encoding="utf-8"))
+    missing = [key for key in PROVENANCE if not data.get(key)]
+    assert not missing, f"{name}: no {missing}"
+    assert data["provenance"].startswith(("transcribed from docs/", "written by the script"))
+
+
+def test_an_edited_data_table_makes_its_page_stale():
+    path = docs_tables.transcribed.files()["defaults-first"]
+    data = json.loads(path.read_text(encoding="utf-8"))
+    page = (ROOT / "docs" / "design-notes" / "defaults.md").read_text(encoding="utf-8")
+    assert "| geql-v1 | 222.0 ± 26.5 |" in page
+    data["rows"][1][1] = [222.1, 26.5]
+    lines = docs_tables.transcribed.render(data)
+    assert "| geql-v1 | 222.1 ± 26.5 |" in lines[3]
+
+
+def test_a_data_cell_renders_its_column_format_and_its_overrides():
+    columns = [
+        {"title": "a", "align": "l"},
+        {"title": "b", "align": "r", "format": ".1f", "unit": " s"},
+    ]
+    data = {
+        "columns": columns,
+        "rows": [
+            ["x", 3],
+            ["y", {"value": [2, 0.25], "format": "+.2f", "bold": True, "note": " (p = 0.1)"}],
+            [None, None],
+        ],
+    }
+    assert docs_tables.transcribed.render(data) == [
+        "| a | b |",
+        "|---|---:|",
+        "| x | 3.0 s |",
+        "| y | **+2.00 ± 0.25 s** (p = 0.1) |",
+        "| | |",
+    ]
+    data["rows"].append(["too", "many", "cells"])
+    with pytest.raises(ValueError, match="3 cells under 2 columns"):
+        docs_tables.transcribed.render(data)

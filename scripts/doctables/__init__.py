@@ -1,0 +1,1 @@
+"""The renderers behind scripts/docs_tables.py: computed tables and tables kept as data."""
