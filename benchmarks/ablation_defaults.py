@@ -29,6 +29,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import table_json
 
 import geql
 from geql.cli.types import positive_int
@@ -207,7 +208,9 @@ def main() -> None:
     )
     current = [name for name in VARIANTS if not name.startswith(("geql-v1", "geql-v2", "geql-v3"))]
     parser.add_argument("--variants", default=",".join(current), help="comma-separated names")
+    table_json.add_option(parser)
     args = parser.parse_args()
+    table_json.check(parser, args.json)
     names = [n.strip() for n in args.variants.split(",") if n.strip()]
     unknown = [n for n in names if n not in VARIANTS]
     if unknown:
@@ -217,17 +220,19 @@ def main() -> None:
         "booster, epsilon-uniform"
     )
     chain = " n-Chain greedy at 1,500 steps |" if args.nchain else ""
-    print(
+    out = table_json.Recorder(args.json, "benchmarks/ablation_defaults.py")
+    out(
         "| variant | CartPole last 100 of 300 ep. | CartPole greedy at 30k steps | "
         "Acrobot last 50 of 200 ep. | Blackjack mean (500 ep.) | Blackjack greedy, exact |"
         f"{chain} time |"
     )
-    print("|---|---:|---:|---:|---:|---:|" + "---:|" * (2 if args.nchain else 1))
+    out("|---|---:|---:|---:|---:|---:|" + "---:|" * (2 if args.nchain else 1))
     for name in names:
         row = run_variant(
             name, VARIANTS[name], args.seeds, args.blackjack_seeds, args.first_seed, args.nchain
         )
-        print(row, flush=True)
+        out(row, flush=True)
+    out.write()
 
 
 if __name__ == "__main__":

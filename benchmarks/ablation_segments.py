@@ -24,6 +24,7 @@ import time
 
 import gymnasium as gym
 import numpy as np
+import table_json
 
 import geql
 from geql.cli.types import positive_int
@@ -79,16 +80,20 @@ def main() -> None:
         "--max-eval-steps", type=positive_int, default=10_000, help="where a greedy episode is cut"
     )
     parser.add_argument("--no-tabular", action="store_true", help="leave out the tabular row")
+    table_json.add_option(parser)
     args = parser.parse_args()
+    table_json.check(parser, args.json)
+    out = table_json.Recorder(args.json, "benchmarks/ablation_segments.py")
     print(f"{ENV_ID}, {args.budget} env steps per seed, seeds 0-{args.seeds - 1}; optimum -13")
     print()
-    print("| setting | greedy return | seeds reaching the goal | episodes | training CPU |")
-    print("|---|---:|---:|---:|---:|")
+    out("| setting | greedy return | seeds reaching the goal | episodes | training CPU |")
+    out("|---|---:|---:|---:|---:|")
     rows = [("booster", segment) for segment in args.segments]
     if not args.no_tabular:
         rows.append(("tabular", args.segments[0]))
     for method, segment in rows:
-        print(run_row(method, segment, args.seeds, args.budget, args.max_eval_steps), flush=True)
+        out(run_row(method, segment, args.seeds, args.budget, args.max_eval_steps), flush=True)
+    out.write()
 
 
 if __name__ == "__main__":

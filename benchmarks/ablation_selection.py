@@ -30,6 +30,7 @@ import numpy as np
 from scipy import stats
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+import table_json  # noqa: E402
 from compare_sb3 import TASKS, greedy_returns  # noqa: E402
 
 import geql  # noqa: E402
@@ -108,7 +109,9 @@ def main() -> None:
     parser.add_argument("--selection-steps", type=positive_int, default=2000)
     parser.add_argument("--selection-z", type=float, default=3.0)
     parser.add_argument("--budget", type=step_count, help="env steps for every task")
+    table_json.add_option(parser)
     args = parser.parse_args()
+    table_json.check(parser, args.json)
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
     unknown = [t for t in tasks if t not in TASKS]
     if unknown or not tasks:
@@ -129,12 +132,14 @@ def main() -> None:
         + f"seeds {seeds[0]}-{seeds[-1]}; windows of {args.selection_steps} env steps, "
         f"z = {args.selection_z}; greedy return mean ± standard error; paired t-test"
     )
-    print("| task | setting | final policy | selected policy | kept an earlier one | "
+    out = table_json.Recorder(args.json, "benchmarks/ablation_selection.py")
+    out("| task | setting | final policy | selected policy | kept an earlier one | "
           "difference | paired p |")  # fmt: skip
-    print("|---|---|---:|---:|---:|---:|---:|")
+    out("|---|---|---:|---:|---:|---:|---:|")
     for key in tasks:
         for settings in rows:
-            print(run_row(key, settings, seeds, args.budget), flush=True)
+            out(run_row(key, settings, seeds, args.budget), flush=True)
+    out.write()
 
 
 if __name__ == "__main__":

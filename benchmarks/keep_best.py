@@ -23,6 +23,7 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+import table_json
 
 import geql
 from geql import registry
@@ -53,7 +54,9 @@ def main() -> None:
     parser.add_argument("--budget", type=step_count, default=100_000)
     parser.add_argument("--eval-every", type=step_count, default=5_000)
     parser.add_argument("--preset", default="geql", choices=registry.names("preset"))
+    table_json.add_option(parser)
     args = parser.parse_args()
+    table_json.check(parser, args.json)
     if args.eval_every > args.budget:
         parser.error(
             f"--eval-every {args.eval_every} is past --budget {args.budget}: no evaluation"
@@ -98,12 +101,14 @@ def main() -> None:
         spread = np.std(values, ddof=1) / np.sqrt(len(values)) if len(values) > 1 else 0.0
         return f"{np.mean(values):.1f} ± {spread:.1f}"
 
-    print("| policy | greedy return, fresh episodes | found at (mean env steps) |")
-    print("|---|---:|---:|")
-    print(f"| final, after {args.budget:,} steps | {summary(final)} | |")
-    print(f"| selected by the training returns (policy selection) | {summary(selected)} | |")
-    print(f"| best kept by EvalCallback | {summary(best)} | {np.mean(found_at):,.0f} |")
+    out = table_json.Recorder(args.json, "benchmarks/keep_best.py")
+    out("| policy | greedy return, fresh episodes | found at (mean env steps) |")
+    out("|---|---:|---:|")
+    out(f"| final, after {args.budget:,} steps | {summary(final)} | |")
+    out(f"| selected by the training returns (policy selection) | {summary(selected)} | |")
+    out(f"| best kept by EvalCallback | {summary(best)} | {np.mean(found_at):,.0f} |")
     print(f"evaluation env steps per seed: {np.mean(eval_steps):,.0f} (beside the budget)")
+    out.write()
 
 
 if __name__ == "__main__":

@@ -30,6 +30,7 @@ import argparse
 
 import gymnasium as gym
 import numpy as np
+import table_json
 
 import geql
 from geql.cli.types import json_object, positive_int
@@ -100,7 +101,9 @@ def main() -> None:
     parser.add_argument("--budgets", type=budgets_type, default=[30_000, 60_000])
     parser.add_argument("--seeds", type=positive_int, default=3)
     parser.add_argument("--settings", type=json_object, default={})
+    table_json.add_option(parser)
     args = parser.parse_args()
+    table_json.check(parser, args.json)
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
     if not tasks or any(t not in TASKS for t in tasks):
         parser.error(f"unknown tasks in {args.tasks!r}; known: {list(TASKS)}")
@@ -110,11 +113,12 @@ def main() -> None:
         except ConfigError as error:
             parser.error(str(error))
     print(f"settings {args.settings or 'none (default preset)'}; seeds 0-{args.seeds - 1}")
-    print(
+    out = table_json.Recorder(args.json, "benchmarks/value_horizon.py")
+    out(
         "| task | env steps | target refreshes | bound | max_a Q(s0, a) | greedy disc. return "
         f"| greedy return | Q - return, last {TAIL} steps | top action's share (one-action seeds) |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    out("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for task in tasks:
         rows: dict[int, list[dict[str, float]]] = {b: [] for b in args.budgets}
         for seed in range(args.seeds):
@@ -137,12 +141,13 @@ def main() -> None:
                 spread = np.std([v["greedy"] for v in values], ddof=1)
                 greedy += f" ± {spread / np.sqrt(len(values)):.1f}"
             one_action = sum(v["top_share"] >= ONE_ACTION for v in values)
-            print(
+            out(
                 f"| {TASKS[task]} | {budget:,} | {mean['refreshes']:.0f} | {bound:.1f} | "
                 f"{mean['believed']:.1f} | {mean['actual']:.1f} | {greedy} | "
                 f"{before_end} | {mean['top_share']:.2f} ({one_action} of {len(values)}) |",
                 flush=True,
             )
+    out.write()
 
 
 def _nanmean(values: list[float]) -> float:

@@ -129,3 +129,20 @@ def test_a_data_cell_renders_its_column_format_and_its_overrides():
     data["rows"].append(["too", "many", "cells"])
     with pytest.raises(ValueError, match="3 cells under 2 columns"):
         docs_tables.transcribed.render(data)
+
+
+def test_a_script_table_written_with_json_renders_back_to_what_it_printed():
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import table_json  # benchmarks/table_json.py, the scripts' --json writer
+
+    printed = [
+        "| variant | CartPole greedy | Blackjack | time |",
+        "|---|---:|---:|---:|",
+        "| paper |     10.0 ±   0.2 | -0.1890 | 35 s |",
+        "| **geql** | **320.6 ± 23.6** (p = 0.01) | -0.1296 | 193 s |",
+        "| words | 7 of 30 | | 1,234 s |",
+    ]
+    columns, rows = table_json.table(printed)
+    assert rows[0][1] == [10.0, 0.2] and rows[1][1]["bold"] and rows[2][2] is None
+    rendered = docs_tables.transcribed.render({"columns": columns, "rows": rows})
+    assert rendered == [line.replace("     10.0 ±   0.2", " 10.0 ± 0.2") for line in printed]
