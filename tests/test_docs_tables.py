@@ -146,3 +146,18 @@ def test_a_script_table_written_with_json_renders_back_to_what_it_printed():
     assert rows[0][1] == [10.0, 0.2] and rows[1][1]["bold"] and rows[2][2] is None
     rendered = docs_tables.transcribed.render({"columns": columns, "rows": rows})
     assert rendered == [line.replace("     10.0 ±   0.2", " 10.0 ± 0.2") for line in printed]
+
+
+def test_the_preset_choice_quotes_only_figures_the_docs_measured():
+    # The decision table on the presets page keeps its evidence in words; each "mean ± error" it
+    # quotes must be a generated table's, or a design note's figure given beside its command.
+    generated = "\n".join(line for make in docs_tables.TABLES.values() for line in make())
+    notes = "\n".join(
+        p.read_text(encoding="utf-8") for p in (ROOT / "docs" / "design-notes").glob("*.md")
+    )
+    sources = (generated + notes).replace("+-", "±")
+    page = (ROOT / "docs" / "guide" / "presets.md").read_text(encoding="utf-8")
+    decision = page.split("\n## ")[0]
+    quoted = re.findall(r"-?\d[\d,.]* ± \d[\d.]*\d", decision)
+    assert quoted, "the presets page quotes no figure: update this test"
+    assert [q for q in quoted if q not in sources] == []
