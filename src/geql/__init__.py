@@ -6,6 +6,10 @@
 >>> returns = agent.learn(episodes=500)
 """
 
+# The one place the version is written: pyproject.toml reads it (setuptools' dynamic version,
+# found without importing geql).
+__version__ = "0.2.0"
+
 from geql._numba_cache import ensure_cache_dir  # noqa: E402
 
 ensure_cache_dir()  # before anything imports numba: a read-only install must still start
@@ -20,7 +24,6 @@ from geql.envs import ENV_IDS  # noqa: E402
 from geql.evaluation import evaluate_greedy, greedy_rollouts  # noqa: E402
 from geql.registry import register  # noqa: E402
 
-__version__ = "0.1.0"
 
 __all__ = [
     "APPROXIMATORS",
