@@ -24,7 +24,6 @@ from geql.envs import ENV_IDS  # noqa: E402
 from geql.evaluation import evaluate_greedy, greedy_rollouts  # noqa: E402
 from geql.registry import register  # noqa: E402
 
-
 __all__ = [
     "APPROXIMATORS",
     "DEFAULTS",
