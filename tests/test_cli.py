@@ -6,6 +6,7 @@ import inspect
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 import geql
@@ -26,7 +27,7 @@ def test_train_on_an_env_without_a_time_limit_finishes() -> None:
     assert done.returncode == 0, done.stderr
     # After 2,000 steps this seed's greedy policy walks into a wall: the one episode is cut.
     assert "greedy policy return   -100000.0000" in done.stdout
-    assert "(1 episodes; 1 cut unfinished at 100,000 steps, their returns so far)" in done.stdout
+    assert "(1 episode; 1 cut unfinished at 100,000 steps, their returns so far)" in done.stdout
 
 
 def test_train_save_and_evaluate_through_the_console(tmp_path) -> None:
@@ -265,3 +266,14 @@ def test_the_cli_starts_without_loading_scipy_stats() -> None:
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "False"
+
+
+def test_the_greedy_return_says_its_plus_minus_is_one_standard_error(capsys) -> None:
+    from geql.cli.train import _print_greedy
+    from geql.evaluation import GreedyRollouts
+
+    returns = np.array([0.0, 1.0, 0.0, 1.0])  # standard deviation 0.5774: s.e. 0.2887
+    _print_greedy(GreedyRollouts(returns, np.ones(4, dtype=int), np.zeros(4, dtype=bool)))
+    assert capsys.readouterr().out == (
+        "greedy policy return   0.5000 ± 0.2887 (mean ± s.e., 4 episodes)\n"
+    )

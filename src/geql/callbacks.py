@@ -115,7 +115,8 @@ class EvalCallback:
         if self.verbose:
             mark = "  new best" if improved else ""
             print(
-                f"eval at {evaluation.steps} steps: {evaluation.mean:.4f} +- {spread:.4f}{mark}",
+                f"eval at {evaluation.steps} steps: {evaluation.mean:.4f} ± {spread:.4f} "
+                f"(mean ± s.d. of {evaluation.episodes} episodes){mark}",
                 flush=True,
             )
         return evaluation

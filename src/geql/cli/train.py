@@ -227,10 +227,18 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _print_greedy(rollouts: GreedyRollouts) -> None:
-    """The greedy return's mean and two standard errors, and how many episodes were cut."""
+    """The greedy return's mean ± one standard error, and how many episodes were cut.
+
+    One standard error, as the docs' and the reports' tables write ``±``; the line says so. One
+    episode has no standard error, and the line gives none.
+    """
     greedy = rollouts.returns
-    stderr = greedy.std(ddof=1) / np.sqrt(len(greedy)) if len(greedy) > 1 else 0.0
-    line = f"greedy policy return   {greedy.mean():.4f} +- {2 * stderr:.4f} ({len(greedy)} episodes"
+    line = f"greedy policy return   {greedy.mean():.4f} "
+    if len(greedy) > 1:
+        stderr = greedy.std(ddof=1) / np.sqrt(len(greedy))
+        line += f"± {stderr:.4f} (mean ± s.e., {len(greedy)} episodes"
+    else:
+        line += "(1 episode"
     cut = int(rollouts.cut.sum())
     if cut:
         line += f"; {cut} cut unfinished at {MAX_EVAL_STEPS:,} steps, their returns so far"
