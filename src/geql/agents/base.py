@@ -228,7 +228,7 @@ class Agent(ABC):
     def learn(
         self,
         episodes: int | None = None,
-        progress_bar: bool = False,
+        progress_bar: bool | None = False,
         callback: Callback | None = None,
         tensorboard_log: str | os.PathLike[str] | TensorBoardLog | None = None,
         tb_log_name: str | None = None,
@@ -247,6 +247,8 @@ class Agent(ABC):
         With ``tensorboard_log`` (a folder), every episode's return, length and the agent's
         ``training_scalars`` go to TensorBoard, in a new run folder ``<tb_log_name>_<k>``
         (default name: the agent's, e.g. ``booster-iauu``); see :mod:`geql.tensorboard_log`.
+        ``progress_bar``: a tqdm bar over the episodes (or steps); ``None`` shows it only on a
+        terminal (tqdm's ``disable=None``), as ``geql train`` does.
         """
         episodes, total_timesteps = check_budget(episodes, total_timesteps)
         check_callback(callback)
@@ -255,7 +257,7 @@ class Agent(ABC):
             self._plan(self.episodes_done_ + episodes)
         start = len(self.history_)
         run = LearningRun(episodes, total_timesteps, callback, board)
-        if progress_bar:
+        if progress_bar is not False:
             from tqdm.auto import tqdm
 
             by_steps = total_timesteps is not None
@@ -263,6 +265,7 @@ class Agent(ABC):
                 total=total_timesteps if by_steps else episodes,
                 desc=self.name,
                 unit="step" if by_steps else "ep",
+                disable=None if progress_bar is None else not progress_bar,
             )
         self._begin_learning()
         try:

@@ -11,16 +11,23 @@ from geql.cli.types import bounded_int, positive_int
 from geql.errors import ConfigError
 from geql.experiments.backends import make_backend
 from geql.experiments.report import check_index_path, write_index, write_report
-from geql.experiments.runner import make_plan, run_experiment
+from geql.experiments.runner import RunPlan, check_runnable, make_plan, run_experiment
 from geql.experiments.specs import SCALES, available_specs, load_spec
 
 # Far more than any machine's cores; a cluster of more CPUs runs Ray tasks, not local processes.
 MAX_WORKERS = 1024
 
+# A bare `geql run SPEC` / `geql reproduce` is the cheap run; the paper's counts, hours for the
+# visual specs, are asked for by name (--scale paper).
+DEFAULT_SCALE = "quick"
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``run``, ``report``, ``reproduce`` and ``list`` to the ``geql`` parser."""
-    run = subparsers.add_parser("run", help="run one experiment spec (skips finished trials)")
+    run = subparsers.add_parser(
+        "run",
+        help=f"run one experiment spec (default --scale {DEFAULT_SCALE}; skips finished trials)",
+    )
     run.add_argument("spec", help="a spec name (see `geql list`) or a path to a spec .toml")
     _add_run_options(run)
     run.set_defaults(handler=_run)
@@ -29,7 +36,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     report.add_argument("run_dir", metavar="DIR", help="a results folder, e.g. results/nchain")
     report.set_defaults(handler=_report)
 
-    reproduce = subparsers.add_parser("reproduce", help="run and report every spec, with an index")
+    reproduce = subparsers.add_parser(
+        "reproduce",
+        help=f"run and report every spec that has the scale (default --scale {DEFAULT_SCALE}), "
+        "with an index",
+    )
     _add_run_options(reproduce)
     reproduce.set_defaults(handler=_reproduce)
 
@@ -41,8 +52,9 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--scale",
         choices=SCALES,
-        default="paper",
-        help="quick (minutes) or paper (the paper's trials and episodes)",
+        default=DEFAULT_SCALE,
+        help=f"quick (fewer trials and episodes) or paper (the paper's trial and episode counts, "
+        f"many times longer); default: {DEFAULT_SCALE}. `geql list` shows each spec's scales",
     )
     parser.add_argument(
         "--trials", type=bounded_int(1, 1_000_000), help="trials per config (overrides the scale)"
@@ -66,7 +78,18 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--retries", type=bounded_int(0, 100), default=2, help="retries of a failed trial"
     )
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="a progress bar over the trials (default: shown on a terminal, not when piped)",
+    )
+    parser.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="check the arguments and print what would run (specs, configs, trials, episodes, "
+        "results folders), then stop: nothing is run or written",
+    )
     parser.add_argument(
         "--tensorboard",
         metavar="DIR",
@@ -74,15 +97,36 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _plan(spec_name: str, args: argparse.Namespace) -> RunPlan:
+    """The run ``args`` ask for, refused in one line if the spec has no such scale."""
+    spec = load_spec(spec_name)
+    if args.scale not in spec.scales:
+        given = "" if args.scale != DEFAULT_SCALE else " (the default)"
+        raise ConfigError(
+            f"spec {spec.name!r} has no {args.scale} scale{given}; give --scale "
+            + " or --scale ".join(sorted(spec.scales))
+        )
+    return make_plan(spec, args.scale, args.trials, args.episodes)
+
+
+def _describe(plan: RunPlan, run_dir: Path) -> str:
+    """One line for ``--dry-run``: what the plan would run and where its results would go."""
+    configs = len(plan.spec.configs)
+    return (
+        f"{plan.spec.name} at {plan.scale} scale: {configs} configs x {plan.trials:,} trials x "
+        f"{plan.episodes:,} episodes ({configs * plan.trials:,} trials) -> {run_dir}"
+    )
+
+
 def _run_one(spec_name: str, args: argparse.Namespace, backend) -> int:
-    plan = make_plan(load_spec(spec_name), args.scale, args.trials, args.episodes)
+    plan = _plan(spec_name, args)
     run_dir = Path(args.out) / plan.folder_name
     summary = run_experiment(
         plan,
         run_dir,
         backend,
         retries=args.retries,
-        progress=not args.no_progress,
+        progress=args.progress,
         force=args.force,
         tensorboard=args.tensorboard,
     )
@@ -134,7 +178,11 @@ def _check_out_folder(out: str) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     _check_out_folder(args.out)
-    load_spec(args.spec)  # a wrong name fails before a pool or Ray is started
+    plan = _plan(args.spec, args)  # a wrong name or scale fails before a pool or Ray is started
+    if args.dry_run:
+        check_runnable(plan.spec)
+        print(f"{_describe(plan, Path(args.out) / plan.folder_name)}; dry run: nothing run")
+        return 0
     backend = _backend(args)
     try:
         return _run_one(args.spec, args, backend)
@@ -156,7 +204,9 @@ def _report(args: argparse.Namespace) -> int:
 
 def _reproduce(args: argparse.Namespace) -> int:
     _check_out_folder(args.out)
-    check_index_path(args.out)  # before any run: never replace a README geql did not write
+    index = check_index_path(args.out)  # before any run: never replace a README geql did not write
+    if args.dry_run:
+        return _reproduce_dry_run(args, index)
     status = 0
     summaries = []
     backend = _backend(args)
@@ -167,7 +217,7 @@ def _reproduce(args: argparse.Namespace) -> int:
                 print(f"{name}: skipped ({skip})")
                 continue
             status = max(status, _run_one(name, args, backend))
-            plan = make_plan(load_spec(name), args.scale, args.trials, args.episodes)
+            plan = _plan(name, args)
             summaries.append(write_report(Path(args.out) / plan.folder_name))
     finally:
         backend.close()
@@ -179,6 +229,20 @@ def _reproduce(args: argparse.Namespace) -> int:
             print(f"geql: warning: {s.run_dir}: {warning}", file=sys.stderr)
     print(f"index: {index}")
     return status
+
+
+def _reproduce_dry_run(args: argparse.Namespace, index: Path) -> int:
+    """What ``geql reproduce`` would run, one line a spec, and nothing run or written."""
+    for name in available_specs():
+        skip = _reproduce_skip(load_spec(name), args.scale)
+        if skip:
+            print(f"{name}: would be skipped ({skip})")
+            continue
+        plan = _plan(name, args)
+        check_runnable(plan.spec)
+        print(_describe(plan, Path(args.out) / plan.folder_name))
+    print(f"index: {index}; dry run: nothing run")
+    return 0
 
 
 def _reproduce_skip(spec, scale: str) -> str:

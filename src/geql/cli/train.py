@@ -338,7 +338,13 @@ def _add_output_options(train: argparse.ArgumentParser) -> None:
         help="save the agent at its best evaluation (with --eval-every), as it trains",
     )
     train.add_argument("--save", metavar="PATH", help="save the trained agent (.npz)")
-    train.add_argument("--progress", action="store_true", help="show a progress bar")
+    train.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="a progress bar over the episodes or steps (default: shown on a terminal, not when "
+        "piped)",
+    )
     train.add_argument(
         "--tensorboard",
         metavar="DIR",

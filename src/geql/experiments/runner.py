@@ -231,7 +231,7 @@ def run_experiment(
     backend: Backend,
     *,
     retries: int = 2,
-    progress: bool = True,
+    progress: bool | None = None,
     force: bool = False,
     trial_fn: TrialFn = run_trial,
     target_task_seconds: float = 2.0,
@@ -242,6 +242,8 @@ def run_experiment(
     Finished trials are skipped, corrupt files are moved aside and recomputed, failed trials are
     retried up to ``retries`` times and then listed in the summary and ``failures.json``. With
     ``tensorboard``, every trial run logs its episodes under ``tensorboard/<run folder>``.
+    ``progress``: a progress bar over the trials; ``None`` (the default) shows it on a terminal
+    only (tqdm's ``disable=None``), so a log file or a pipe gets none.
     """
     if retries < 0:
         raise ConfigError(f"--retries must be >= 0, got {retries}")
@@ -326,7 +328,7 @@ def _execute(
     summary: RunSummary,
     meta: dict[str, Any],
     retries: int,
-    progress: bool,
+    progress: bool | None,
     trial_fn: TrialFn,
     target: float,
     label: str,
@@ -339,7 +341,7 @@ def _execute(
         total=len(pending),
         desc=label,
         unit="trial",
-        disable=not progress,
+        disable=None if progress is None else not progress,
         dynamic_ncols=True,
         smoothing=0.05,
     )
