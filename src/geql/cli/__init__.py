@@ -21,6 +21,7 @@ from geql import __version__
 from geql.cli import experiments as experiment_cli
 from geql.cli import train as agent_cli
 from geql.cli import voxel as voxel_cli
+from geql.cli.help import with_examples
 from geql.errors import GeqlError
 
 
@@ -71,7 +72,14 @@ def build_parser() -> argparse.ArgumentParser:
     """The ``geql`` parser with every subcommand registered."""
     parser = OneLineParser(
         prog="geql",
-        description="Exploratory gradient boosting for reinforcement learning (GEQL).",
+        description="Exploratory gradient boosting for reinforcement learning (GEQL). "
+        "`geql COMMAND --help` gives each command's options and examples.",
+        **with_examples(
+            "geql train blackjack --eval 1000 --save blackjack.npz   # train, evaluate, save",
+            "geql evaluate blackjack.npz                             # a saved agent's policy",
+            "geql list                                               # the experiment specs",
+            "geql reproduce                                          # every figure, quick scale",
+        ),
     )
     parser.add_argument("--version", action="version", version=f"geql {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from geql.api import choose
+from geql.cli.help import with_examples
 from geql.cli.types import bounded_int, positive_int
 from geql.errors import ConfigError
 from geql.experiments.backends import make_backend
@@ -27,12 +28,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run = subparsers.add_parser(
         "run",
         help=f"run one experiment spec (default --scale {DEFAULT_SCALE}; skips finished trials)",
+        description="Run one experiment spec's trials into a results folder, resumably: the "
+        "trials already there are skipped.",
+        **with_examples(
+            "geql run nchain --trials 10             # quick scale, 10 trials a config",
+            "geql run nchain --scale paper --dry-run # what the paper's scale runs, and where",
+            "geql run blackjack --scale paper --workers 4",
+            "geql run visual-grid-deep --scale paper # it has the paper's scale only",
+        ),
     )
     run.add_argument("spec", help="a spec name (see `geql list`) or a path to a spec .toml")
     _add_run_options(run)
     run.set_defaults(handler=_run)
 
-    report = subparsers.add_parser("report", help="write report.md and the figure of a run")
+    report = subparsers.add_parser(
+        "report",
+        help="write report.md and the figure of a run",
+        description="Write a results folder's report.md (tables, claims) and its figure.",
+        **with_examples("geql report results/nchain-quick   # after `geql run nchain`"),
+    )
     report.add_argument("run_dir", metavar="DIR", help="a results folder, e.g. results/nchain")
     report.set_defaults(handler=_report)
 
@@ -40,11 +54,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "reproduce",
         help=f"run and report every spec that has the scale (default --scale {DEFAULT_SCALE}), "
         "with an index",
+        description="Run every shipped spec that has the scale, write each one's report and "
+        "an index (README.md) in the results root.",
+        **with_examples(
+            "geql reproduce                            # every figure, small: the quick scale",
+            "geql reproduce --scale paper --workers 8  # the paper's trial and episode counts",
+        ),
     )
     _add_run_options(reproduce)
     reproduce.set_defaults(handler=_reproduce)
 
-    listing = subparsers.add_parser("list", help="show the experiment specs")
+    listing = subparsers.add_parser(
+        "list",
+        help="show the experiment specs",
+        description="Show each shipped spec: its env, its scales and its configs.",
+        **with_examples("geql list"),
+    )
     listing.set_defaults(handler=_list)
 
 

@@ -15,6 +15,7 @@ from geql import registry
 from geql.api import make_env
 from geql.atomic import check_distinct_outputs, check_output_path
 from geql.callbacks import EvalCallback
+from geql.cli.help import with_examples
 from geql.cli.types import non_negative_int, positive_int, seed_int, step_count
 from geql.envs import SHORT_NAMES
 from geql.errors import ConfigError, EnvironmentMismatchError
@@ -259,6 +260,13 @@ def _register_train(subparsers: argparse._SubParsersAction) -> None:
             "Train one agent (GEQL or another approximator in the Q-learning loop of Algorithm "
             "1, RMax, or a Stable-Baselines3 baseline) and print a learning summary."
         ),
+        **with_examples(
+            "geql train blackjack --eval 1000 --save blackjack.npz   # 500 episodes, the default",
+            "geql train CartPole-v1 --steps 10000 --eval 20          # a budget of env steps",
+            "geql train CartPole-v1 --steps 10000 --eval-every 2500 --save-best best.npz",
+            "geql train blackjack -e iauu --preset paper --eval 1000  # the paper's method",
+            "geql train blackjack -n 1000 --set max_depth=3 --set max_trees=2e4",
+        ),
     )
     train.add_argument(
         "env", help="blackjack, nchain, visual-grid, hill-climbing or a Gymnasium id"
@@ -357,6 +365,10 @@ def _register_evaluate(subparsers: argparse._SubParsersAction) -> None:
         "evaluate",
         help="play a saved agent's greedy policy and print its mean return",
         description="Load an agent saved by `geql train --save` and play its greedy policy.",
+        **with_examples(
+            "geql evaluate blackjack.npz                 # on the env the file records",
+            "geql evaluate blackjack.npz blackjack -n 200 -s 1",
+        ),
     )
     evaluate.add_argument("model", help="the agent file (.npz)")
     evaluate.add_argument(

@@ -1,7 +1,6 @@
 """``geql render`` and ``geql play``: look at the voxel envs and record episodes, for people.
 
-geql render hill-climbing --seed 0 --steps 10 --out frame.png --map map.png
-geql play visual-grid --agent random --episodes 2 --record episodes.gif --fps 4
+Their examples are in ``register``, where ``--help`` shows them.
 """
 
 from __future__ import annotations
@@ -17,6 +16,7 @@ import numpy as np
 
 import geql
 from geql.atomic import atomic_path, atomic_write_bytes, check_distinct_outputs, check_output_path
+from geql.cli.help import with_examples
 from geql.cli.types import bounded_float, bounded_int, seed_int
 from geql.envs import SHORT_NAMES
 from geql.envs.voxel.render.mapview import IMAGE_EXTENSIONS, save_map, top_down_map
@@ -216,7 +216,15 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``render`` and ``play`` to the ``geql`` parser."""
-    render = subparsers.add_parser("render", help="save what the agent sees in a voxel env")
+    render = subparsers.add_parser(
+        "render",
+        help="save what the agent sees in a voxel env",
+        description="Save the frame a voxel env shows its agent, after some random steps.",
+        **with_examples(
+            "geql render hill-climbing --seed 0 --steps 10 --out frame.png --map map.png",
+            "geql render visual-grid --width 320 --height 240 --out grid.png",
+        ),
+    )
     _add_common(render)
     render.add_argument(
         "--steps", type=bounded_int(0, 1_000_000), default=0, help="random steps before the frame"
@@ -224,7 +232,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     render.add_argument("--out", required=True, help="PNG file for the frame")
     render.set_defaults(handler=_render)
 
-    play = subparsers.add_parser("play", help="record voxel-env episodes to a GIF or MP4")
+    play = subparsers.add_parser(
+        "play",
+        help="record voxel-env episodes to a GIF or MP4",
+        description="Play voxel-env episodes with a random or a saved agent and record them.",
+        **with_examples(
+            "geql play visual-grid --agent random --episodes 2 --record episodes.gif --fps 4",
+            "geql play hill-climbing --record hill.gif --video-scale 0.5 --map path.png",
+        ),
+    )
     _add_common(play)
     play.add_argument("--agent", default="random", help="'random' or a saved agent file (.npz)")
     play.add_argument(
