@@ -47,7 +47,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Write a results folder's report.md (tables, claims) and its figure.",
         **with_examples("geql report results/nchain-quick   # after `geql run nchain`"),
     )
-    report.add_argument("run_dir", metavar="DIR", help="a results folder, e.g. results/nchain")
+    report.add_argument(
+        "run_dir",
+        metavar="DIR",
+        help="a results folder, e.g. results/nchain-quick (the quick scale's)",
+    )
     report.set_defaults(handler=_report)
 
     reproduce = subparsers.add_parser(
