@@ -23,6 +23,7 @@ from geql.cli import presets as preset_cli  # geql presets
 from geql.cli import train as agent_cli
 from geql.cli import tune as tune_cli
 from geql.cli import voxel as voxel_cli
+from geql.cli.help import with_examples
 from geql.errors import GeqlError
 
 
@@ -73,7 +74,14 @@ def build_parser() -> argparse.ArgumentParser:
     """The ``geql`` parser with every subcommand registered."""
     parser = OneLineParser(
         prog="geql",
-        description="Exploratory gradient boosting for reinforcement learning (GEQL).",
+        description="Exploratory gradient boosting for reinforcement learning (GEQL). "
+        "`geql COMMAND --help` gives each command's options and examples.",
+        **with_examples(
+            "geql train blackjack --eval 1000 --save blackjack.npz   # train, evaluate, save",
+            "geql evaluate blackjack.npz                             # a saved agent's policy",
+            "geql list                                               # the experiment specs",
+            "geql reproduce                                          # every figure, quick scale",
+        ),
     )
     parser.add_argument("--version", action="version", version=f"geql {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")

@@ -14,6 +14,7 @@ import argparse
 import sys
 
 from geql import presets, registry
+from geql.cli.help import with_examples
 from geql.errors import ConfigError
 from geql.reference import format_preset_table
 
@@ -78,6 +79,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "List the presets to choose among, each with when to use it; with NAME, print every "
             "hyperparameter that preset sets, per component, beside the paper's value."
+        ),
+        **with_examples(
+            "geql presets                    # the presets to choose among, with when to use each",
+            "geql presets geql-long-horizon  # every value one preset sets",
+            "geql presets --all              # also the archived earlier defaults",
         ),
     )
     command.add_argument(

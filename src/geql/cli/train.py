@@ -16,6 +16,7 @@ from geql.api import make_env
 from geql.atomic import check_distinct_outputs, check_output_path
 from geql.callbacks import EvalCallback
 from geql.cli import presets as preset_cli
+from geql.cli.help import with_examples
 from geql.cli.types import non_negative_int, positive_int, seed_int, step_count
 from geql.envs import SHORT_NAMES
 from geql.errors import ConfigError, EnvironmentMismatchError
@@ -230,10 +231,18 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _print_greedy(rollouts: GreedyRollouts) -> None:
-    """The greedy return's mean and two standard errors, and how many episodes were cut."""
+    """The greedy return's mean ± one standard error, and how many episodes were cut.
+
+    One standard error, as the docs' and the reports' tables write ``±``; the line says so. One
+    episode has no standard error, and the line gives none.
+    """
     greedy = rollouts.returns
-    stderr = greedy.std(ddof=1) / np.sqrt(len(greedy)) if len(greedy) > 1 else 0.0
-    line = f"greedy policy return   {greedy.mean():.4f} +- {2 * stderr:.4f} ({len(greedy)} episodes"
+    line = f"greedy policy return   {greedy.mean():.4f} "
+    if len(greedy) > 1:
+        stderr = greedy.std(ddof=1) / np.sqrt(len(greedy))
+        line += f"± {stderr:.4f} (mean ± s.e., {len(greedy)} episodes"
+    else:
+        line += "(1 episode"
     cut = int(rollouts.cut.sum())
     if cut:
         line += f"; {cut} cut unfinished at {MAX_EVAL_STEPS:,} steps, their returns so far"
@@ -253,6 +262,13 @@ def _register_train(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Train one agent (GEQL or another approximator in the Q-learning loop of Algorithm "
             "1, RMax, or a Stable-Baselines3 baseline) and print a learning summary."
+        ),
+        **with_examples(
+            "geql train blackjack --eval 1000 --save blackjack.npz   # 500 episodes, the default",
+            "geql train CartPole-v1 --steps 10000 --eval 20          # a budget of env steps",
+            "geql train CartPole-v1 --steps 10000 --eval-every 2500 --save-best best.npz",
+            "geql train blackjack -e iauu --preset paper --eval 1000  # the paper's method",
+            "geql train blackjack -n 1000 --set max_depth=3 --set max_trees=2e4",
         ),
     )
     train.add_argument(
@@ -368,7 +384,13 @@ def _add_output_options(train: argparse.ArgumentParser) -> None:
         help="save the agent at its best evaluation (with --eval-every), as it trains",
     )
     train.add_argument("--save", metavar="PATH", help="save the trained agent (.npz)")
-    train.add_argument("--progress", action="store_true", help="show a progress bar")
+    train.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="a progress bar over the episodes or steps (default: shown on a terminal, not when "
+        "piped)",
+    )
     train.add_argument(
         "--tensorboard",
         metavar="DIR",
@@ -381,6 +403,10 @@ def _register_evaluate(subparsers: argparse._SubParsersAction) -> None:
         "evaluate",
         help="play a saved agent's greedy policy and print its mean return",
         description="Load an agent saved by `geql train --save` and play its greedy policy.",
+        **with_examples(
+            "geql evaluate blackjack.npz                 # on the env the file records",
+            "geql evaluate blackjack.npz blackjack -n 200 -s 1",
+        ),
     )
     evaluate.add_argument("model", help="the agent file (.npz)")
     evaluate.add_argument(

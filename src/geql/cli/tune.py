@@ -6,6 +6,7 @@ import argparse
 import math
 
 from geql import registry, tuning
+from geql.cli.help import with_examples
 from geql.cli.train import resolve_env_id
 from geql.cli.types import positive_int, seed_int, step_count
 from geql.presets import DEFAULT_PRESET
@@ -85,6 +86,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "sampler and median pruner, each trial trained on tuning seeds; then re-evaluate "
             "the best parameters and the preset's on held-out seeds. Rerunning the same command "
             "on the same --out resumes the study. Needs the tune extra: pip install 'geql[tune]'."
+        ),
+        **with_examples(
+            "geql tune CartPole-v1 --trials 4 --budget 600 --seeds 2 --eval-seeds 2"
+            "  # a small study -> results/tune/",
+            "geql tune CartPole-v1 -a sb3-dqn --trials 2 --budget 600 --seeds 1 --eval-seeds 2"
+            "  # DQN's space (RL Zoo's)",
         ),
     )
     tune.add_argument("env", help="blackjack, nchain, visual-grid, hill-climbing or a Gymnasium id")
