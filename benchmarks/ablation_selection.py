@@ -53,8 +53,8 @@ def _settings_list(text: str) -> list[dict[str, Any]]:
 
 def _score(task, agent, env, seed: int) -> float:
     if task.exact is not None:
-        return float(task.exact(agent.predict))
-    return greedy_returns(agent.predict, env, task.eval_episodes, 1000 + seed)
+        return float(task.exact(agent.greedy_action))
+    return greedy_returns(agent.greedy_action, env, task.eval_episodes, 1000 + seed)
 
 
 def run_row(key: str, settings: dict[str, Any], seeds: range, budget: int | None = None) -> str:

@@ -64,7 +64,7 @@ def main() -> None:
         def policy(obs, actions=actions, agent=agent) -> int:
             # Memoized: greedy ties are broken at random, and both scores must see one policy.
             if obs not in actions:
-                actions[obs] = int(agent.predict(obs))
+                actions[obs] = agent.predict(obs)[0]
             return actions[obs]
 
         regret = decision_regret(policy)

@@ -152,7 +152,7 @@ def train_geql(task: Task, method: str, seed: int):
     began, began_cpu = time.perf_counter(), time.process_time()
     agent.learn(total_timesteps=task.budget)  # to the end of the episode that reaches it
     wall, cpu = time.perf_counter() - began, time.process_time() - began_cpu
-    return agent.predict, env, wall, cpu, int(sum(agent.history_.lengths))
+    return agent.greedy_action, env, wall, cpu, int(sum(agent.history_.lengths))
 
 
 def train_sb3(task: Task, method: str, seed: int):

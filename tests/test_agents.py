@@ -238,6 +238,18 @@ def test_greedy_evaluation_cuts_an_episode_that_never_ends() -> None:
     assert ended.lengths.tolist() == [20, 20] and not ended.cut.any()  # the time limit ends them
 
 
+def test_predict_is_greedy_by_default_and_samples_the_explorer_when_asked() -> None:
+    """An untrained Q is all ties: greedy is the lowest index every time; the behaviour policy
+    (epsilon-greedy, ties at random) plays both actions. IAUU's counts are left as they were."""
+    for exploration, settings in (("uniform", {}), ("iauu", {"collapser_samples": 50})):
+        agent = geql.make_agent("CartPole-v1", "linear", exploration, seed=0, **settings)
+        obs, _ = agent.env.reset(seed=0)
+        assert {agent.predict(obs)[0] for _ in range(40)} == {0}
+        counts = getattr(agent.explorer, "counts_", np.zeros(1)).copy()
+        assert {agent.predict(obs, deterministic=False)[0] for _ in range(40)} == {0, 1}
+        np.testing.assert_array_equal(getattr(agent.explorer, "counts_", np.zeros(1)), counts)
+
+
 def test_learn_returns_array_and_history(tmp_path) -> None:
     agent = geql.make_agent("geql/Blackjack-v0", "booster", "uniform", seed=0)
     seen = []
@@ -376,7 +388,7 @@ def test_rmax_learns_to_walk_the_chain() -> None:
     chain = _nchain().unwrapped
     # Without rmax_rmax, R_max is the largest expected one-step reward: 0.8 * 100 + 0.2 * 2.
     assert agent.r_max == pytest.approx(80.4) and agent.config["rmax_rmax"] is None
-    assert [agent.predict(s) for s in range(chain.n)] == [0] * chain.n  # forward everywhere
+    assert [agent.predict(s)[0] for s in range(chain.n)] == [0] * chain.n  # forward everywhere
 
 
 def test_visual_featurizer_agent_saves_and_loads(tmp_path) -> None:

@@ -174,7 +174,7 @@ def test_a_box_agent_refuses_an_observation_of_another_shape_kind_or_not_finite(
 
 def test_a_tuple_observation_is_checked_part_by_part() -> None:
     agent = geql.make_agent("geql/Blackjack-v0", "tabular", "uniform", seed=0)
-    assert isinstance(agent.predict((12, 3, 0)), int)
+    assert isinstance(agent.predict((12, 3, 0))[0], int)
     with pytest.raises(
         EnvironmentMismatchError, match=r"expected a tuple of 3 parts, got \(12, 3\)"
     ):
@@ -186,12 +186,12 @@ def test_a_tuple_observation_is_checked_part_by_part() -> None:
 def test_what_the_env_returns_and_its_array_likes_are_accepted(cartpole_agent) -> None:
     env = gym.make("CartPole-v1")
     obs, _ = env.reset(seed=0)
-    action = cartpole_agent.predict(obs)
-    assert type(action) is int
+    action, recurrent = cartpole_agent.predict(obs)
+    assert type(action) is int and recurrent is None
     for same in (obs.astype(np.float64), obs.tolist(), tuple(obs.tolist()), [0, 0, 0, 0]):
-        assert type(cartpole_agent.predict(same)) is int
+        assert type(cartpole_agent.predict(same)[0]) is int
     # A Box's bounds are not enforced: CartPole's cart position is declared within 4.8.
-    assert type(cartpole_agent.predict(np.array([9.0, 0.0, 0.0, 0.0]))) is int
+    assert type(cartpole_agent.predict(np.array([9.0, 0.0, 0.0, 0.0]))[0]) is int
     lake = geql.make_agent("FrozenLake-v1", "tabular", "uniform", seed=0)
     for state in (3, np.int64(3), np.array(3)):
         assert lake.predict(state) == lake.predict(3)
@@ -378,4 +378,4 @@ def test_greedy_evaluation_checks_the_env_once_not_every_observation(monkeypatch
     returns = evaluate_greedy(agent, gym.make("CartPole-v1"), 2, seed=0)
     assert len(returns) == 2 and calls == []
     obs, _ = gym.make("CartPole-v1").reset(seed=0)
-    assert agent.predict(obs) == agent.greedy_action(obs) and calls == ["predict"]
+    assert agent.predict(obs) == (agent.greedy_action(obs), None) and calls == ["predict"]

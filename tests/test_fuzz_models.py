@@ -137,8 +137,8 @@ def _check(path: Path, sandbox: Path, before: set[str]) -> None:
     else:
         space = agent.env.observation_space
         space.seed(0)
-        action = agent.predict(space.sample())
-        assert 0 <= action < agent.env.action_space.n
+        action, state = agent.predict(space.sample())
+        assert 0 <= action < agent.env.action_space.n and state is None
     assert MARKER_MODULE not in sys.modules
     assert set(os.listdir(sandbox)) == before, "loading a model file left a file behind"
 

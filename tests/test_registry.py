@@ -66,6 +66,48 @@ def test_every_registered_agent_trains_saves_loads_and_predicts(
 
 
 @pytest.mark.parametrize("method,exploration", _agents())
+def test_every_registered_agent_predicts_as_stable_baselines3_does(method, exploration) -> None:
+    """``action, _ = agent.predict(obs)``, SB3's habit, works for every agent, with SB3's
+    keywords; ``deterministic=False`` draws valid actions from the behaviour policy."""
+    env = _env_for(method, exploration)
+    settings = options_taken(method, exploration, SMALL)
+    agent = geql.make_agent(env, method, exploration, seed=2, **settings)
+    agent.learn(3)
+    obs, _ = env.reset(seed=0)
+    action, state = agent.predict(obs)
+    assert type(action) is int and env.action_space.contains(action) and state is None
+    assert action == agent.greedy_action(obs)
+    assert agent.predict(obs, None, np.array([True]), deterministic=True) == (action, None)
+    for _ in range(10):
+        drawn, state = agent.predict(obs, state=state, deterministic=False)
+        assert type(drawn) is int and env.action_space.contains(drawn) and state is None
+    with pytest.raises(TypeError, match="deterministic must be True or False, got 'no'"):
+        agent.predict(obs, deterministic="no")
+
+
+@pytest.mark.parametrize(
+    "method,exploration", [p for p in _agents() if not str(p[0]).startswith("sb3")]
+)
+def test_sampling_the_behaviour_policy_changes_nothing_the_agent_learns(
+    method, exploration
+) -> None:
+    """geql's own agents draw ``deterministic=False`` actions from a stream of their own and
+    learn nothing from them (IAUU's counts stay): a twin that never sampled learns the same."""
+    settings = options_taken(method, exploration, SMALL)
+    sampled, twin = (
+        geql.make_agent(_env_for(method, exploration), method, exploration, seed=4, **settings)
+        for _ in range(2)
+    )
+    sampled.learn(4)
+    twin.learn(4)
+    obs, _ = _env_for(method, exploration).reset(seed=1)
+    for _ in range(25):
+        sampled.predict(obs, deterministic=False)
+    np.testing.assert_array_equal(sampled.learn(4), twin.learn(4))
+    np.testing.assert_array_equal(sampled.action_values(obs), twin.action_values(obs))
+
+
+@pytest.mark.parametrize("method,exploration", _agents())
 def test_a_saved_agent_is_refused_on_another_env(tmp_path, method, exploration) -> None:
     if choose(method, exploration).discrete_states:
         env, other = _env_for(method, exploration, n=3), _env_for(method, exploration, n=5)

@@ -57,6 +57,18 @@ class Explorer(ABC):
     def choose(self, x: np.ndarray, q_row: np.ndarray, t: int, rng: np.random.Generator) -> int:
         """Pick the action in state features ``x`` given ``Q(x, .)`` during episode ``t``."""
 
+    def sample(self, x: np.ndarray, q_row: np.ndarray, t: int, rng: np.random.Generator) -> int:
+        """An action drawn as :meth:`choose` would draw it, but learning nothing from it.
+
+        What ``predict(obs, deterministic=False)`` acts with: the exploration policy as it
+        stands, leaving what the explorer counts (IAUU's table) as it was. An explorer that
+        learns inside ``choose`` overrides this; the default refuses, naming the class.
+        """
+        raise NotImplementedError(
+            f"{type(self).__name__} does not say how to sample an action without learning "
+            "(implement Explorer.sample); use predict(obs, deterministic=True)"
+        )
+
     def to_arrays(self, prefix: str = "") -> dict[str, np.ndarray]:
         """What the explorer learned (nothing by default)."""
         return {}
@@ -180,6 +192,10 @@ class EpsilonUniform(Explorer):
             return int(rng.integers(self.n_actions))
         return greedy_action(q_row, rng)
 
+    def sample(self, x: np.ndarray, q_row: np.ndarray, t: int, rng: np.random.Generator) -> int:
+        """:meth:`choose` (which learns nothing here)."""
+        return self.choose(x, q_row, t, rng)
+
 
 class IAUU(Explorer):
     """IAUU exploration: Gibbs sampling over per-cluster action counts ``M(c, a)``.
@@ -271,17 +287,25 @@ class IAUU(Explorer):
 
     def choose(self, x: np.ndarray, q_row: np.ndarray, t: int, rng: np.random.Generator) -> int:
         # Counting happens here rather than in a separate observe() since phi(s) is already known.
+        cluster, action, explored = self._draw(x, q_row, t, rng)
+        if explored or self.count == "all":
+            self.counts_[cluster, action] += 1.0
+        return action
+
+    def sample(self, x: np.ndarray, q_row: np.ndarray, t: int, rng: np.random.Generator) -> int:
+        """:meth:`choose`'s draw, the counts left as they were."""
+        return self._draw(x, q_row, t, rng)[1]
+
+    def _draw(
+        self, x: np.ndarray, q_row: np.ndarray, t: int, rng: np.random.Generator
+    ) -> tuple[int, int, bool]:
+        """``(cluster, action, explored)``: one epsilon step's draw, nothing counted."""
         cluster = self.collapser.predict(x)
         if rng.random() < self.epsilon(t):
             p = self.probabilities(cluster)
             action = int(np.searchsorted(np.cumsum(p), rng.random() * p.sum(), side="right"))
-            action = min(action, self.n_actions - 1)
-            self.counts_[cluster, action] += 1.0
-            return action
-        action = greedy_action(q_row, rng)
-        if self.count == "all":
-            self.counts_[cluster, action] += 1.0
-        return action
+            return cluster, min(action, self.n_actions - 1), True
+        return cluster, greedy_action(q_row, rng), False
 
     def to_arrays(self, prefix: str = "") -> dict[str, np.ndarray]:
         return {f"{prefix}counts": self.counts_} | self.collapser.to_arrays(f"{prefix}phi_")

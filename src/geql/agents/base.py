@@ -93,6 +93,11 @@ class Agent(ABC):
         # Separate streams for the agent's choices and the env's resets keep them independent.
         agent_seq, env_seq = seed_seq.spawn(2)
         self.rng = np.random.default_rng(agent_seq)
+        # predict(deterministic=False) draws from its own stream, a child of the agent's that
+        # nothing else spawns: acting that way never changes what a later learn() does.
+        self._sampling_rng = np.random.default_rng(
+            np.random.SeedSequence(agent_seq.entropy, spawn_key=(*agent_seq.spawn_key, 0))
+        )
         self._env_seed = int(env_seq.generate_state(1)[0])
         self._env_seeded = False
         self.episodes_done_ = 0
@@ -306,17 +311,63 @@ class Agent(ABC):
     def _action_values(self, obs: Any) -> np.ndarray:
         """:meth:`action_values` of an observation already checked."""
 
-    def predict(self, obs: Any) -> int:
-        """The greedy action for one observation of the env (ties go to the lowest index).
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[int, None]:
+        """The action for one observation of the env, as ``(action, state)``.
 
-        ``obs`` is checked first (:meth:`check_observation`): one that does not fit the env's
-        observation space is an EnvironmentMismatchError naming the space and what came.
+        Stable-Baselines3's signature, so that ``action, _ = agent.predict(obs)`` runs as it
+        does there. geql's agents keep no recurrent state: ``state`` and ``episode_start`` are
+        accepted and ignored (as SB3's non-recurrent policies do), and the state returned is
+        always None.
+
+        Parameters
+        ----------
+        observation:
+            One observation of the env (not a batch). It is checked first
+            (:meth:`check_observation`): one that does not fit the env's observation space is
+            an EnvironmentMismatchError naming the space and what came.
+        state, episode_start:
+            Ignored (for SB3's recurrent policies).
+        deterministic:
+            True (the default, unlike SB3's False): the greedy action, ties to the lowest
+            index, the policy evaluation and ``geql eval`` measure. False: an action drawn from
+            the agent's behaviour policy as it stands, as SB3's DQN draws epsilon-greedily at
+            its current exploration rate: a Q-learning agent's explorer at the rate of the next
+            episode (IAUU from its counts, which are left as they were), RMax's greedy choice
+            with ties broken at random, an SB3 model's stochastic policy. Nothing is learned
+            from it, and its draws come from a stream of their own, so a later ``learn`` is
+            unchanged.
+
+        Returns
+        -------
+        tuple
+            ``(action, None)``: the action as an ``int``.
         """
-        self.check_observation(obs, "predict")
-        return self.greedy_action(obs)
+        self.check_observation(observation, "predict")
+        if not isinstance(deterministic, bool | np.bool_):
+            raise TypeError(f"predict: deterministic must be True or False, got {deterministic!r}")
+        if deterministic:
+            return self.greedy_action(observation), None
+        return self._behaviour_action(observation), None
+
+    def _behaviour_action(self, obs: Any) -> int:
+        """An action of the behaviour policy for a checked ``obs``, learning nothing.
+
+        ``predict(obs, deterministic=False)``; draws come from ``self._sampling_rng``. An agent
+        without a behaviour policy to sample refuses, saying so.
+        """
+        raise NotImplementedError(
+            f"{type(self).__name__} has no behaviour policy to sample: use "
+            "predict(obs, deterministic=True)"
+        )
 
     def greedy_action(self, obs: Any) -> int:
-        """:meth:`predict` without the check: for observations the agent's own env produced.
+        """``predict(obs)[0]`` without the check: for observations the agent's own env produced.
 
         Evaluation loops use it (:func:`geql.evaluation.greedy_rollouts`), having checked once
         that the env's spaces are the agent's, so the env's own observations are not checked

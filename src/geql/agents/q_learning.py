@@ -200,7 +200,15 @@ class QLearningAgent(Agent):
         return total, steps, info
 
     def _action_values(self, obs: Any) -> np.ndarray:
+        return self._values_at(self.featurizer(obs))
+
+    def _behaviour_action(self, obs: Any) -> int:
+        """The explorer's draw at the next episode's rate, on the policy acted with."""
         x = self.featurizer(obs)
+        return self.explorer.sample(x, self._values_at(x), self.episodes_done_, self._sampling_rng)
+
+    def _values_at(self, x: np.ndarray) -> np.ndarray:
+        """``Q(x, .)`` of the policy acted with (:meth:`use_policy`)."""
         if self._acting_with is None:
             return np.asarray(self.q_function.values_row(x), dtype=np.float64)
         return np.asarray(self.q_function.values_row_at(x, self._acting_with), dtype=np.float64)

@@ -164,6 +164,10 @@ class RMaxAgent(Agent):
     def _action_values(self, obs: Any) -> np.ndarray:
         return self.q_[int(self.featurizer(obs)[0])].copy()
 
+    def _behaviour_action(self, obs: Any) -> int:
+        """What RMax plays while learning: greedy on its optimistic Q, ties broken at random."""
+        return greedy_action(self.q_[int(self.featurizer(obs)[0])], self._sampling_rng)
+
     def _state_arrays(self) -> dict[str, np.ndarray]:
         return {
             "rmax_counts": self.counts_,

@@ -293,8 +293,16 @@ class SB3Agent(Agent):
 
     def greedy_action(self, obs: Any) -> int:
         """The deterministic action of the SB3 policy."""
+        return self._sb3_action(obs, deterministic=True)
+
+    def _behaviour_action(self, obs: Any) -> int:
+        """SB3's own ``predict(deterministic=False)``: PPO samples its policy, DQN is
+        epsilon-greedy at its current exploration rate (SB3 draws from numpy's global stream)."""
+        return self._sb3_action(obs, deterministic=False)
+
+    def _sb3_action(self, obs: Any, deterministic: bool) -> int:
         model = self._model_for_acting()
-        action, _ = model.predict(self.policy_env.observation(obs), deterministic=True)
+        action, _ = model.predict(self.policy_env.observation(obs), deterministic=deterministic)
         return int(np.asarray(action).reshape(-1)[0])
 
     # -- persistence --------------------------------------------------------------------------

@@ -121,7 +121,7 @@ def _policy(args: argparse.Namespace, env):
     if not model.exists():
         raise GeqlError(f"agent file {model} does not exist (or use --agent random)")
     agent = geql.load(model, env=env)
-    return agent.predict
+    return lambda obs: agent.predict(obs)[0]
 
 
 VIDEO_EXTENSIONS = (".gif", ".mp4")
