@@ -9,7 +9,6 @@ pages' full ones: ``tests/test_cli.py`` runs the commands themselves at small sc
 from __future__ import annotations
 
 import importlib.util
-import re
 import shlex
 from pathlib import Path
 

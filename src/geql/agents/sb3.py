@@ -296,8 +296,12 @@ class SB3Agent(Agent):
         return self._sb3_action(obs, deterministic=True)
 
     def _behaviour_action(self, obs: Any) -> int:
-        """SB3's own ``predict(deterministic=False)``: PPO samples its policy, DQN is
-        epsilon-greedy at its current exploration rate (SB3 draws from numpy's global stream)."""
+        """SB3's own ``predict(deterministic=False)``: its policy sampled.
+
+        PPO samples its action distribution; DQN is epsilon-greedy at its current exploration
+        rate. SB3 draws these from its own streams, so unlike geql's agents they can change what
+        a later ``learn`` does.
+        """
         return self._sb3_action(obs, deterministic=False)
 
     def _sb3_action(self, obs: Any, deterministic: bool) -> int:
