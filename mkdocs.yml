@@ -17,6 +17,7 @@ nav:
       - Install: get-started/install.md
       - Quick start: get-started/quickstart.md
       - Coming from Stable-Baselines3: get-started/from-sb3.md
+      - Examples: get-started/examples.md
   - Guide:
       - Choosing a preset: guide/presets.md
       - Python API: guide/python-api.md

@@ -20,8 +20,8 @@ if [ "${1:-}" = "--fast" ]; then
   lane=(-m "not slow")
 fi
 bash scripts/setup.sh compare
-.venv/bin/ruff check src tests benchmarks scripts docs/images
-.venv/bin/ruff format --check src tests benchmarks scripts docs/images
+.venv/bin/ruff check src tests benchmarks scripts docs/images examples
+.venv/bin/ruff format --check src tests benchmarks scripts docs/images examples
 status=0
 # Every test is independent of the others; the kill, SIGTERM and resume tests, which start
 # worker pools of their own, wait for them against deadlines that hold on a loaded machine.
