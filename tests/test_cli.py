@@ -143,9 +143,11 @@ def test_play_records_a_saved_visual_agent(tmp_path) -> None:
     import geql
 
     env = gym.make("geql/VisualGridWorld-v0", width=96, height=72)
+    # SIFT: on frames this small ORB finds a handful of key points, too few for the codebook.
     agent = geql.make_agent(
-        env, "booster", "uniform", featurizer="visual", seed=0, vision_frames=24, vision_every=4
-    )
+        env, "booster", "uniform", featurizer="visual", seed=0, vision_frames=24, vision_every=4,
+        vision_detector="sift",
+    )  # fmt: skip
     agent.learn(2)
     model = tmp_path / "grid.npz"
     agent.save(model)

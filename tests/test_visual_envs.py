@@ -198,7 +198,7 @@ def test_a_midnight_frame_keeps_a_third_of_the_noon_key_points() -> None:
     from geql.vision.features import VisualParams
 
     params = VisualParams()
-    detector = KeypointDetector(params.vision_detector, params.vision_max_keypoints)
+    detector = KeypointDetector(params.detector, params.vision_max_keypoints)
     for world_seed in (None, 1, 2):
         kwargs = {} if world_seed is None else {"world_seed": world_seed}
         env = gym.make("geql/VisualHillClimbing-v0", **kwargs)

@@ -124,3 +124,26 @@ def test_the_visual_system_is_fit_once_per_run_and_shared_by_every_trial(
     # A changed shared file is refused, not silently used.
     shared.write_bytes(first_bytes[:-10] + b"0123456789")
     assert main([*args, "--trials", "2", "--out", str(out)]) == 2
+
+
+def test_the_visual_featurizer_defaults_to_orb_and_a_spec_naming_no_detector_keeps_sift() -> None:
+    """``featurizer="visual"`` detects with ORB unless told otherwise, as the hill-climbing
+    figures do. A spec's hash leaves out a detector it does not name, so a spec that names none
+    (Visual Grid World's) must still fit its shared system with SIFT, what its results were run
+    with; one that names a detector gets it."""
+    import gymnasium as gym
+
+    import geql
+    from geql.experiments.shared import visual_system_options
+    from geql.experiments.specs import load_spec
+
+    small = {"vision_frames": 8, "vision_every": 4}
+    env = gym.make("geql/VisualGridWorld-v0")  # ORB needs frames of this size (320 x 240)
+    assert geql.make_agent(env, "linear", featurizer="visual", **small).featurizer.detector == "orb"
+    env = gym.make("geql/VisualGridWorld-v0", width=96, height=72)
+    sift = geql.make_agent(env, "linear", featurizer="visual", vision_detector="sift", **small)
+    assert sift.featurizer.detector == "sift"
+    for name, detector in (("visual-grid", "sift"), ("visual-grid-deep", "sift")):
+        assert visual_system_options(load_spec(name))["detector"] == detector
+    for name in ("hill-climbing", "hill-climbing-deep"):
+        assert visual_system_options(load_spec(name))["detector"] == "orb"

@@ -24,7 +24,8 @@ from geql.cli.types import positive_int
 
 OUT = Path(__file__).resolve().parent / "gallery"
 TASKS = {
-    "visual_grid": ("visual-grid", "geql/VisualGridWorld-v0", {}),
+    # SIFT, as the gallery was recorded (and as the visual-grid spec runs); ORB is the default.
+    "visual_grid": ("visual-grid", "geql/VisualGridWorld-v0", {"vision_detector": "sift"}),
     "hill_climbing": ("hill-climbing", "geql/VisualHillClimbing-v0", {"vision_detector": "orb"}),
 }
 SEED = 3

@@ -26,9 +26,18 @@ __all__ = ["VISUAL_SYSTEM", "prepare_shared", "shared_path", "visual_system_opti
 # The visual system's seed: the spec's root seed with a key no trial uses (trials use pairs).
 VISUAL_SYSTEM_SEED_KEY = 1 << 20
 
+# The detector of a spec that names no ``vision_detector``: SIFT, what such specs' results
+# (Visual Grid World's) were run with. ``featurizer="visual"`` outside a spec defaults to ORB
+# (geql.vision.features.DEFAULT_DETECTOR); a spec's hash leaves out a detector it does not name,
+# so this stays SIFT for as long as the results format does.
+SPEC_DETECTOR = "sift"
+
 
 def visual_system_options(spec: ExperimentSpec) -> dict[str, Any]:
-    """The fit's options from the spec's shared ``agent_kwargs`` (validated when it loaded)."""
+    """The fit's options from the spec's shared ``agent_kwargs`` (validated when it loaded).
+
+    The detector is ``SPEC_DETECTOR`` unless the spec names one.
+    """
     for config in spec.configs:
         own = sorted(set(config.agent_kwargs) & set(FIT_OPTIONS))
         if own:
@@ -36,7 +45,8 @@ def visual_system_options(spec: ExperimentSpec) -> dict[str, Any]:
                 f"spec {spec.name!r}, config {config.name!r}: {own} shape the shared visual "
                 "system; set them in the spec-wide [agent_kwargs]"
             )
-    return {FIT_OPTIONS[k]: v for k, v in spec.agent_kwargs.items() if k in FIT_OPTIONS}
+    options = {FIT_OPTIONS[k]: v for k, v in spec.agent_kwargs.items() if k in FIT_OPTIONS}
+    return {"detector": SPEC_DETECTOR} | options
 
 
 def prepare_shared(spec: ExperimentSpec, store: ResultStore) -> dict[str, str]:

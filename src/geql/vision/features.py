@@ -336,18 +336,43 @@ def fit_visual_featurizer(
 
 AT_LEAST_1 = Interval(1, 10**6)
 
+# The detector ``featurizer="visual"`` uses when ``vision_detector`` is None, its default: ORB,
+# which the Visual Hill Climbing figures run. On Visual Grid World ORB and SIFT give the same
+# results (benchmarks/ablation_visual_grid.py), and ORB costs a fraction of SIFT per frame
+# (benchmarks/bench_visual_learning.py); SIFT stays one setting away. The default is None rather
+# than "orb" so that a spec's results identity, which leaves out parameters at their declared
+# defaults, is what it was: a spec naming no detector fits its shared visual system with SIFT
+# still (geql.experiments.shared.SPEC_DETECTOR), and one naming "orb" keeps saying so.
+DEFAULT_DETECTOR = "orb"
+
 
 @dataclass(frozen=True)
 class VisualParams:
-    """The ``visual`` featurizer's settings (paper section 5.1)."""
+    """The ``visual`` featurizer's settings (paper section 5.1).
+
+    ``vision_detector`` is ``"sift"``, ``"orb"`` or None (the default): ORB
+    (``DEFAULT_DETECTOR``), the detector the Visual Hill Climbing figures run; ``detector`` is
+    the one used.
+    """
 
     vision_frames: int = hyper(600, "random-play frames to fit on", interval=AT_LEAST_1, kind=int)
     vision_every: int = hyper(20, "keep every k-th frame", interval=AT_LEAST_1, kind=int)
     vision_clusters: int = hyper(10, "keypoint codebook size", interval=AT_LEAST_1, kind=int)
-    vision_detector: str = hyper("sift", "keypoint detector", options=("sift", "orb"), kind=str)
+    vision_detector: str | None = hyper(
+        None,
+        "keypoint detector (None: orb)",
+        options=("sift", "orb"),
+        kind=str,
+        nullable=True,
+    )
     vision_max_keypoints: int = hyper(
         200, "strongest key points kept per frame", interval=AT_LEAST_1, kind=int
     )
+
+    @property
+    def detector(self) -> str:
+        """The key-point detector used: ``vision_detector``, or ORB when that is None."""
+        return self.vision_detector or DEFAULT_DETECTOR
 
 
 def build_visual_featurizer(params: VisualParams, context: BuildContext) -> VisualFeaturizer:
@@ -359,7 +384,7 @@ def build_visual_featurizer(params: VisualParams, context: BuildContext) -> Visu
         n_frames=params.vision_frames,
         every=params.vision_every,
         n_keypoint_clusters=params.vision_clusters,
-        detector=params.vision_detector,
+        detector=params.detector,
         max_keypoints=params.vision_max_keypoints,
         seed=context.seed_sequence(13),
     )

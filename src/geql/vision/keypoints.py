@@ -1,15 +1,17 @@
-"""Key-point detection on RGB frames: SIFT (default) or ORB, through OpenCV.
+"""Key-point detection on RGB frames: SIFT or ORB, through OpenCV.
 
 The paper (section 5.1, "Visual System") detects SURF key points. SURF is patented and lives in
-OpenCV's non-free contrib module, which ``opencv-python-headless`` does not ship, so the default
-here is SIFT: like SURF it finds blobs over a scale space and describes each with a float vector
-of gradient histograms (128 values, where SURF has 64), which k-means and Euclidean distances
-treat the same way.
+OpenCV's non-free contrib module, which ``opencv-python-headless`` does not ship. The closest
+detector here is SIFT: like SURF it finds blobs over a scale space and describes each with a
+float vector of gradient histograms (128 values, where SURF has 64), which k-means and Euclidean
+distances treat the same way.
 
-ORB is offered as the fast alternative (about ten times cheaper per frame, see
-``benchmarks/bench_vision.py``). Its 256-bit binary descriptors are unpacked into 0/1 float
-vectors, so the squared Euclidean distance between two of them is exactly their Hamming distance,
-and k-means centres (bit frequencies) and the grid distances need no special case.
+ORB is the fast one (far cheaper per frame, see ``benchmarks/bench_vision.py``) and what
+``featurizer="visual"`` uses unless told otherwise (``geql.vision.features.DEFAULT_DETECTOR``):
+on Visual Grid World the two give the same results, and the Visual Hill Climbing figures run
+ORB. Its 256-bit binary descriptors are unpacked into 0/1 float vectors, so the squared
+Euclidean distance between two of them is exactly their Hamming distance, and k-means centres
+(bit frequencies) and the grid distances need no special case.
 """
 
 from __future__ import annotations
