@@ -3,7 +3,8 @@
 Subclasses implement ``_run_episode(t)``, the body of one episode of their algorithm (or, if
 another library's loop plays the episodes, as SB3's does, ``_play(run)``, which hands each
 finished episode to :meth:`Agent._record_episode`), ``_action_values`` (and ``greedy_action``,
-if their greedy action is not the argmax of those), and ``_state_arrays`` /
+if their greedy action is not the argmax of those), ``_behaviour_action`` (what
+``predict(obs, deterministic=False)`` plays; the default refuses) and ``_state_arrays`` /
 ``_load_state_arrays`` for what they learned; they set ``Params`` and ``from_params`` for the
 registry. ``Agent.load`` owns restoring. The public ``predict`` and ``action_values`` check the
 observation they are given against the env's space first, so that every agent refuses a bad one
@@ -335,13 +336,13 @@ class Agent(ABC):
             Ignored (for SB3's recurrent policies).
         deterministic:
             True (the default, unlike SB3's False): the greedy action, ties to the lowest
-            index, the policy evaluation and ``geql eval`` measure. False: an action drawn from
+            index, the policy evaluation and ``geql evaluate`` measure. False: an action drawn from
             the agent's behaviour policy as it stands, as SB3's DQN draws epsilon-greedily at
             its current exploration rate: a Q-learning agent's explorer at the rate of the next
             episode (IAUU from its counts, which are left as they were), RMax's greedy choice
             with ties broken at random, an SB3 model's stochastic policy. Nothing is learned
-            from it, and its draws come from a stream of their own, so a later ``learn`` is
-            unchanged.
+            from it; geql's own agents draw from a stream of their own, so a later ``learn`` is
+            unchanged (SB3 draws from its own streams, which its learning shares).
 
         Returns
         -------
