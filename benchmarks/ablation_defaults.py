@@ -185,7 +185,7 @@ def run_variant(
     for seed in range(first, first + bj_seeds):
         agent, returns = _learn("geql/Blackjack-v0", settings, seed, 500)
         bj_mean.append(returns.mean())
-        bj_greedy.append(policy_value(agent.predict))
+        bj_greedy.append(policy_value(agent.greedy_action))
     bj = np.asarray(bj_greedy)
     chain = ""
     if nchain:

@@ -46,9 +46,10 @@ def main() -> None:
         chunk = min(10_000, args.episodes - done)
         agent.learn(chunk)
         done += chunk
+        value = policy_value(agent.greedy_action)
         print(
             f"episodes {done:>7}  trees {q.n_trees:>6}  base {q.base_ is not None}  "
-            f"{time.perf_counter() - began:7.1f} s  greedy value {policy_value(agent.predict):.4f}",
+            f"{time.perf_counter() - began:7.1f} s  greedy value {value:.4f}",
             flush=True,
         )
     rounds = q.target.rounds

@@ -45,7 +45,7 @@ def test_blackjack_default_booster_beats_linear_and_always_stick() -> None:
     test = stats.ttest_ind(booster, linear, equal_var=False)
     assert booster.mean() > linear.mean()
     assert test.pvalue < 0.05, (booster.mean(), linear.mean(), test.pvalue)
-    greedy = np.array([policy_value(agent.predict) for agent in agents])  # exact values
+    greedy = np.array([policy_value(agent.greedy_action) for agent in agents])  # exact values
     # Measured -0.0928 +- 0.0029 (optimum -0.0431); always sticking is -0.1829.
     assert greedy.mean() >= ALWAYS_STICK + 0.05, greedy.mean()
 
@@ -55,7 +55,7 @@ def test_blackjack_paper_preset_booster_stays_at_always_stick() -> None:
     """A finding, kept honest: Algorithm 1 as written cannot learn from one-row trees."""
     seeds = range(5)
     _, agents = _mean_returns("geql/Blackjack-v0", "booster", "uniform", seeds, 500, preset="paper")
-    greedy = np.array([policy_value(agent.predict) for agent in agents])
+    greedy = np.array([policy_value(agent.greedy_action) for agent in agents])
     assert greedy.mean() < ALWAYS_STICK + 0.02, greedy
 
 

@@ -67,7 +67,7 @@ def check_rollout(
 def greedy_rollouts(
     agent: Any, env: gym.Env, episodes: int, seed: int, max_steps: int = MAX_EVAL_STEPS
 ) -> GreedyRollouts:
-    """``agent.predict`` (its greedy policy) over ``episodes`` fresh episodes.
+    """``agent``'s greedy policy (``agent.greedy_action``) over ``episodes`` fresh episodes.
 
     An episode that has not ended after ``max_steps`` steps (a greedy policy that loops forever
     in an env without a time limit, such as CliffWalking) is cut there: its return so far.
@@ -78,8 +78,8 @@ def greedy_rollouts(
     returns = np.empty(episodes)
     lengths = np.empty(episodes, dtype=np.int64)
     cut = np.zeros(episodes, dtype=bool)
-    # The env's own observations, its spaces checked above: no per-step check (a bare policy
-    # object has only predict).
+    # The env's own observations, its spaces checked above: no per-step check. A bare policy
+    # object without greedy_action (benchmarks/gbrl_ppo.py's) has a predict returning the int.
     act = getattr(agent, "greedy_action", None) or agent.predict
     obs, _ = env.reset(seed=seed)
     for i in range(episodes):
@@ -99,7 +99,7 @@ def greedy_rollouts(
 def evaluate_greedy(
     agent: Any, env: gym.Env, episodes: int, seed: int, max_steps: int = MAX_EVAL_STEPS
 ) -> np.ndarray:
-    """Returns of ``agent.predict`` (its greedy policy) over ``episodes`` fresh episodes.
+    """Returns of ``agent``'s greedy policy over ``episodes`` fresh episodes.
 
     An episode that has not ended after ``max_steps`` steps is cut there (see
     :func:`greedy_rollouts`, which also says which were). Bad arguments and an agent that
