@@ -58,7 +58,6 @@ def test_blackjack_quickstart(tmp_path) -> None:
     assert geql.load(tmp_path / "out" / "blackjack.npz").env.spec.id == "geql/Blackjack-v0"
 
 
-@pytest.mark.slow
 def test_cartpole_eval_callback(tmp_path) -> None:
     out = run_example("cartpole_eval_callback", "--out", "out", cwd=tmp_path)
     evaluations = re.findall(r"eval at (\d+) steps", out)
