@@ -72,6 +72,7 @@ not_in_nav: |
 
 exclude_docs: |
   images/*.py
+  hooks/*.py
 
 validation:
   omitted_files: warn
@@ -87,6 +88,9 @@ markdown_extensions:
       permalink: true
   - pymdownx.highlight
   - pymdownx.superfences
+
+hooks:
+  - docs/hooks/sphinx_roles.py
 
 plugins:
   - search

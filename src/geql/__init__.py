@@ -1,5 +1,7 @@
 """geql: exploratory gradient boosting for reinforcement learning (GEQL and IAUU).
 
+Examples
+--------
 >>> import gymnasium as gym, geql
 >>> env = gym.make("geql/Blackjack-v0")
 >>> agent = geql.make_agent(env, "booster", exploration="iauu", seed=0)
