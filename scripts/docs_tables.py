@@ -44,6 +44,7 @@ from doctables.compare import (  # noqa: E402
     time_floor,
 )
 from doctables.reports import deep_rl, report_final, visual_grid_greedy  # noqa: E402
+from doctables.tuning import studies_table  # noqa: E402
 
 MARKER = re.compile(r"^<!-- table: ([\w-]+) -->\n(.*?)^<!-- /table -->$", re.M | re.S)
 
@@ -68,6 +69,7 @@ COMPUTED: dict[str, Callable[[], list[str]]] = {
     "reproduction-hill-climbing": lambda: report_final("hill-climbing", 2),
     "deep-rl-visual-grid": lambda: deep_rl("visual-grid-deep"),
     "deep-rl-hill-climbing": lambda: deep_rl("hill-climbing-deep"),
+    "tuning-studies": studies_table,
 }
 TABLES: dict[str, Callable[[], list[str]]] = {
     **COMPUTED,
