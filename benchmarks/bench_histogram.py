@@ -13,7 +13,8 @@ Rows:
 
 Each time is the best of ``--rounds`` interleaved rounds; "/ hist" divides by the histogram fit
 at 1024 bins (or the 1024-bin run) of the same rounds. Usage:
-``python benchmarks/bench_histogram.py [--rows 30000] [--rounds 3] [--skip-cartpole]``.
+``python benchmarks/bench_histogram.py [--rows 30000] [--rounds 3] [--skip-cartpole]
+[--json PATH]`` (``--json`` also writes the table for docs/data/, ``table_json.py``).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from collections.abc import Callable
 
 import gymnasium as gym
 import numpy as np
+import table_json
 
 import geql
 from geql.cli.types import positive_int
@@ -94,9 +96,12 @@ def main() -> None:
     parser.add_argument("--rows", type=positive_int, default=30_000)
     parser.add_argument("--rounds", type=positive_int, default=3)
     parser.add_argument("--skip-cartpole", action="store_true")
+    table_json.add_option(parser)
     args = parser.parse_args()
-    print("| case | time | / hist 1024 |")
-    print("|---|---:|---:|")
+    table_json.check(parser, args.json)
+    out = table_json.Recorder(args.json, "benchmarks/bench_histogram.py")
+    out("| case | time | / hist 1024 |")
+    out("|---|---:|---:|")
     for n_features in (4, 127):
         cases = _tree_cases(args.rows, n_features)
         for case in cases.values():
@@ -105,22 +110,26 @@ def main() -> None:
         reference = best["histogram, 1024 bins"]
         for name, seconds in best.items():
             label = f"one depth-2 tree, {args.rows} x {n_features}: {name}"
-            print(f"| {label} | {seconds * 1e3:.2f} ms | {seconds / reference:.1f} |")
-    if args.skip_cartpole:
-        return
+            out(f"| {label} | {seconds * 1e3:.2f} ms | {seconds / reference:.1f} |")
+    if not args.skip_cartpole:
+        _cartpole_rows(args.rounds, out)
+    out.write()
+
+
+def _cartpole_rows(rounds: int, out: table_json.Recorder) -> None:
     _cartpole(1024, 2000)  # compile
     _cartpole(0, 2000)
     runs = {
         f"max_bins {b}" if b else "exact splits": lambda b=b: _cartpole(b) for b in (0, 256, 1024)
     }
     best = {name: np.inf for name in runs}
-    for _ in range(max(1, args.rounds - 1)):
+    for _ in range(max(1, rounds - 1)):
         for name, run in runs.items():
             best[name] = min(best[name], run())
     reference = best["max_bins 1024"]
     for name, seconds in best.items():
         label = f"booster (geql preset), CartPole-v1 30,000 steps: {name}"
-        print(f"| {label} | {seconds:.2f} s | {seconds / reference:.1f} |")
+        out(f"| {label} | {seconds:.2f} s | {seconds / reference:.1f} |")
 
 
 if __name__ == "__main__":

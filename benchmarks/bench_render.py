@@ -6,7 +6,8 @@ its start, and a procedural hilly 128x128x64 world of our own at ground level an
 pitch 0 (what both tasks use) and two pitched cases (resampled from a level view). Variants: the
 column renderer (``method="columns"``, the default), the per-pixel ray caster it replaced
 (``method="raycast"``) and the column renderer on all cores. Each rate is the mean over the four
-facings, best of five rounds. Usage: ``python benchmarks/bench_render.py [--quick]``.
+facings, best of five rounds. Usage: ``python benchmarks/bench_render.py [--quick] [--json PATH]``;
+prints a Markdown table, and with ``--json`` also writes it for docs/data/ (``table_json.py``).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import argparse
 import time
 
 import numpy as np
+import table_json
 
 from geql.envs.voxel.render.renderer import Renderer, SkyLight
 from geql.envs.voxel.sim.blocks import Block
@@ -78,7 +80,9 @@ def fps(
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="few frames per case")
+    table_json.add_option(parser)
     args = parser.parse_args()
+    table_json.check(parser, args.json)
     frames = 8 if args.quick else 40
 
     from geql.envs.hill_climb import find_start
@@ -103,15 +107,19 @@ def main() -> None:
 
     variants = [
         ("columns, 1 thread", Renderer(320, 240)),
-        ("raycast (old), 1 thread", Renderer(320, 240, method="raycast")),
-        ("columns, parallel", Renderer(320, 240, parallel=True)),
+        ("raycast, 1 thread", Renderer(320, 240, method="raycast")),
+        ("columns, all threads", Renderer(320, 240, parallel=True)),
     ]
-    print(f"320x240, view_distance 96, {frames} frames per case")
-    print(f"{'scene':34s}" + "".join(f"{name:>26s}" for name, _ in variants) + "   new/old")
+    out = table_json.Recorder(args.json, "benchmarks/bench_render.py")
+    out(f"320x240, view_distance 96, {frames} frames per case, frames/s\n")
+    names = [name for name, _ in variants]
+    out(f"| scene | {names[0]} | {names[1]} | columns / raycast | {names[2]} |")
+    out("|---|---:|---:|---:|---:|")
     for label, blocks, eye, pitch in scenes:
         rates = [fps(r, blocks, eye, pitch, frames) for _, r in variants]
-        row = "".join(f"{rate:22.1f} f/s" for rate in rates)
-        print(f"{label:34s}{row}   {rates[0] / rates[1]:6.2f}x")
+        ratio = rates[0] / rates[1]
+        out(f"| {label} | {rates[0]:.0f} | {rates[1]:.0f} | {ratio:.1f}x | {rates[2]:.0f} |")
+    out.write()
 
 
 if __name__ == "__main__":

@@ -5,7 +5,8 @@
 3. The batch baselines: 500-tree gradient boosting and random forests, with training MSE.
 
 Every time is the best of several repetitions after a warm-up (numba compiled first). Run:
-``.venv/bin/python benchmarks/bench_trees.py [--quick]``; prints one Markdown table.
+``.venv/bin/python benchmarks/bench_trees.py [--quick] [--json PATH]``; prints one Markdown
+table, and with ``--json`` also writes it for docs/data/ (``table_json.py``).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import timeit
 import warnings
 
 import numpy as np
+import table_json
 from sklearn.ensemble import GradientBoostingRegressor, RandomForestRegressor
 from sklearn.tree import DecisionTreeRegressor
 
@@ -151,7 +153,9 @@ def batch_rows(rng, n: int, n_features: int, n_trees: int, budget: float) -> lis
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="shorter timing rounds")
+    table_json.add_option(parser)
     args = parser.parse_args()
+    table_json.check(parser, args.json)
     budget = 0.05 if args.quick else 1.0
     warnings.filterwarnings("ignore", message="X does not have valid feature names")
     rng = np.random.default_rng(0)
@@ -162,11 +166,13 @@ def main() -> None:
         rows += fit_rows(rng, n, n_features, budget)
     for n, n_features in ((100, 3), (400, 127)):
         rows += batch_rows(rng, n, n_features, 500, budget)
-    print("| case | method | time | other / ours |")
-    print("|---|---|---:|---:|")
+    out = table_json.Recorder(args.json, "benchmarks/bench_trees.py")
+    out("| case | method | time | other / ours |")
+    out("|---|---|---:|---:|")
     for case, method, seconds, ratio in rows:
         shown = "" if ratio is None else f"{ratio:,.1f}x"
-        print(f"| {case} | {method} | {fmt(seconds)} | {shown} |")
+        out(f"| {case} | {method} | {fmt(seconds)} | {shown} |")
+    out.write()
 
 
 if __name__ == "__main__":

@@ -11,7 +11,11 @@ trained the same model (a digest of its arrays): a speed change that must not mo
 should print "same" on every pair.
 
     python benchmarks/bench_versions.py --ref da50cd9 [--task CartPole-v1] [--budget 30000]
-        [--pairs 10]
+        [--pairs 10] [--json PATH]
+
+It ends with a one-row summary table, the row of docs/benchmarks/performance.md's version
+tables; ``--json PATH`` also writes that table for docs/data/ (``table_json.py``; a docs table of
+several tasks joins the rows of one run per task).
 """
 
 from __future__ import annotations
@@ -113,6 +117,10 @@ def main() -> None:
     if len(sys.argv) == 5 and sys.argv[1] == "--child":
         _child(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]))
         return
+    # Here, not at the top: a child runs under the other revision's geql, which may predate
+    # what table_json imports.
+    import table_json
+
     from geql.cli.types import positive_int
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -120,7 +128,9 @@ def main() -> None:
     parser.add_argument("--task", default="CartPole-v1", help="a Gymnasium id")
     parser.add_argument("--budget", type=positive_int, default=30_000, help="env steps per run")
     parser.add_argument("--pairs", type=positive_int, default=10)
+    table_json.add_option(parser)
     args = parser.parse_args()
+    table_json.check(parser, args.json)
     commit = _check(args)
     pinned = shutil.which("taskset") is not None and (os.cpu_count() or 1) >= 2
     rows, ours, theirs, same = [], [], [], 0
@@ -151,11 +161,15 @@ def main() -> None:
     print("|---:|---:|---:|---:|---:|---|")
     print("\n".join(rows))
     faster = sum(a < b for a, b in zip(ours, theirs, strict=True))
-    print(
-        f"\nmean: this {np.mean(ours):.2f} s, ref {np.mean(theirs):.2f} s, ratio "
-        f"{np.mean(ours) / np.mean(theirs):.3f}; this faster in {faster} of {args.pairs} pairs; "
-        f"same model in {same} of {args.pairs}"
+    mean_a, mean_b = np.mean(ours), np.mean(theirs)
+    out = table_json.Recorder(args.json, "benchmarks/bench_versions.py")
+    out(f"\n| task (default booster) | this / {args.ref}, mean CPU time | faster in | same model |")
+    out("|---|---:|---:|---:|")
+    out(
+        f"| {args.task}, {args.budget:,} env steps | {mean_a / mean_b:.3f} ({mean_a:.2f} s / "
+        f"{mean_b:.2f} s) | {faster} of {args.pairs} pairs | {same} of {args.pairs} |"
     )
+    out.write()
 
 
 if __name__ == "__main__":

@@ -14,7 +14,8 @@ The visual system (codebook, state collapser) is fit once per task and detector 
 OpenCV and numba run on one thread, as in experiment workers. The target for a paper-scale
 Hill Climbing run (10 configs x 10 trials x 100 episodes x 80 steps on two cores) is at least
 150 learning steps per second per core. Usage:
-``python benchmarks/bench_visual_learning.py [--episodes 3] [--tasks grid,hill]``.
+``python benchmarks/bench_visual_learning.py [--episodes 3] [--tasks grid,hill] [--json PATH]``;
+``--json`` (with one task, one table) also writes the table for docs/data/ (``table_json.py``).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import time
 import cv2
 import gymnasium as gym
 import numpy as np
+import table_json
 
 import geql
 from geql.cli.types import positive_int
@@ -86,11 +88,16 @@ def main() -> None:
     parser.add_argument("--episodes", type=positive_int, default=3)
     parser.add_argument("--rounds", type=positive_int, default=2)
     parser.add_argument("--tasks", default="grid,hill", help="comma-separated: grid, hill")
+    table_json.add_option(parser)
     args = parser.parse_args()
     tasks = [t for t in args.tasks.split(",") if t]
     unknown = [t for t in tasks if t not in TASKS]
     if unknown or not tasks:
         parser.error(f"unknown tasks {unknown}; known: {list(TASKS)}")
+    if args.json is not None and len(tasks) != 1:
+        parser.error("--json writes one table: give one task (--tasks grid or --tasks hill)")
+    table_json.check(parser, args.json)
+    out = table_json.Recorder(args.json, "benchmarks/bench_visual_learning.py")
     cv2.setNumThreads(1)
     import numba
 
@@ -99,10 +106,11 @@ def main() -> None:
         rows = measure(task, args.episodes, args.rounds)
         bare = rows[0][1]
         print(f"\n### {TASKS[task]} ({args.episodes} episodes per case, best of {args.rounds})\n")
-        print("| what | steps/s | / bare env |")
-        print("|---|---:|---:|")
+        out("| what | steps/s | / bare env |")
+        out("|---|---:|---:|")
         for name, rate in rows:
-            print(f"| {name} | {rate:,.0f} | {rate / bare:.2f} |")
+            out(f"| {name} | {rate:,.0f} | {rate / bare:.2f} |")
+    out.write()
 
 
 if __name__ == "__main__":

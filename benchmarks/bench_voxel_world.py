@@ -1,9 +1,10 @@
 """Voxel world speed: terrain generation and full env steps per second, measured in one run.
 
-    .venv/bin/python benchmarks/bench_voxel_world.py [--repeats 5] [--steps 200]
+    .venv/bin/python benchmarks/bench_voxel_world.py [--repeats 5] [--steps 200] [--json PATH]
 
-Prints the median generation time of a 128 x 128 x 64 world against the 0.3 s target, and the
-steps per second of both visual tasks at the paper's 320 x 240 with and without the rendering
+Prints, as a Markdown table (``--json`` also writes it for docs/data/, ``table_json.py``), the
+median generation time of a 128 x 128 x 64 world against the 0.3 s target, and the steps per
+second of both visual tasks at the paper's 320 x 240 with and without the rendering
 (the world-only figure is the physics, animals, sky and occupancy grid), so the ratio shows
 where the time goes.
 """
@@ -15,6 +16,7 @@ import statistics
 import time
 
 import numpy as np
+import table_json
 
 from geql.envs.hill_climb import VisualHillClimbingEnv
 from geql.envs.visual_grid import VisualGridWorldEnv
@@ -54,31 +56,37 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--steps", type=int, default=200)
+    table_json.add_option(parser)
     args = parser.parse_args()
+    table_json.check(parser, args.json)
+    out = table_json.Recorder(args.json, "benchmarks/bench_voxel_world.py")
 
     times = time_generation(args.repeats)
     median = statistics.median(times)
-    print(
-        f"terrain 128x128x64: median {median * 1000:.1f} ms over {len(times)} seeds "
-        f"(min {min(times) * 1000:.1f}, max {max(times) * 1000:.1f}); "
-        f"target 300 ms -> {300 / (median * 1000):.1f}x under"
+    out("| quantity | measured | target |")
+    out("|---|---:|---|")
+    out(
+        f"| terrain generation, 128 x 128 x 64 | {median * 1000:.0f} ms (median of {len(times)} "
+        f"seeds; min {min(times) * 1000:.1f}, max {max(times) * 1000:.1f}) | < 300 ms |"
     )
     start = time.perf_counter()
     VisualHillClimbingEnv()
-    print(f"hill-climbing env construction: {(time.perf_counter() - start) * 1000:.0f} ms")
+    built = (time.perf_counter() - start) * 1000
+    out(f"| Visual Hill Climbing env construction | {built:.0f} ms | |")
 
     for name, make in (
-        ("visual grid", VisualGridWorldEnv),
-        ("hill climbing", VisualHillClimbingEnv),
+        ("Visual Grid World", VisualGridWorldEnv),
+        ("Visual Hill Climbing", VisualHillClimbingEnv),
     ):
         full = steps_per_second(make(), args.steps)
         bare = make()
         bare.camera._renderer = _NoFrame()
         world_only = steps_per_second(bare, args.steps * 5)
-        print(
-            f"{name:>13}: {full:8.1f} steps/s with 320x240 frames, {world_only:9.1f} steps/s "
-            f"world only; rendering takes {100 * (1 - full / world_only):.0f}% of a step"
+        out(
+            f"| {name}, full env steps/s at 320 x 240 | {full:,.0f} ({world_only:,.0f} without "
+            f"the frame; rendering {100 * (1 - full / world_only):.0f}% of a step) | |"
         )
+    out.write()
 
 
 if __name__ == "__main__":

@@ -143,6 +143,30 @@ def test_visual_grid_ablation_runs_one_variant() -> None:
     assert done.returncode == 2 and "unknown variants ['nope']" in done.stderr
 
 
+# The scripts behind docs/benchmarks/performance.md's and docs/voxel.md's tables (docs/data/).
+TABLE_SCRIPTS = [
+    ["bench_trees.py"],
+    ["bench_histogram.py"],
+    ["bench_render.py"],
+    ["bench_voxel_world.py"],
+    ["bench_visual_learning.py", "--tasks", "hill"],
+    ["bench_versions.py", "--ref", "HEAD"],
+]
+
+
+@pytest.mark.parametrize("script", TABLE_SCRIPTS, ids=lambda s: s[0])
+def test_table_scripts_refuse_an_unwritable_json_path_before_any_work(script, tmp_path) -> None:
+    path = tmp_path / "no-such-folder" / "t.json"
+    done = _run(*script, "--json", str(path))
+    assert done.returncode == 2, done.stderr
+    assert "error: cannot write --json" in done.stderr and done.stdout == ""
+
+
+def test_visual_learning_json_takes_one_tasks_table() -> None:
+    done = _run("bench_visual_learning.py", "--json", "t.json")
+    assert done.returncode == 2 and "give one task" in done.stderr and done.stdout == ""
+
+
 def test_version_comparison_refuses_bad_input_before_any_work() -> None:
     done = _run("bench_versions.py", "--ref", "no-such-revision")
     assert done.returncode == 2 and "is not a commit" in done.stderr
