@@ -12,6 +12,9 @@ scaling needs no row: a tree splits on thresholds, so any increasing rescaling o
 leaves every tree's partition unchanged, and IAUU's collapser standardizes its features.
 
     python benchmarks/ablation_visual_grid.py [--seeds 3] [--episodes 100] [--variants ...]
+        [--json PATH]
+
+``--json PATH`` also writes the table for docs/data/ (``table_json.py``).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import table_json
 
 import geql
 from geql.cli.types import positive_int
@@ -101,16 +105,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--variants", default=",".join(VARIANTS), help="comma-separated names (default: all)"
     )
+    table_json.add_option(parser)
     args = parser.parse_args(argv)
+    table_json.check(parser, args.json)
     chosen = [v.strip() for v in args.variants.split(",") if v.strip()]
     unknown = sorted(set(chosen) - set(VARIANTS))
     if unknown:
         parser.error(f"unknown variants {unknown}; known: {list(VARIANTS)}")
-    print(f"Visual Grid World, booster + IAUU, {args.seeds} seeds x {args.episodes} episodes")
-    print("| variant | mean return | last 10 episodes | greedy after the run | time |")
-    print("|---|---:|---:|---:|---:|")
+    out = table_json.Recorder(args.json, "benchmarks/ablation_visual_grid.py")
+    out(f"Visual Grid World, booster + IAUU, {args.seeds} seeds x {args.episodes} episodes")
+    out("| variant | mean return | last 10 episodes | greedy after the run | time |")
+    out("|---|---:|---:|---:|---:|")
     for name in chosen:
-        print(run_variant(name, args.seeds, args.episodes), flush=True)
+        out(run_variant(name, args.seeds, args.episodes), flush=True)
+    out.write()
     return 0
 
 

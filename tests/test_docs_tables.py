@@ -35,7 +35,8 @@ CONVERTED = [
 ]
 # Every table kept as data says where it came from.
 PROVENANCE = ("command", "measured", "published", "provenance")
-MEASURED = re.compile(r"^\|.*\d (±|\+-) \d", re.M)
+# An indented row (a table inside a list item) and padded cells count as well.
+MEASURED = re.compile(r"^[ \t]*\|.*\d\s+(±|\+-)\s+\d", re.M)
 # Decision tables: each row a choice and why, where the why may quote a measurement in prose.
 DECISION = "| choice | value | why |"
 
