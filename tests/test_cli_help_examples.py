@@ -58,11 +58,13 @@ PREREQUISITES = {
 }
 
 # Hours of work as written: run with --dry-run appended (and --dry-run checked to be an option).
+# An example that shows --dry-run itself is listed too, to be checked to write nothing.
 DRY_RUN = {
     "geql run blackjack --scale paper --workers 4",
     "geql run visual-grid-deep --scale paper",
     "geql reproduce",
     "geql reproduce --scale paper --workers 8",
+    "geql tune Acrobot-v1 --trials 40 --budget 30000 --seeds 3 --eval-seeds 20 --dry-run",
 }
 
 # Over ~5 s each on two cores, measured with --durations (their prerequisite included).

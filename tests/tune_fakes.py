@@ -49,3 +49,10 @@ def flaky(log: str, task: SeedTask) -> float:
         return by_depth(log, task)
     _log(log, task, "fail")
     raise RuntimeError("first attempt fails")
+
+
+def preset_best(log: str, base_json: str, task: SeedTask) -> float:
+    """Minus the number of parameters that differ from ``base_json``'s: the preset is best."""
+    _log(log, task, "run")
+    base = json.loads(base_json)
+    return -float(sum(1 for name, value in task.params.items() if base.get(name) != value))

@@ -3,7 +3,7 @@
 Each study's held-out evaluation (the tuned parameters and the base preset's, on seeds the
 search never saw) sits beside SB3 DQN on the same task, budget and seeds, measured by
 ``benchmarks/compare_sb3.py`` (RL Zoo's hyperparameters for the task), and one DQN training
-run's wall time beside the whole study's.
+run's wall time beside the whole study's wall and CPU time.
 """
 
 from __future__ import annotations
@@ -42,8 +42,21 @@ def _seeds(seeds: list[int]) -> str:
     return f"{seeds[0]}-{seeds[-1]}" if contiguous else ", ".join(map(str, seeds))
 
 
-def _minutes(seconds: float) -> str:
-    return f"{seconds / 60:.1f} min"
+def _is_preset(evaluation: dict[str, Any]) -> bool:
+    """The best trial is the preset (a summary from before the field: not said, so no)."""
+    return bool(evaluation.get("tuned_is_preset"))
+
+
+def _tuned_cell(evaluation: dict[str, Any]) -> str:
+    seeds = f"(seeds {_seeds(evaluation['seeds'])})"
+    if _is_preset(evaluation):
+        return f"= the preset: the search found nothing better {seeds}"
+    return f"{_held_out(evaluation['tuned'], 1)} {seeds}"
+
+
+def _minutes(seconds: float | None) -> str:
+    """``n/a``: a study tuned before geql recorded its tasks' CPU time."""
+    return "n/a" if seconds is None else f"{seconds / 60:.1f} min"
 
 
 def studies_table() -> list[str]:
@@ -56,9 +69,10 @@ def studies_table() -> list[str]:
         "Welch p",
         "SB3 DQN (same seeds)",
         "study wall time",
+        "study CPU time",
         "one DQN run",
     ]
-    lines = header(titles, "llrrrrrr")
+    lines = header(titles, "llrrrrrrr")
     for s in studies():
         settings, evaluation, counts = s["settings"], s["evaluation"], s["counts"]
         task = settings["env_id"]
@@ -78,11 +92,12 @@ def studies_table() -> list[str]:
                 [
                     f"{task} ({settings['budget']:,} steps)",
                     study,
-                    f"{_held_out(evaluation['tuned'], 1)} (seeds {_seeds(evaluation['seeds'])})",
+                    _tuned_cell(evaluation),
                     _held_out(evaluation["defaults"], 1),
-                    p_value(evaluation["welch"]["p"]),
+                    "" if _is_preset(evaluation) else p_value(evaluation["welch"]["p"]),
                     dqn_cell,
                     _minutes(s["study_seconds"]),
+                    _minutes(s.get("study_cpu_seconds")),
                     time_cell,
                 ]
             )

@@ -9,6 +9,7 @@ from geql import registry, tuning
 from geql.cli.help import with_examples
 from geql.cli.train import resolve_env_id
 from geql.cli.types import positive_int, seed_int, step_count
+from geql.experiments.backends import default_workers
 from geql.presets import DEFAULT_PRESET
 from geql.tuning.worker import METRICS
 
@@ -38,42 +39,96 @@ seed_list.__name__ = "seed list"
 
 def _tune(args: argparse.Namespace) -> int:
     env_id = resolve_env_id(args.env)
+    shared = {
+        "trials": args.trials,
+        "budget": args.budget,
+        "seeds": args.seeds,
+        "tune_seeds": args.tune_seeds,
+        "metric": args.metric,
+        "last_k": args.last_k,
+        "preset": args.preset,
+        "space": args.space,
+        "eval_seeds": args.eval_seeds,
+        "eval_episodes": args.eval_episodes,
+        "out": args.out,
+        "study_name": args.study_name,
+    }
+    if args.dry_run:
+        plan = tuning.plan_study(env_id, args.approximator, args.exploration, **shared)
+        _print_plan(plan, args)
+        return 0
     result = tuning.tune(
         env_id,
         args.approximator,
         args.exploration,
-        trials=args.trials,
-        budget=args.budget,
-        seeds=args.seeds,
-        tune_seeds=args.tune_seeds,
-        metric=args.metric,
-        last_k=args.last_k,
-        preset=args.preset,
-        space=args.space,
-        eval_seeds=args.eval_seeds,
-        eval_episodes=args.eval_episodes,
+        **shared,
         workers=args.workers,
         backend=args.backend,
         ray_address=args.ray_address,
-        out=args.out,
         storage=args.storage,
-        study_name=args.study_name,
         sampler_seed=args.sampler_seed,
-        progress=None if args.progress else False,
+        progress=args.progress,
     )
     if result.best_params is None:
         print(f"no trial completed; see {result.report}")
         return 1
     print(f"best trial {result.best_trial}: {result.best_value:.4f} on the tuning seeds")
     evaluation = result.evaluation
-    for name in ("tuned", "defaults"):
-        side = evaluation[name]
-        se = side["stderr"]
-        spread = f" +- {se:.4f}" if se is not None and not math.isnan(se) else ""
-        print(f"held-out {name:<9} {side['mean']:.4f}{spread} (seeds {evaluation['seeds']})")
-    print(f"Welch p = {evaluation['welch']['p']:.3g}")
+    seeds = evaluation["seeds"]
+    if evaluation["tuned_is_preset"]:
+        print("tuned = the preset: the search found nothing better on the tuning seeds")
+        print(f"held-out preset    {_mean_se(evaluation['defaults'])} (seeds {seeds})")
+    else:
+        for name in ("tuned", "defaults"):
+            print(f"held-out {name:<9} {_mean_se(evaluation[name])} (seeds {seeds})")
+        print(f"Welch p = {evaluation['welch']['p']:.3g}")
     print(f"best parameters: {result.best_toml}; report: {result.report}")
     return 0
+
+
+def _mean_se(side: dict) -> str:
+    se = side["stderr"]
+    spread = f" +- {se:.4f}" if se is not None and not math.isnan(se) else ""
+    return f"{side['mean']:.4f}{spread}"
+
+
+def _seed_text(seeds: list[int]) -> str:
+    if len(seeds) > 2 and seeds == list(range(seeds[0], seeds[0] + len(seeds))):
+        return f"{seeds[0]}-{seeds[-1]} ({len(seeds)})"
+    return ", ".join(map(str, seeds))
+
+
+def _print_plan(plan: tuning.StudyPlan, args: argparse.Namespace) -> None:
+    """What ``geql tune`` would run, for ``--dry-run``: the space, the seeds, the tasks."""
+    space, s = plan.space, plan.settings
+    searched = space.searched()
+    fixed = [d for d in space.dimensions if not d.searched]
+    components = space.approximator + (f" with {space.exploration}" if space.exploration else "")
+    print(
+        f"{plan.env_id}: {components} from preset {space.preset}, metric {s['metric']}, "
+        f"{s['budget']:,} env steps per seed"
+    )
+    print(f"searched ({len(searched)}): " + ("; ".join(
+        f"{d.name} {d.describe()}" for d in searched) or "nothing"))  # fmt: skip
+    print(f"fixed ({len(fixed)}): " + (", ".join(
+        f"{d.name} = {d.value!r}" + (" (space file)" if d.source == "space file" else "")
+        for d in fixed) or "nothing"))  # fmt: skip
+    print(
+        f"tuning seeds {_seed_text(plan.tune_seeds)}; held-out seeds {_seed_text(plan.eval_seeds)}"
+    )
+    trial_tasks = plan.trials * len(plan.tune_seeds)
+    print(
+        f"tasks: at most {plan.max_tasks:,} ({plan.trials} trials x {len(plan.tune_seeds)} tuning "
+        f"seeds = {trial_tasks:,}, pruned trials run fewer; then 2 x {len(plan.eval_seeds)} "
+        f"held-out), on {args.backend} with " + f"{args.workers or default_workers()} workers"
+    )
+    storage = f"--storage {args.storage} (not opened)" if args.storage else "a journal file in it"
+    state = (
+        "it holds this study (same settings): a run resumes it, finished seeds are not run again"
+        if plan.resumes
+        else "a new folder"
+    )
+    print(f"-> {plan.out}: {state}; study {plan.study_name!r} in {storage}; dry run: nothing run")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -92,6 +147,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "  # a small study -> results/tune/",
             "geql tune CartPole-v1 -a sb3-dqn --trials 2 --budget 600 --seeds 1 --eval-seeds 2"
             "  # DQN's space (RL Zoo's)",
+            "geql tune Acrobot-v1 --trials 40 --budget 30000 --seeds 3 --eval-seeds 20 --dry-run"
+            "  # a study of hours: its space, seeds and tasks first",
         ),
     )
     tune.add_argument("env", help="blackjack, nchain, visual-grid, hill-climbing or a Gymnasium id")
@@ -142,6 +199,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tune.add_argument("--study-name", metavar="NAME", help="default: ENV-APPROXIMATOR-EXPLORATION")
     tune.add_argument("--sampler-seed", type=seed_int, default=0)
     tune.add_argument(
-        "--no-progress", dest="progress", action="store_false", help="no progress bar"
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="a progress bar over the trials (default: shown on a terminal, not when piped)",
+    )
+    tune.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="check every argument and the space, print the searched and fixed parameters, the "
+        "seeds and the number of tasks, then stop: nothing is run or written",
     )
     tune.set_defaults(handler=_tune)

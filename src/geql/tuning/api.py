@@ -24,7 +24,7 @@ from geql.experiments.backends import make_backend
 from geql.experiments.stats import welch_test
 from geql.presets import DEFAULT_PRESET
 from geql.tuning import report
-from geql.tuning.folder import JOURNAL_FILE, check_settings, locked
+from geql.tuning.folder import JOURNAL_FILE, check_settings, locked, recorded_folder
 from geql.tuning.search import (
     Runner,
     TaskPlan,
@@ -125,6 +125,103 @@ def tune(
     """
     began = time.perf_counter()
     optuna = import_optuna()
+    checked = plan_study(
+        env_id, approximator, exploration, trials=trials, budget=budget, seeds=seeds,
+        metric=metric, preset=preset, space=space, eval_seeds=eval_seeds, tune_seeds=tune_seeds,
+        eval_episodes=eval_episodes, last_k=last_k, out=out, study_name=study_name,
+    )  # fmt: skip
+    search_space, out, settings = checked.space, checked.out, checked.settings
+    folder_id = check_settings(out, settings)
+    with locked(out):
+        study = _open_study(optuna, out, storage, checked.study_name, sampler_seed, pruner_startup)
+        recover_interrupted(study, folder_id)
+        if not study.get_trials(deepcopy=False):
+            base = search_space.base_sample()
+            if base is not None:  # the defaults as the first trial: the best is never worse
+                study.enqueue_trial(base, user_attrs={"geql_base": True})
+        plan = TaskPlan(
+            env_id, checked.env_spec, search_space, budget, metric, eval_episodes, last_k,
+            seed_fn, out,
+        )  # fmt: skip
+        runner_backend = make_backend(backend, workers, ray_address)
+        try:
+            runner = Runner(plan, runner_backend)
+            done = finished_count(study)
+            remaining = max(0, trials - done)
+            bar = _progress(trials, done, progress)
+            try:
+                run_search(
+                    study, runner, checked.tune_seeds, remaining, folder_id, lambda: bar.update(1)
+                )
+            finally:
+                bar.close()
+            evaluation, best = _evaluate_best(
+                optuna, study, runner, search_space, checked.eval_seeds
+            )
+        finally:
+            runner_backend.close()
+        summary = report.summarize(study, search_space, settings, evaluation, best, optuna, out)
+        summary["invocation_seconds"] = time.perf_counter() - began
+        paths = report.write_outputs(out, summary, search_space)
+    return TuneResult(
+        best_params=best["params"] if best else None,
+        best_value=best["value"] if best else None,
+        best_trial=best["number"] if best else None,
+        evaluation=evaluation,
+        out=out,
+        best_toml=paths.get("best"),
+        report=paths["report"],
+        summary=paths["summary"],
+        tasks_computed=runner.computed,
+    )
+
+
+@dataclass(frozen=True)
+class StudyPlan:
+    """A checked study: what :func:`tune` would run and where, before anything is written."""
+
+    env_id: str
+    env_spec: Any
+    space: SearchSpace
+    settings: dict[str, Any]  # what the run folder records (a rerun must match it)
+    tune_seeds: list[int]
+    eval_seeds: list[int]
+    trials: int
+    out: Path
+    study_name: str
+    resumes: bool  # the folder holds a study with the same settings
+
+    @property
+    def max_tasks(self) -> int:
+        """(trial, seed) tasks at most, held-out evaluation included (pruning runs fewer)."""
+        return self.trials * len(self.tune_seeds) + 2 * len(self.eval_seeds)
+
+
+def plan_study(
+    env_id: str,
+    approximator: str = "booster",
+    exploration: str | None = "uniform",
+    *,
+    trials: int = 20,
+    budget: int = 30_000,
+    seeds: int = 3,
+    metric: str = "greedy",
+    preset: str = DEFAULT_PRESET,
+    space: str | os.PathLike[str] | dict[str, Any] | None = None,
+    eval_seeds: int | Sequence[int] = 10,
+    tune_seeds: Sequence[int] | None = None,
+    eval_episodes: int = 10,
+    last_k: int = 10,
+    out: str | os.PathLike[str] | None = None,
+    study_name: str | None = None,
+) -> StudyPlan:
+    """Check :func:`tune`'s arguments (those it shares) and say what it would run.
+
+    Every check :func:`tune` makes before its first trial: the counts, the metric, the seeds,
+    the space, the env and components (one agent is built), and a folder's recorded settings.
+    Nothing is written (``geql tune --dry-run``); the storage is not opened.
+    """
+    import_optuna()  # the tune extra: refused first, as the run would be
     _check_counts(trials=trials, budget=budget, eval_episodes=eval_episodes, last_k=last_k)
     if metric not in METRICS:
         raise ConfigError(f"unknown metric {metric!r}; choose one of {list(METRICS)}")
@@ -149,44 +246,11 @@ def tune(
         "eval_seeds": held_out,
         "study_name": study_name,
     }
-    folder_id = check_settings(out, settings)
-    with locked(out):
-        study = _open_study(optuna, out, storage, study_name, sampler_seed, pruner_startup)
-        recover_interrupted(study, folder_id)
-        if not study.get_trials(deepcopy=False):
-            base = search_space.base_sample()
-            if base is not None:  # the defaults as the first trial: the best is never worse
-                study.enqueue_trial(base, user_attrs={"geql_base": True})
-        plan = TaskPlan(
-            env_id, env_spec, search_space, budget, metric, eval_episodes, last_k, seed_fn, out
-        )
-        runner_backend = make_backend(backend, workers, ray_address)
-        try:
-            runner = Runner(plan, runner_backend)
-            done = finished_count(study)
-            remaining = max(0, trials - done)
-            bar = _progress(trials, done, progress)
-            try:
-                run_search(study, runner, tuning, remaining, folder_id, lambda: bar.update(1))
-            finally:
-                bar.close()
-            evaluation, best = _evaluate_best(optuna, study, runner, search_space, held_out)
-        finally:
-            runner_backend.close()
-        summary = report.summarize(study, search_space, settings, evaluation, best, optuna)
-        summary["evaluation_seconds"] = time.perf_counter() - began
-        paths = report.write_outputs(out, summary, search_space)
-    return TuneResult(
-        best_params=best["params"] if best else None,
-        best_value=best["value"] if best else None,
-        best_trial=best["number"] if best else None,
-        evaluation=evaluation,
-        out=out,
-        best_toml=paths.get("best"),
-        report=paths["report"],
-        summary=paths["summary"],
-        tasks_computed=runner.computed,
-    )
+    resumes = recorded_folder(out, settings) is not None
+    return StudyPlan(
+        env_id, env_spec, search_space, settings, tuning, held_out, trials, out, study_name,
+        resumes,
+    )  # fmt: skip
 
 
 def check_seeds(
@@ -300,12 +364,19 @@ def _evaluate_best(
         return None, None
     trial = study.best_trial
     best = {"number": trial.number, "value": trial.value, "params": space.overrides(trial.params)}
-    values = evaluate(runner, {"tuned": best["params"], "defaults": {}}, seeds)
-    evaluation: dict[str, Any] = {"seeds": seeds}
-    for name, sample in values.items():
+    # The best may be the preset itself (the enqueued first trial): then the held-out seeds
+    # are trained once, and the report says the search found nothing better.
+    same = space.is_preset(best["params"])
+    candidates = {"defaults": {}} if same else {"tuned": best["params"], "defaults": {}}
+    values = evaluate(runner, candidates, seeds)
+    evaluation: dict[str, Any] = {"seeds": seeds, "tuned_is_preset": same}
+    for name in ("tuned", "defaults"):
+        sample = values["defaults" if same else name]
         array = np.asarray(sample, dtype=np.float64)
         stderr = float(array.std(ddof=1) / np.sqrt(len(array))) if len(array) > 1 else None
         evaluation[name] = {"mean": float(array.mean()), "stderr": stderr, "values": sample}
-    comparison = welch_test(np.asarray(values["tuned"]), np.asarray(values["defaults"]))
-    evaluation["welch"] = {"t": comparison.t, "p": comparison.p}
+    evaluation["welch"] = None
+    if not same:
+        comparison = welch_test(np.asarray(values["tuned"]), np.asarray(values["defaults"]))
+        evaluation["welch"] = {"t": comparison.t, "p": comparison.p}
     return evaluation, best

@@ -65,32 +65,69 @@ def write_json(path: Path, data: Any) -> None:
     atomic_write_bytes(path, (json.dumps(data, indent=2) + "\n").encode())
 
 
-def check_settings(out: Path, settings: dict[str, Any]) -> str:
-    """The folder's id, after checking a rerun's ``settings`` against the recorded ones.
+def recorded_folder(out: Path, settings: dict[str, Any]) -> str | None:
+    """The folder's id if ``out`` was tuned already (``None`` if not); reads, never writes.
 
-    A new folder records them. A field that differs is a one-line ConfigError naming it: the
+    A recorded field that differs from ``settings`` is a one-line ConfigError naming it: the
     trials already run measured something else.
     """
     path = out / SETTINGS_FILE
-    if path.exists():
-        try:
-            recorded = json.loads(path.read_text(encoding="utf-8"))
-        except ValueError as error:
-            raise ConfigError(f"{path} is not readable JSON ({error})") from None
-        old = recorded.get("settings", {})
-        for name in sorted(set(old) | set(settings)):
-            if old.get(name) != settings.get(name):
-                raise ConfigError(
-                    f"{out} was tuned with other settings: {name} was {old.get(name)!r}, now "
-                    f"{settings.get(name)!r}; use another --out or the same settings"
-                )
-        return str(recorded["folder_id"])
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {out} is a file, not a folder")
+    if not path.exists():
+        if out.exists() and not out.is_dir():
+            raise ConfigError(f"--out {out} is a file, not a folder")
+        return None
+    try:
+        recorded = json.loads(path.read_text(encoding="utf-8"))
+    except ValueError as error:
+        raise ConfigError(f"{path} is not readable JSON ({error})") from None
+    old = recorded.get("settings", {})
+    for name in sorted(set(old) | set(settings)):
+        if old.get(name) != settings.get(name):
+            raise ConfigError(
+                f"{out} was tuned with other settings: {name} was {old.get(name)!r}, now "
+                f"{settings.get(name)!r}; use another --out or the same settings"
+            )
+    return str(recorded["folder_id"])
+
+
+def check_settings(out: Path, settings: dict[str, Any]) -> str:
+    """The folder's id, after checking a rerun's ``settings`` (:func:`recorded_folder`).
+
+    A new folder is made and records them.
+    """
+    folder_id = recorded_folder(out, settings)
+    if folder_id is not None:
+        return folder_id
     out.mkdir(parents=True, exist_ok=True)
     folder_id = uuid.uuid4().hex
-    write_json(path, {"folder_id": folder_id, "settings": settings})
+    write_json(out / SETTINGS_FILE, {"folder_id": folder_id, "settings": settings})
     return folder_id
+
+
+def task_costs(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """``tasks``, summed wall ``seconds`` and ``cpu_seconds`` of finished computations.
+
+    ``cpu_seconds`` is ``None`` (unknown) if a record predates it.
+    """
+    cpu = [r.get("cpu_seconds") for r in records]
+    return {
+        "tasks": len(records),
+        "seconds": float(sum(r.get("seconds", 0.0) for r in records)),
+        "cpu_seconds": None if None in cpu else float(sum(cpu)),
+    }
+
+
+def all_results(out: Path) -> list[dict[str, Any]]:
+    """Every finished computation kept in the folder (unreadable files skipped)."""
+    found = []
+    for path in sorted((out / "results").glob("*/seed-*.json")):
+        try:
+            record = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        if isinstance(record, dict) and record.get("value") is not None:
+            found.append(record)
+    return found
 
 
 @contextmanager

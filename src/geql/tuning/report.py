@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from geql.atomic import atomic_write_bytes
-from geql.tuning.folder import write_json
+from geql.tuning.folder import all_results, params_key, read_result, task_costs, write_json
 from geql.tuning.space import SearchSpace
 
 BEST_TABLE_ROWS = 10
@@ -36,8 +36,13 @@ def summarize(
     evaluation: dict[str, Any] | None,
     best: dict[str, Any] | None,
     optuna: Any,
+    out: Path,
 ) -> dict[str, Any]:
-    """Every number the report shows, JSON-ready."""
+    """Every number the report shows, JSON-ready (the caller adds ``invocation_seconds``).
+
+    The CPU times sum the finished (parameters, seed) computations kept in ``out``: the study's
+    on the tuning seeds, the evaluation's on the held-out seeds of the two candidates.
+    """
     trials = []
     for t in study.get_trials(deepcopy=False):
         if t.user_attrs.get("geql_interrupted") or t.state.name in ("RUNNING", "WAITING"):
@@ -51,6 +56,7 @@ def summarize(
                 "params": t.params,
                 "error": t.user_attrs.get("error"),
                 "base": bool(t.user_attrs.get("geql_base")),
+                "preset": t.state.name == "COMPLETE" and space.is_preset(space.overrides(t.params)),
             }
         )
     counts = {s: sum(1 for t in trials if t["state"] == s) for s in ("COMPLETE", "PRUNED", "FAIL")}
@@ -71,7 +77,41 @@ def summarize(
         "importance_note": note,
         "evaluation": evaluation,
         "study_seconds": study_seconds,
+        **_costs(out, settings, evaluation, best),
     }
+
+
+def _costs(
+    out: Path,
+    settings: dict[str, Any],
+    evaluation: dict[str, Any] | None,
+    best: dict[str, Any] | None,
+) -> dict[str, Any]:
+    records = all_results(out)
+    tuning = set(settings["tune_seeds"])
+    study = task_costs([r for r in records if r["seed"] in tuning])
+    found: dict[str, Any] = {
+        "study_tasks": study["tasks"],
+        "study_cpu_seconds": study["cpu_seconds"],
+        "evaluation_tasks": 0,
+        "evaluation_task_seconds": 0.0,
+        "evaluation_cpu_seconds": None,
+    }
+    if evaluation is not None and best is not None:
+        candidates = [{}] if evaluation["tuned_is_preset"] else [{}, best["params"]]
+        held_out = [
+            r
+            for overrides in candidates
+            for seed in evaluation["seeds"]
+            if (r := read_result(out, params_key(overrides), seed)) is not None
+        ]
+        costs = task_costs(held_out)
+        found |= {
+            "evaluation_tasks": costs["tasks"],
+            "evaluation_task_seconds": costs["seconds"],
+            "evaluation_cpu_seconds": costs["cpu_seconds"],
+        }
+    return found
 
 
 def _importance(
@@ -199,34 +239,13 @@ def render(summary: dict[str, Any], paths: dict[str, Path]) -> str:
         f"Study `{s['study_name']}`: {counts['COMPLETE']} complete, {counts['PRUNED']} pruned, "
         f"{counts['FAIL']} failed trials; base preset `{s['preset']}`; metric `{s['metric']}`; "
         f"{s['budget']:,} env steps per seed; tuning seeds {s['tune_seeds']}.",
-        f"Study wall time (first trial's start to last trial's end, across resumes): "
-        f"{summary['study_seconds']:.1f} s; this invocation, evaluation included: "
-        f"{summary['evaluation_seconds']:.1f} s.",
+        "",
+        *_costs_lines(summary),
         "",
         "## Held-out evaluation",
         "",
     ]
-    evaluation = summary["evaluation"]
-    if evaluation is None:
-        lines.append("No trial completed: nothing to evaluate.")
-    else:
-        welch = evaluation["welch"]
-        lines += [
-            f"The best trial's parameters and the preset's, each trained on the held-out seeds "
-            f"{evaluation['seeds']} with the same budget and metric. **The tuning seeds "
-            f"{s['tune_seeds']} and these evaluation seeds are disjoint**: the search never saw "
-            "them, so this is not the number the search maximised.",
-            "",
-            "| parameters | mean ± standard error | seeds |",
-            "|---|---|---|",
-            f"| tuned (trial {summary['best']['number']}) | {_mean_se(evaluation['tuned'])} | "
-            f"{len(evaluation['seeds'])} |",
-            f"| defaults (`{s['preset']}`) | {_mean_se(evaluation['defaults'])} | "
-            f"{len(evaluation['seeds'])} |",
-            "",
-            f"Welch's t-test, tuned against defaults: t = {_fmt(welch['t'])}, "
-            f"p = {_fmt(welch['p'])}.",
-        ]
+    lines += _evaluation_lines(summary)
     lines += ["", "## History", "", "![best value so far](history.png)", ""]
     lines += ["## Hyperparameter importance", ""]
     if summary["importance"]:
@@ -247,6 +266,68 @@ def render(summary: dict[str, Any], paths: dict[str, Path]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _seconds(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:,.1f} s"
+
+
+def _costs_lines(summary: dict[str, Any]) -> list[str]:
+    """What the study cost: wall time and, the honest cost on a shared machine, CPU time."""
+    # Summaries written before invocation_seconds called it evaluation_seconds.
+    invocation = summary.get("invocation_seconds", summary.get("evaluation_seconds"))
+    return [
+        "| cost | wall time | CPU time | tasks |",
+        "|---|---|---|---|",
+        f"| study (first trial's start to last trial's end, across resumes) | "
+        f"{_seconds(summary['study_seconds'])} | "
+        f"{_seconds(summary.get('study_cpu_seconds'))} | {summary.get('study_tasks', 'n/a')} |",
+        f"| held-out evaluation (its tasks' sum) | "
+        f"{_seconds(summary.get('evaluation_task_seconds'))} | "
+        f"{_seconds(summary.get('evaluation_cpu_seconds'))} | "
+        f"{summary.get('evaluation_tasks', 'n/a')} |",
+        f"| this invocation (everything it did) | {_seconds(invocation)} | | |",
+        "",
+        "CPU time is the workers' process time over each finished (parameters, seed) task of "
+        "this folder, summed (failed attempts not counted; n/a: a task recorded before geql "
+        "kept it). The wall time depends on what else the machine runs; the CPU time much less.",
+    ]
+
+
+def _evaluation_lines(summary: dict[str, Any]) -> list[str]:
+    s, evaluation = summary["settings"], summary["evaluation"]
+    if evaluation is None:
+        return ["No trial completed: nothing to evaluate."]
+    seeds = evaluation["seeds"]
+    disjoint = (
+        f"**The tuning seeds {s['tune_seeds']} and these evaluation seeds are disjoint**: the "
+        "search never saw them, so this is not the number the search maximised."
+    )
+    if evaluation.get("tuned_is_preset"):
+        return [
+            f"**Tuned = the preset: the search found nothing better on the tuning seeds.** The "
+            f"best trial ({summary['best']['number']}) has the preset `{s['preset']}`'s values, "
+            f"so its parameters were trained once on the held-out seeds {seeds}, with the same "
+            f"budget and metric. {disjoint}",
+            "",
+            "| parameters | mean ± standard error | seeds |",
+            "|---|---|---|",
+            f"| tuned = defaults (`{s['preset']}`) | {_mean_se(evaluation['defaults'])} | "
+            f"{len(seeds)} |",
+        ]
+    welch = evaluation["welch"]
+    return [
+        f"The best trial's parameters and the preset's, each trained on the held-out seeds "
+        f"{seeds} with the same budget and metric. {disjoint}",
+        "",
+        "| parameters | mean ± standard error | seeds |",
+        "|---|---|---|",
+        f"| tuned (trial {summary['best']['number']}) | {_mean_se(evaluation['tuned'])} | "
+        f"{len(seeds)} |",
+        f"| defaults (`{s['preset']}`) | {_mean_se(evaluation['defaults'])} | {len(seeds)} |",
+        "",
+        f"Welch's t-test, tuned against defaults: t = {_fmt(welch['t'])}, p = {_fmt(welch['p'])}.",
+    ]
+
+
 def _best_table(summary: dict[str, Any]) -> list[str]:
     done = sorted(
         (t for t in summary["trials"] if t["state"] == "COMPLETE"),
@@ -262,7 +343,7 @@ def _best_table(summary: dict[str, Any]) -> list[str]:
         "|---" * (len(names) + 2) + "|",
     ]
     for t in done:
-        base = " (preset)" if t["base"] else ""
+        base = " (preset)" if t.get("preset", t["base"]) else ""
         row = [f"{t['number']}{base}", _fmt(t["value"])] + [_fmt(t["params"].get(n)) for n in names]
         lines.append("| " + " | ".join(row) + " |")
     failed = [t for t in summary["trials"] if t["state"] == "FAIL"]

@@ -120,6 +120,19 @@ class SearchSpace:
             return values
         return None
 
+    def is_preset(self, overrides: dict[str, Any]) -> bool:
+        """Whether ``overrides`` make the very agent the preset alone makes (the defaults).
+
+        True for the enqueued first trial unless the space file fixes a value away from the
+        preset's; compared after resolution, so a sample that restates a preset value counts.
+        """
+        choice = choose(self.approximator, self.exploration)
+        try:
+            resolved = resolve_parameters(choice, self.preset, overrides, where="trial")
+        except ConfigError:
+            return False
+        return flat_parameters(resolved) == self.base
+
     def to_json(self) -> list[dict[str, Any]]:
         """Every dimension as a JSON-ready record."""
         return [d.to_json() for d in self.dimensions]

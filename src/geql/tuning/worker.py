@@ -84,9 +84,11 @@ def run_seed(fn: SeedFn, task: SeedTask) -> dict[str, Any]:
     """``fn(task)`` as a result record; an exception is returned, not raised.
 
     A failing trial is data for the driver's retry logic; only a dead worker comes back as the
-    backend's ``TaskCrashed``.
+    backend's ``TaskCrashed``. ``seconds`` is the task's wall time, ``cpu_seconds`` the worker
+    process's CPU time over it (every thread: torch's, Numba's): on a shared machine the wall
+    time depends on the neighbours, the CPU time much less.
     """
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     try:
         value, error = float(fn(task)), None
         if not np.isfinite(value):
@@ -98,4 +100,5 @@ def run_seed(fn: SeedFn, task: SeedTask) -> dict[str, Any]:
         "value": value,
         "error": error,
         "seconds": time.perf_counter() - start,
+        "cpu_seconds": time.process_time() - cpu_start,
     }
