@@ -47,7 +47,9 @@ class TuneResult:
 
     ``best_params`` are ``make_agent``'s keyword arguments over the preset (``best_toml`` holds
     them with the components); ``evaluation`` the held-out comparison (``None`` if no trial
-    completed).
+    completed): ``seeds``, ``tuned`` and ``defaults`` (``mean``, ``stderr``, ``values``),
+    ``welch``, and ``tuned_is_preset`` (then the two sides are one training, ``welch`` is
+    ``None``).
     """
 
     best_params: dict[str, Any] | None
