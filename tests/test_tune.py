@@ -90,7 +90,9 @@ def _tiny_cli(tmp_path: Path, backend: str) -> Path:
 def test_a_tiny_study_through_the_cli_locally(tmp_path, capsys) -> None:
     out = _tiny_cli(tmp_path, "local")
     printed = capsys.readouterr().out
-    assert "held-out tuned" in printed and "best.toml" in printed
+    # At this budget the best trial may be the preset itself (then one held-out line says so).
+    assert "held-out tuned" in printed or "tuned = the preset" in printed
+    assert "held-out " in printed and "best.toml" in printed
     _check_outputs(out, tmp_path)
     summary = json.loads((out / "summary.json").read_text())
     assert sum(summary["counts"].values()) == 3
