@@ -20,6 +20,7 @@ from gymnasium import spaces
 import geql.envs  # noqa: F401  (registers the geql/ environment ids with Gymnasium)
 from geql import presets, registry
 from geql.config import defaults, validate
+from geql.envs import register_on_demand
 from geql.errors import ConfigError, EnvironmentMismatchError
 from geql.featurizers import Featurizer
 from geql.registry import BuildContext, Component
@@ -168,6 +169,7 @@ def make_env(env: gym.Env | str) -> gym.Env:
     LunarLander) is one EnvironmentMismatchError with Gymnasium's explanation.
     """
     if isinstance(env, str):
+        register_on_demand(env)
         try:
             return gym.make(env)
         except (gym.error.Error, ImportError) as error:

@@ -305,6 +305,18 @@ register(
     "the paper's keypoint pipeline, fit on the env (section 5.1)",
     params="geql.vision.features:VisualParams",
 )
+register(
+    "featurizer",
+    "minatar-flat",
+    "geql.envs.minatar:build_flat_featurizer",
+    "MinAtar's 10 x 10 x C boolean frame, flattened (what the default gives it)",
+)
+register(
+    "featurizer",
+    "minatar-coords",
+    "geql.envs.minatar:build_coords_featurizer",
+    "MinAtar: per channel, the objects' count and row/column extent, and offsets to the player",
+)
 # The presets a user chooses among, each with its "use it when" (docs/guide/presets.md has the
 # evidence), then geql's earlier defaults, archived: they load by name (the specs and benchmarks
 # that ran one spell it out) or as "archive:<name>", and no list of choices offers them.

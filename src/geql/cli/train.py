@@ -18,7 +18,7 @@ from geql.callbacks import EvalCallback
 from geql.cli import presets as preset_cli
 from geql.cli.help import with_examples
 from geql.cli.types import non_negative_int, positive_int, seed_int, step_count
-from geql.envs import SHORT_NAMES
+from geql.envs import SHORT_NAMES, register_on_demand
 from geql.errors import ConfigError, EnvironmentMismatchError
 from geql.evaluation import MAX_EVAL_STEPS, GreedyRollouts, greedy_rollouts
 from geql.presets import DEFAULT_PRESET
@@ -28,6 +28,7 @@ from geql.tensorboard_log import check_log_root
 def resolve_env_id(name: str) -> str:
     """A CLI env name (short like ``blackjack`` or a full Gymnasium id) as a registered id."""
     env_id = SHORT_NAMES.get(name, name)
+    register_on_demand(env_id)
     if env_id not in gym.registry:
         known = ", ".join(sorted(SHORT_NAMES))
         try:  # Gymnasium's own hint: a newer version, a close name

@@ -1,6 +1,11 @@
-"""geql's environments, registered with Gymnasium as ``geql/<Name>-v0`` on import."""
+"""geql's environments, registered with Gymnasium as ``geql/<Name>-v0`` on import.
 
-from geql.envs.registration import ENV_IDS, register_envs
+MinAtar's ids (``MinAtar/<Game>-v0``) are registered when first asked for
+(:func:`register_on_demand`), if the optional ``minatar`` package is installed.
+"""
+
+from geql.envs.minatar import MINATAR_IDS
+from geql.envs.registration import ENV_IDS, register_envs, register_on_demand
 
 register_envs()
 
@@ -12,4 +17,4 @@ SHORT_NAMES = {
     "hill-climbing": "geql/VisualHillClimbing-v0",
 }
 
-__all__ = ["ENV_IDS", "SHORT_NAMES", "register_envs"]
+__all__ = ["ENV_IDS", "MINATAR_IDS", "SHORT_NAMES", "register_envs", "register_on_demand"]

@@ -29,6 +29,7 @@ import gymnasium as gym
 from gymnasium.envs.registration import EnvSpec, WrapperSpec
 
 import geql.envs  # noqa: F401  (registers the geql/ ids, so that they count as registered)
+from geql.envs.registration import register_on_demand
 from geql.errors import CorruptFileError, EnvironmentMismatchError, UnsafeFileError
 
 # The stored spec's fields that are metadata only (never imported or called): checked for type.
@@ -109,6 +110,7 @@ def _registered_spec(env_id: Any, where: str) -> EnvSpec:
             f"{where}: env id {env_id!r} names a module to import; a model file may only name a "
             "registered env id (import the package that registers it, or pass the env)"
         )
+    register_on_demand(env_id)  # geql's own table (MinAtar's ids), never the file's spec
     registered = gym.registry.get(env_id)
     if registered is None:
         raise EnvironmentMismatchError(

@@ -12,6 +12,8 @@ from typing import Any
 
 import gymnasium as gym
 
+from geql.envs.minatar import register_minatar
+
 
 @dataclass(frozen=True)
 class EnvEntry:
@@ -60,3 +62,18 @@ def register_envs() -> list[str]:
         )
         added.append(entry.id)
     return added
+
+
+def register_on_demand(env_id: str) -> None:
+    """Register ``env_id`` now if it is one geql registers only when asked for.
+
+    MinAtar's ``MinAtar/<Game>-v0`` and ``-v1`` (:mod:`geql.envs.minatar`): registering them
+    needs no import of the optional package, and an id geql does not know is left to Gymnasium.
+    Call it wherever an env id from the user or a file is looked up in ``gymnasium.registry``.
+
+    Raises
+    ------
+    EnvironmentMismatchError
+        The id needs an optional package that is not installed (one line naming the extra).
+    """
+    register_minatar(env_id)

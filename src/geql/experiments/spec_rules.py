@@ -15,7 +15,8 @@ import gymnasium as gym
 
 from geql import registry
 from geql.api import Choice, choose, resolve_parameters
-from geql.errors import ConfigError
+from geql.envs import register_on_demand
+from geql.errors import ConfigError, EnvironmentMismatchError
 from geql.experiments.spec_fields import check_fields, duplicate, label
 from geql.presets import DEFAULT_PRESET
 
@@ -61,6 +62,10 @@ def check_env_id(where: str, env_id: str) -> None:
 
 def check_env_registered(spec: ExperimentSpec) -> None:
     """A ConfigError unless the spec's env id is registered: else every trial would fail."""
+    try:
+        register_on_demand(spec.env_id)
+    except EnvironmentMismatchError as error:
+        raise ConfigError(f"spec {label(spec.name)}: {error}") from error
     if spec.env_id not in gym.registry:
         close = difflib.get_close_matches(spec.env_id, list(gym.registry), n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
