@@ -29,6 +29,7 @@ nav:
           - n-Chain: guide/environments/nchain.md
           - Visual Grid World: guide/environments/visual-grid.md
           - Visual Hill Climbing: guide/environments/hill-climbing.md
+          - MinAtar: guide/environments/minatar.md
           - Any Gymnasium env: guide/environments/gymnasium.md
       - Experiments and specs: experiments.md
       - Tuning hyperparameters: guide/tuning.md

@@ -47,6 +47,21 @@ MINATAR_SPECS: dict[str, dict[str, Any]] = {
 }
 MINATAR_IDS: tuple[str, ...] = tuple(MINATAR_SPECS)
 
+# DQN's return at 5 million frames as MinAtar's authors published it: the moving average of
+# returns over 100 episodes, mean of 30 runs, v0 ids (full action set, sticky actions 0.1), read
+# off the learning curves of Young and Tian (2019), "MinAtar: An Atari-Inspired Testbed for
+# Thorough and Reproducible Reinforcement Learning Experiments", arXiv:1903.03176, as shown in
+# github.com/kenjyoung/MinAtar's README, section Results, img/learning_curves.gif (commit
+# 4241f24). No table of these numbers is published: each is read to about one unit. Seaquest's
+# curve predates MinAtar 1.0.11's fix of its oxygen bar (the README's note).
+PUBLISHED_DQN_RETURNS: dict[str, float] = {
+    "MinAtar/Asterix-v0": 17.0,
+    "MinAtar/Breakout-v0": 10.0,
+    "MinAtar/Freeway-v0": 50.0,
+    "MinAtar/Seaquest-v0": 20.0,
+    "MinAtar/SpaceInvaders-v0": 43.0,
+}
+
 
 def register_minatar(env_id: str) -> bool:
     """Register MinAtar's ids if ``env_id`` is one of them; whether it is.
