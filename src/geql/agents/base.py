@@ -36,6 +36,7 @@ from geql.agents.model_file import FORMAT_VERSION, env_identity, rebuild_agent
 from geql.atomic import atomic_savez, check_output_path
 from geql.envs.capabilities import episode_info_keys, step_info_keys
 from geql.errors import CorruptFileError, EnvironmentMismatchError
+from geql.exploration import greedy_action as argmax_ties_at_random
 from geql.featurizers import Featurizer, check_observation
 from geql.tensorboard_log import TensorBoardLog, check_log_root, fresh_folder
 
@@ -98,6 +99,12 @@ class Agent(ABC):
         # nothing else spawns: acting that way never changes what a later learn() does.
         self._sampling_rng = np.random.default_rng(
             np.random.SeedSequence(agent_seq.entropy, spawn_key=(*agent_seq.spawn_key, 0))
+        )
+        # The greedy policy's draws among exactly tied actions (greedy_action) come from a third
+        # stream of their own: a Q with no ties draws nothing, and evaluating never changes
+        # what learning, or predict(deterministic=False), draws.
+        self._tie_rng = np.random.default_rng(
+            np.random.SeedSequence(agent_seq.entropy, spawn_key=(*agent_seq.spawn_key, 1))
         )
         self._env_seed = int(env_seq.generate_state(1)[0])
         self._env_seeded = False
@@ -338,8 +345,9 @@ class Agent(ABC):
         state, episode_start:
             Ignored (for SB3's recurrent policies).
         deterministic:
-            True (the default, unlike SB3's False): the greedy action, ties to the lowest
-            index, the policy evaluation and ``geql evaluate`` measure. False: an action drawn from
+            True (the default, unlike SB3's False): the greedy action, exact ties broken at
+            random (:meth:`greedy_action`), the policy evaluation and ``geql evaluate``
+            measure. False: an action drawn from
             the agent's behaviour policy as it stands, as SB3's DQN draws epsilon-greedily at
             its current exploration rate: a Q-learning agent's explorer at the rate of the next
             episode (IAUU from its counts, which are left as they were), RMax's greedy choice
@@ -373,12 +381,19 @@ class Agent(ABC):
     def greedy_action(self, obs: Any) -> int:
         """``predict(obs)[0]`` without the check: for observations the agent's own env produced.
 
+        The action of highest value; among actions whose values are exactly equal, one drawn
+        uniformly at random (from a stream of its own, see ``__init__``), as the learning loop
+        breaks them. Where Q is flat, as it is everywhere on a sparse-reward task before the
+        first reward, the greedy policy is then the random one, not "always action 0", which
+        in a gridworld walks into a wall until the time limit. A Q without exact ties gives the
+        argmax and draws nothing.
+
         Evaluation loops use it (:func:`geql.evaluation.greedy_rollouts`), having checked once
         that the env's spaces are the agent's, so the env's own observations are not checked
         again at every step. Subclasses whose greedy action is not the argmax override it
         (SB3's).
         """
-        return int(np.argmax(self._action_values(obs)))
+        return argmax_ties_at_random(self._action_values(obs), self._tie_rng)
 
     # -- persistence --------------------------------------------------------------------------
     @abstractmethod
