@@ -239,12 +239,17 @@ def test_greedy_evaluation_cuts_an_episode_that_never_ends() -> None:
 
 
 def test_predict_is_greedy_by_default_and_samples_the_explorer_when_asked() -> None:
-    """An untrained Q is all ties: greedy is the lowest index every time; the behaviour policy
-    (epsilon-greedy, ties at random) plays both actions. IAUU's counts are left as they were."""
+    """An untrained Q is all ties: greedy breaks them at random (never the lowest index every
+    time, which on a sparse task is worse than random play), and so does the behaviour policy
+    (epsilon-greedy, ties at random). A Q without ties is greedy: the argmax every time. IAUU's
+    counts are left as they were."""
     for exploration, settings in (("uniform", {}), ("iauu", {"collapser_samples": 50})):
         agent = geql.make_agent("CartPole-v1", "linear", exploration, seed=0, **settings)
         obs, _ = agent.env.reset(seed=0)
-        assert {agent.predict(obs)[0] for _ in range(40)} == {0}
+        assert {agent.predict(obs)[0] for _ in range(40)} == {0, 1}
+        agent._action_values = lambda obs: np.array([0.0, 1e-9])
+        assert {agent.predict(obs)[0] for _ in range(40)} == {1}
+        del agent._action_values
         counts = getattr(agent.explorer, "counts_", np.zeros(1)).copy()
         assert {agent.predict(obs, deterministic=False)[0] for _ in range(40)} == {0, 1}
         np.testing.assert_array_equal(getattr(agent.explorer, "counts_", np.zeros(1)), counts)

@@ -193,8 +193,9 @@ def test_what_the_env_returns_and_its_array_likes_are_accepted(cartpole_agent) -
     # A Box's bounds are not enforced: CartPole's cart position is declared within 4.8.
     assert type(cartpole_agent.predict(np.array([9.0, 0.0, 0.0, 0.0]))[0]) is int
     lake = geql.make_agent("FrozenLake-v1", "tabular", "uniform", seed=0)
-    for state in (3, np.int64(3), np.array(3)):
-        assert lake.predict(state) == lake.predict(3)
+    for state in (3, np.int64(3), np.array(3)):  # untrained, all tied: compare the values
+        np.testing.assert_array_equal(lake.action_values(state), lake.action_values(3))
+        assert type(lake.predict(state)[0]) is int
 
 
 @pytest.mark.parametrize(

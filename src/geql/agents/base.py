@@ -42,6 +42,9 @@ from geql.tensorboard_log import TensorBoardLog, check_log_root, fresh_folder
 
 # How far past a step budget the last episode may run before it is cut (see Agent.learn).
 MAX_OVERRUN = 10_000
+# The greedy policy's tie-breaking stream: a fixed spawn key of the seed a model file records
+# (the components' own keys are 5, 7, 11 and 13, see BuildContext.seed_sequence).
+GREEDY_TIES_SEED_KEY = 17
 
 
 @dataclass
@@ -102,9 +105,13 @@ class Agent(ABC):
         )
         # The greedy policy's draws among exactly tied actions (greedy_action) come from a third
         # stream of their own: a Q with no ties draws nothing, and evaluating never changes
-        # what learning, or predict(deterministic=False), draws.
+        # what learning, or predict(deterministic=False), draws. Keyed on the seed the model
+        # file records, so that a loaded agent, asked what its original was asked, answers alike.
+        entropy = self.config.get("seed_entropy")
         self._tie_rng = np.random.default_rng(
             np.random.SeedSequence(agent_seq.entropy, spawn_key=(*agent_seq.spawn_key, 1))
+            if entropy is None
+            else np.random.SeedSequence(entropy, spawn_key=(GREEDY_TIES_SEED_KEY,))
         )
         self._env_seed = int(env_seq.generate_state(1)[0])
         self._env_seeded = False

@@ -22,6 +22,7 @@ fully observed, Markov view of the grid, which needs nothing from ``minigrid`` b
 
 from __future__ import annotations
 
+import importlib
 import importlib.util
 from dataclasses import dataclass, field
 from typing import Any
@@ -77,6 +78,10 @@ class SparseTask:
 
     def make(self) -> gym.Env:
         """A fresh env of the task, wrapped as the suite plays it."""
+        if self.requires is not None:
+            # Importing the package registers its ids (a plain id, not Gymnasium's "module:id",
+            # which geql's model files and specs refuse).
+            importlib.import_module(self.requires)
         env = gym.make(self.env_id, **self.kwargs)
         return WRAPPERS[self.wrapper](env) if self.wrapper else env
 
@@ -111,13 +116,13 @@ TASKS: tuple[SparseTask, ...] = (
         {"is_slippery": False},
     ),
     SparseTask(
-        "minigrid-empty-5x5", "minigrid:MiniGrid-Empty-5x5-v0", 20_000,
+        "minigrid-empty-5x5", "MiniGrid-Empty-5x5-v0", 20_000,
         "MiniGrid, the canonical sparse-reward suite: reward only at the goal (1 - 0.9 t / T); "
         "seven actions of which three move, so a flat Q's greedy action 0 turns on the spot",
         wrapper="minigrid-state", requires="minigrid",
     ),
     SparseTask(
-        "minigrid-doorkey-5x5", "minigrid:MiniGrid-DoorKey-5x5-v0", 50_000,
+        "minigrid-doorkey-5x5", "MiniGrid-DoorKey-5x5-v0", 50_000,
         "MiniGrid: pick up the key, open the door, reach the goal; the reward only at the goal",
         wrapper="minigrid-state", requires="minigrid",
     ),
