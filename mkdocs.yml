@@ -44,6 +44,7 @@ nav:
       - benchmarks/index.md
       - geql against Stable-Baselines3: benchmarks/sb3.md
       - GEQL against deep RL: benchmarks/deep-rl.md
+      - Sparse rewards: benchmarks/sparse.md
       - Performance: benchmarks/performance.md
   - Reproduction:
       - The paper's figures: reproduction.md
