@@ -30,6 +30,7 @@ from geql.trees._kernels import (
     predict_one,
     predict_rows,
 )
+from geql.trees._sparse import SparseRows, boolean_order, fit_depth2_sparse
 
 FORMAT_VERSION = 1
 MAX_DEPTH_LIMIT = 16
@@ -255,6 +256,52 @@ class TreeEnsemble:
             self.max_depth, float(weight), self._feature, self._threshold, self._leaf, t,
             self._none_float if pred is None else pred, as_penalty(l2_regularization),
         )  # fmt: skip
+        if sse == NONFINITE_Y:
+            raise ValueError("y contains NaN or infinity")
+        self._output[t] = output
+        self._n_trees = t + 1
+        return sse
+
+    def fit_tree_sparse(
+        self,
+        X: np.ndarray,
+        members: np.ndarray,
+        y: np.ndarray,
+        rows: SparseRows,
+        dense_order: np.ndarray,
+        *,
+        weight: float = 1.0,
+        output: int = 0,
+        pred: np.ndarray | None = None,
+        l2_regularization: float = 0.0,
+    ) -> float:
+        """Fit a depth-2 tree to ``y[i]`` at rows ``members[i]`` of ``X``, boolean features sparse.
+
+        The tree :meth:`fit_tree` fits to ``X[members]`` (presorted, unit weights, depth 2), bit
+        for bit (:mod:`geql.trees._sparse`). ``rows`` describes ``X``'s boolean features and
+        their ones; ``dense_order`` (``(len(rows.dense), len(members))`` int64) is the stable
+        order of ``members``' positions by each of the other features (``presort`` of
+        ``X[members][:, rows.dense]``). ``members`` are increasing; nothing else is checked.
+        Returns the training SSE.
+        """
+        if self.max_depth != 2:
+            raise ConfigError("the sparse fitter fits depth-2 trees only")
+        if not math.isfinite(weight):
+            raise ValueError(f"weight must be finite, got {weight}")
+        if len(members) == 0:
+            raise ValueError("cannot fit a tree to 0 rows")
+        if rows.boolean[0]:
+            order0 = boolean_order(X, members, 0)
+        else:
+            order0 = dense_order[0]
+        t = self._next_slot(output)
+        sse = fit_depth2_sparse(
+            X, members, y, rows.boolean, rows.indptr, rows.indices, rows.dense, dense_order,
+            order0, as_penalty(l2_regularization), float(weight), self._feature[t],
+            self._threshold[t], self._leaf[t], self._none_float if pred is None else pred,
+        )  # fmt: skip
+        if sse == NONFINITE_X:
+            raise ValueError("X contains NaN or infinity")
         if sse == NONFINITE_Y:
             raise ValueError("y contains NaN or infinity")
         self._output[t] = output
