@@ -290,6 +290,7 @@ class TreeEnsemble:
             raise ValueError(f"weight must be finite, got {weight}")
         if len(members) == 0:
             raise ValueError("cannot fit a tree to 0 rows")
+        X = _as_float_matrix(X, self.n_features)
         if rows.boolean[0]:
             order0 = boolean_order(X, members, 0)
         else:

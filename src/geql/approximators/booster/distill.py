@@ -25,21 +25,30 @@ class Reservoir:
 
     def __init__(self, n_features: int, size: int = RESERVOIR_SIZE) -> None:
         self.size = size
-        self.states = np.empty((0, n_features))
+        # Allocated in full once: growing it by a copy per episode cost more than the sampling.
+        self._store = np.empty((size, n_features))
+        self._filled = 0
         self.seen = 0
+
+    @property
+    def states(self) -> np.ndarray:
+        """The sample: ``(min(seen, size), n_features)``."""
+        return self._store[: self._filled]
 
     def add(self, X: np.ndarray, rng: np.random.Generator) -> None:
         """Offer every row of ``X`` to the sample."""
-        room = self.size - len(self.states)
+        room = self.size - self._filled
         if room > 0:  # still filling: the first rows are kept as they come
-            self.states = np.vstack([self.states, X[:room]])
-            self.seen += min(room, len(X))
+            taken = min(room, len(X))
+            self._store[self._filled : self._filled + taken] = X[:taken]
+            self._filled += taken
+            self.seen += taken
             X = X[room:]
         for x in X:
             self.seen += 1
             slot = int(rng.integers(self.seen))
             if slot < self.size:
-                self.states[slot] = x
+                self._store[slot] = x
 
 
 def distil(states: np.ndarray, values: np.ndarray, n_features: int) -> TreeEnsemble:

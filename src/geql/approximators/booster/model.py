@@ -58,7 +58,9 @@ class BoostedQ(QFunction):
         self._recent = EpisodeWindow(params.window, params.min_transitions)
         self._data: Transitions | None = None  # the transitions the trees are fit on
         self._cache: BufferCache | None = None  # Q and the frozen target on them
-        self._fit_rows = FitRows(self.n_actions, params.action_encoding, params.max_bins)
+        self._fit_rows = FitRows(
+            self.n_actions, params.action_encoding, params.max_bins, params.max_depth
+        )
         self._groups: list[Group] | None = None  # this update's groups, unless subsampled
         self.target = TargetSchedule(params.target_every, params.target_warmup)
         self._reservoir = Reservoir(self.n_features)
@@ -306,8 +308,17 @@ class BoostedQ(QFunction):
         order: np.ndarray | None,
         pred: np.ndarray | None = None,
     ) -> None:
-        """Fit one tree to ``members``' residuals into column ``output``: exact or binned."""
-        if X is None:
+        """Fit one tree to ``members``' residuals into column ``output``: exact or binned.
+
+        Exact trees read the boolean features sparse when the buffer has some (``order`` then
+        sorts the other features only).
+        """
+        if X is None and order is not None:
+            self.ensemble_.fit_tree_sparse(
+                self._data.X, members, np.ascontiguousarray(residuals), self._fit_rows.sparse,
+                order, weight=alpha_t, output=output, pred=pred, l2_regularization=self.l2,
+            )  # fmt: skip
+        elif X is None:
             self.ensemble_.fit_tree_binned(
                 self._fit_rows.bins, self._cache.codes, members, residuals, alpha_t, output, pred,
                 l2_regularization=self.l2,
@@ -330,7 +341,7 @@ class BoostedQ(QFunction):
         ensemble = self.ensemble_
         fit = np.empty(len(members))
         self._fit_tree(X, members, residuals, alpha_t, 0, order, fit)
-        if X is not None:
+        if X is not None or order is not None:
             # What the added tree predicts, alpha_t * fit, over alpha_t: the fit as every later
             # step reads it (the tree's scaled leaves are what Q holds), to the last bit.
             fit = (0.0 + fit * alpha_t) / alpha_t

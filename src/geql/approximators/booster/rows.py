@@ -4,6 +4,11 @@ Exact splits read each column's stable sort of the rows (:func:`geql.trees.preso
 buffer's sort is kept up to date as episodes come and go (:func:`geql.trees.slide_presort`) and
 each action's sort is read off it (:func:`geql.trees.split_presort`), so no round sorts the
 buffer again. Histogram splits (``max_bins``) read the rows' bin codes instead.
+
+Features that are 0 or 1 at every row seen (MinAtar's frames, one-hot codes) are read from
+their ones instead (:class:`geql.trees.SparseRows`, kept up to date as the window slides): only
+the other features are sorted, and the trees are the same to the last bit
+(:meth:`geql.trees.TreeEnsemble.fit_tree_sparse`).
 """
 
 from __future__ import annotations
@@ -11,7 +16,14 @@ from __future__ import annotations
 import numpy as np
 
 from geql.transitions import Transitions
-from geql.trees import FeatureBins, presort, slide_presort, split_presort
+from geql.trees import (
+    FeatureBins,
+    SparseRows,
+    boolean_features,
+    presort,
+    slide_presort,
+    split_presort,
+)
 
 # (output, buffer rows, their features, their presort): output -1 is the shared tree (every
 # row, added to every action); with histogram splits the features and the presort are None.
@@ -19,9 +31,18 @@ Group = tuple[int, np.ndarray, np.ndarray | None, np.ndarray | None]
 
 
 class FitRows:
-    """The fitting side of the buffer: its presort (exact splits) or its bins (histograms)."""
+    """The fitting side of the buffer: its presort (exact splits) or its bins (histograms).
 
-    def __init__(self, n_actions: int, action_encoding: str, max_bins: int) -> None:
+    With exact depth-2 trees over every row, boolean features are read from their ones
+    (``sparse``) and ``order`` sorts the other features only; ``sparse_booleans = False`` (a
+    class switch for benchmarks) sorts every feature, as before.
+    """
+
+    sparse_booleans = True
+
+    def __init__(
+        self, n_actions: int, action_encoding: str, max_bins: int, max_depth: int = 2
+    ) -> None:
         self.n_actions = n_actions
         self.action_encoding = action_encoding
         self.max_bins = max_bins
@@ -30,11 +51,20 @@ class FitRows:
         self.order: np.ndarray | None = None  # the buffer's presort (exact splits)
         self._binned_at = 0  # transitions seen when the cuts were last placed
         self._seen = 0  # transitions seen
+        # Whether each feature has been 0 or 1 at every row so far (None: no row yet, or not
+        # applicable); the sparse rows of the buffer while some feature is.
+        self._may_be_sparse = (
+            self.sparse_booleans and not max_bins and max_depth == 2
+            and action_encoding != "feature"
+        )  # fmt: skip
+        self.boolean: np.ndarray | None = None
+        self.sparse: SparseRows | None = None
 
     def forget(self) -> None:
         """Drop the sort and the cuts (a loaded model's buffer starts empty)."""
         self.bins = None
         self.order = None
+        self.sparse = None
 
     def split_features(self, data: Transitions) -> np.ndarray:
         """The features a tree splits on: ``x``, or ``[x, onehot(a)]`` for ``"feature"``."""
@@ -51,13 +81,48 @@ class FitRows:
 
         Returns the whole buffer's codes when the cuts were placed again, else None.
         """
-        if not self.max_bins and self.action_encoding != "feature":
+        if self._may_be_sparse and self._slide_sparse(data, batch, kept):
+            pass
+        elif not self.max_bins and self.action_encoding != "feature":
             self._slide_order(data, batch, kept)
         self._seen += len(batch)
         since = self._seen - self._binned_at
         if self.max_bins and (self.bins is None or since >= min(self._binned_at, len(data))):
             return self._place_cuts(data)
         return None
+
+    def _slide_sparse(self, data: Transitions, batch: Transitions, kept: int) -> bool:
+        """Follow the buffer with boolean features sparse; False once no feature is boolean.
+
+        A feature leaves the boolean set for good at its first other value: the buffer's sparse
+        rows and the other features' sort are then made again from the whole buffer.
+        """
+        fresh = boolean_features(batch.X)
+        boolean = fresh if self.boolean is None else self.boolean & fresh
+        if not boolean.any():
+            if self.sparse is not None:  # the sorts of every feature, from scratch
+                self.sparse = self.order = None
+            self.boolean = boolean
+            self._may_be_sparse = False
+            return False
+        X = np.ascontiguousarray(data.X)
+        if self.sparse is None or kept == 0 or not np.array_equal(boolean, self.boolean):
+            self.boolean = boolean
+            self.sparse = SparseRows.of(X, boolean)
+            self.order = presort(np.ascontiguousarray(X[:, self.sparse.dense]))
+            return True
+        new = SparseRows.of(np.ascontiguousarray(batch.X), boolean)
+        dropped = len(self.sparse) - kept
+        self.sparse = self.sparse.slid(dropped, new)
+        dense = self.sparse.dense
+        if len(dense):
+            fresh_order = presort(np.ascontiguousarray(batch.X[:, dense])) + kept
+            self.order = slide_presort(
+                self.order, dropped, np.ascontiguousarray(X[:, dense]), fresh_order
+            )
+        else:
+            self.order = np.empty((0, len(X)), np.int64)
+        return True
 
     def _slide_order(self, data: Transitions, batch: Transitions, kept: int) -> None:
         """Keep ``order``, the stable sort of every column of the buffer, up to date.
@@ -104,6 +169,8 @@ class FitRows:
             if self.action_encoding != "feature":
                 groups += [(int(a), rows[A == a], None, None) for a in np.unique(A)]
             return groups
+        if self.sparse is not None and every:
+            return self._sparse_groups(A)
         X_rows = data.X if every else data.X[rows]
         if self.order is not None and every:
             return self._groups_from_order(X_rows, A)
@@ -118,6 +185,28 @@ class FitRows:
             mine = rows[A == action]
             X = np.ascontiguousarray(data.X[mine])
             groups.append((int(action), mine, X, presort(X)))
+        return groups
+
+    def _sparse_groups(self, A: np.ndarray) -> list[Group]:
+        """``groups`` of the whole buffer with sparse booleans: features None, the dense sorts."""
+        rows = np.arange(len(A))
+        groups: list[Group] = []
+        if self.action_encoding == "shared":
+            groups.append((-1, rows, None, self.order))
+        n_dense = len(self.sparse.dense)
+        if n_dense:
+            flat, counts = split_presort(self.order, A, self.n_actions)
+        else:
+            counts = np.bincount(A, minlength=self.n_actions)
+        start = 0
+        for action, count in enumerate(counts):
+            if count:
+                if n_dense:
+                    sub = flat[start : start + n_dense * count].reshape(n_dense, count)
+                else:
+                    sub = np.empty((0, count), np.int64)
+                groups.append((action, rows[A == action], None, sub))
+            start += n_dense * count
         return groups
 
     def _groups_from_order(self, X: np.ndarray, A: np.ndarray) -> list[Group]:
