@@ -56,6 +56,7 @@ nav:
       - Blackjack: design-notes/blackjack.md
       - Exploration: design-notes/exploration.md
       - Layout: design-notes/layout.md
+      - Boolean features read sparse: design-notes/sparse-trees.md
   - API reference:
       - geql: api/geql.md
       - geql.errors: api/geql.errors.md

@@ -147,6 +147,7 @@ def test_visual_grid_ablation_runs_one_variant() -> None:
 TABLE_SCRIPTS = [
     ["bench_trees.py"],
     ["bench_histogram.py"],
+    ["bench_minatar.py"],
     ["bench_render.py"],
     ["bench_voxel_world.py"],
     ["bench_visual_learning.py", "--tasks", "hill"],

@@ -1,4 +1,4 @@
-"""The sparse depth-2 fitter (boolean features read from their ones) equals the exact one bit for bit.
+"""The sparse depth-2 fitter (boolean features from their ones) equals the exact one bit for bit.
 
 ``TreeEnsemble.fit_tree_sparse`` dismisses candidates from sums rounded differently from the
 exact fitter's, under a bound on the rounding; these tests compare the trees, leaves, training
@@ -138,8 +138,11 @@ def test_the_booster_learns_the_same_model_with_sparse_booleans() -> None:
         rows = np.arange(start, end)
         batches.append(
             Transitions(
-                X=X[rows], A=rng.integers(0, 3, len(rows)), R=X[rows + 1, :4].sum(1),
-                X2=X[rows + 1], terminated=np.arange(len(rows)) == len(rows) - 1,
+                X=X[rows],
+                A=rng.integers(0, 3, len(rows)),
+                R=X[rows + 1, :4].sum(1),
+                X2=X[rows + 1],
+                terminated=np.arange(len(rows)) == len(rows) - 1,
             )  # fmt: skip
         )
         start = end
