@@ -231,9 +231,9 @@ def build_agent(
         context.featurizer = choice.featurizer.build(params.get("featurizer"), context)
     if choice.discrete_states and context.featurizer.n_states is None:
         raise EnvironmentMismatchError(f"{choice.method} needs a featurizer with discrete states")
-    context.gamma = params["agent"].gamma
     if choice.approximator is not None:
+        context.gamma = params["agent"].gamma  # the approximator's TD targets discount by it
         context.q_function = choice.approximator.build(params.get("approximator"), context)
     if choice.explorer is not None:
         context.explorer = choice.explorer.build(params.get("explorer"), context)
-    return choice.agent.build(params["agent"], context)
+    return choice.agent.build(params.get("agent"), context)  # None: it takes no parameters

@@ -293,6 +293,14 @@ register(
     extra="compare",
 )
 register(
+    "agent",
+    "random",
+    "geql.agents.random_agent:RandomAgent",
+    "the uniform random policy: a baseline that learns nothing",
+    color="dimgray",
+    label="random",
+)
+register(
     "featurizer",
     "default",
     "geql.featurizers:build_default_featurizer",

@@ -8,7 +8,10 @@ spec runs, resumes and reports deep RL next to GEQL. What the network sees (``po
   SB3 users do with Atari's 84 x 84) and, if the observation has one, the occupancy grid, through
   SB3's ``MultiInputPolicy`` (its NatureCNN on the frame, concatenated with the grid);
 - ``"features"``: the agent's featurizer (the paper's 127 visual features on the visual tasks, the
-  default featurizer elsewhere) through ``MlpPolicy``.
+  default featurizer elsewhere) through ``MlpPolicy``;
+- ``"minatar"``: MinAtar's ``10 x 10 x C`` boolean frame, channels first, through MinAtar's
+  published network (:mod:`geql.agents.sb3_networks`: one convolution of 16 3 x 3 filters, then
+  one hidden layer of ``hidden`` units instead of two). Other envs are refused.
 
 The defaults are RL Zoo's hyperparameters for its closest tasks, adapted to budgets of a few
 thousand steps (the paper's 100 episodes of at most 80 steps): DQN from the Zoo's CartPole-v1
@@ -17,6 +20,9 @@ schedule over the first 16% of the run; PPO from the Zoo's MiniGrid settings (fr
 128 steps per rollout, 10 epochs, minibatches of 64). Every value is a parameter
 (``geql.DEFAULTS``); the discount follows the preset like every agent's (0.99 under geql's, the
 Zoo's value). Torch runs on the CPU with ``threads`` threads (1: workers share the cores).
+
+:data:`MINATAR_DQN` holds every setting of MinAtar's own DQN (``examples/dqn.py``, which ran the
+published results): ``make_agent("MinAtar/Breakout-v0", "sb3-dqn", **MINATAR_DQN)``.
 
 SB3 and torch come from ``pip install 'geql[compare]'``; without them ``make_agent`` and
 ``geql run`` stop with a one-line error before any work. The model is saved inside geql's
@@ -42,11 +48,13 @@ from geql import registry
 from geql.agents.base import Agent, LearningRun
 from geql.agents.checks import non_finite_message
 from geql.config import Interval, hyper
+from geql.envs.minatar import SIDE
 from geql.errors import ConfigError, EnvironmentMismatchError
 from geql.featurizers import Featurizer
 from geql.registry import BuildContext
 
-POLICY_INPUTS = ("pixels", "features")
+POLICY_INPUTS = ("pixels", "features", "minatar")
+DQN_OPTIMIZERS = ("adam", "rmsprop-centered")
 MODEL_KEY = "sb3_model"
 STEPS_PER_EPISODE_FALLBACK = 1000  # the schedule's budget when the env has no time limit
 
@@ -75,7 +83,8 @@ class SB3Params:
     )
     threads: int = hyper(1, "torch threads", interval=Interval(1, 256), kind=int)
     hidden: int = hyper(
-        256, "width of the two hidden layers after the inputs", interval=Interval(1, 4096),
+        256, "width of the two hidden layers after the inputs (one after MinAtar's convolution)",
+        interval=Interval(1, 4096),
         kind=int, search=(32, 512), log=True,
     )  # fmt: skip
 
@@ -85,7 +94,20 @@ class DQNParams(SB3Params):
     """SB3 DQN's settings (RL Zoo's CartPole-v1, with learning starting after 500 steps)."""
 
     dqn_learning_rate: float = hyper(
-        2.3e-3, "DQN's Adam step size", interval=POSITIVE, search=(1e-5, 1e-2), log=True
+        2.3e-3, "DQN's optimizer's step size", interval=POSITIVE, search=(1e-5, 1e-2), log=True
+    )
+    dqn_optimizer: str = hyper(
+        "adam",
+        "DQN's optimizer: SB3's Adam, or MinAtar's centred RMSProp (alpha 0.95, eps 0.01, "
+        "momentum 0.95)",
+        options=DQN_OPTIMIZERS,
+        kind=str,
+        search=False,
+    )
+    dqn_max_grad_norm: float = hyper(
+        10.0,
+        "DQN's gradient clipping norm (SB3's max_grad_norm; 0: none, as MinAtar's)",
+        interval=Interval(0, 1e6),
     )
     buffer_size: int = hyper(
         100_000,
@@ -119,6 +141,37 @@ class DQNParams(SB3Params):
     exploration_final_eps: float = hyper(
         0.04, "final epsilon", interval=Interval(0, 1), search=(0.0, 0.2)
     )
+    exploration_steps: int = hyper(
+        0,
+        "env steps after learning_starts over which epsilon falls from 1 (0: exploration_fraction "
+        "of the run instead)",
+        interval=Interval(0, 10**9),
+        kind=int,
+    )
+
+
+# MinAtar's DQN (Young and Tian 2019), as its examples/dqn.py runs it (github.com/kenjyoung/MinAtar,
+# the code behind the published results): the network (policy_input "minatar", 128 hidden units),
+# replay of 100,000 transitions sampled 32 at a time, learning from the 5,000th frame, one
+# gradient step per frame, the target synced every 1,000 steps, epsilon from 1 to 0.1 over the
+# 100,000 frames after the warm-up, gamma 0.99, centred RMSProp at 2.5e-4 with no gradient
+# clipping; the Huber loss is SB3's own. Issue 37 says Adam: the published code uses RMSProp.
+MINATAR_DQN: dict[str, Any] = {
+    "policy_input": "minatar",
+    "hidden": 128,
+    "gamma": 0.99,
+    "minibatch": 32,
+    "buffer_size": 100_000,
+    "learning_starts": 5_000,
+    "train_freq": 1,
+    "gradient_steps": 1,
+    "target_update_interval": 1_000,
+    "exploration_steps": 100_000,
+    "exploration_final_eps": 0.1,
+    "dqn_learning_rate": 2.5e-4,
+    "dqn_optimizer": "rmsprop-centered",
+    "dqn_max_grad_norm": 0.0,
+}
 
 
 @dataclass(frozen=True)
@@ -167,6 +220,12 @@ class PolicyObservation(gym.ObservationWrapper):
             n = featurizer.n_features
             self.observation_space = spaces.Box(-np.inf, np.inf, (n,), np.float32)
             return
+        if policy_input == "minatar":
+            # uint8, not float32: the replay buffer stores what this space says, and 100,000
+            # frames of 10 x 10 x 10 floats (Seaquest's) would take 800 MB.
+            channels = minatar_channels(space)
+            self.observation_space = spaces.Box(0, 1, (channels, SIDE, SIDE), np.uint8)
+            return
         if not (isinstance(space, spaces.Dict) and "rgb" in space.spaces):
             raise ConfigError(
                 f"policy_input 'pixels' needs frames ('rgb' in a Dict observation), "
@@ -206,6 +265,8 @@ class PolicyObservation(gym.ObservationWrapper):
     def observation(self, observation: Any) -> Any:
         if self.policy_input == "features":
             return np.asarray(self.featurizer(observation), dtype=np.float32)
+        if self.policy_input == "minatar":  # channels first, as MinAtar's get_state
+            return np.ascontiguousarray(np.moveaxis(observation, 2, 0), dtype=np.uint8)
         import cv2
 
         frame = cv2.resize(observation["rgb"], (self.size, self.size), interpolation=cv2.INTER_AREA)
@@ -213,6 +274,23 @@ class PolicyObservation(gym.ObservationWrapper):
         if "occupancy" in self.observation_space.spaces:
             out["occupancy"] = np.asarray(observation["occupancy"], np.float32).reshape(-1)
         return out
+
+
+def minatar_channels(space: spaces.Space) -> int:
+    """The channel count of MinAtar's ``10 x 10 x C`` frames, or a one-line ConfigError."""
+    shape = getattr(space, "shape", None)
+    if (
+        isinstance(space, spaces.Box)
+        and shape is not None
+        and len(shape) == 3
+        and shape[:2] == (SIDE, SIDE)
+        and space.dtype.kind in "bui"
+    ):
+        return int(shape[2])
+    raise ConfigError(
+        f"policy_input 'minatar' needs MinAtar's 10 x 10 x C boolean frames, but the env "
+        f"observes {space}"
+    )
 
 
 class SB3Agent(Agent):
@@ -263,6 +341,15 @@ class SB3Agent(Agent):
     def _model_kwargs(self) -> dict[str, Any]:
         """The SB3 constructor's keyword arguments from the parameters."""
 
+    def _policy_kwargs(self) -> dict[str, Any]:
+        """SB3's ``policy_kwargs``: the network (two hidden layers, or MinAtar's)."""
+        hidden = self.params.hidden
+        if self.params.policy_input != "minatar":
+            return {"net_arch": [hidden, hidden]}
+        from geql.agents.sb3_networks import MinAtarConv
+
+        return {"net_arch": [hidden], "features_extractor_class": MinAtarConv}
+
     def _make_model(self) -> Any:
         import torch
 
@@ -274,9 +361,13 @@ class SB3Agent(Agent):
             seed=self._model_seed,
             device="cpu",
             verbose=0,
-            policy_kwargs={"net_arch": [self.params.hidden, self.params.hidden]},
+            policy_kwargs=self._policy_kwargs(),
             **self._model_kwargs(),
         )
+        return self._prepared(model)
+
+    def _prepared(self, model: Any) -> Any:
+        """``model`` ready to run: silenced (and, for DQN, its schedule's step count set)."""
         return _silenced(model)
 
     # -- learning -----------------------------------------------------------------------------
@@ -371,7 +462,7 @@ class SB3Agent(Agent):
             raise ValueError(
                 f"the stored Stable-Baselines3 model cannot be loaded ({error})"
             ) from error
-        self.model_ = _silenced(model)
+        self.model_ = self._prepared(model)
 
 
 # Settings that name classes: taken from geql's own model even when stored as plain JSON.
@@ -454,7 +545,35 @@ class SB3DQNAgent(SB3Agent):
             "gradient_steps": p.gradient_steps,
             "exploration_fraction": p.exploration_fraction,
             "exploration_final_eps": p.exploration_final_eps,
+            "max_grad_norm": p.dqn_max_grad_norm or math.inf,  # clipping at inf changes nothing
         }
+
+    def _policy_kwargs(self) -> dict[str, Any]:
+        """The network, and MinAtar's centred RMSProp when ``dqn_optimizer`` asks for it."""
+        kwargs = super()._policy_kwargs()
+        if self.params.dqn_optimizer == "rmsprop-centered":
+            import torch
+
+            from geql.agents.sb3_networks import RMSPROP_KWARGS
+
+            kwargs |= {
+                "optimizer_class": torch.optim.RMSprop,
+                "optimizer_kwargs": dict(RMSPROP_KWARGS),
+            }
+        return kwargs
+
+    def _algorithm(self) -> Any:
+        """SB3's DQN, or, with ``exploration_steps``, its subclass with MinAtar's schedule."""
+        if self.params.exploration_steps == 0:
+            return super()._algorithm()
+        from geql.agents.sb3_networks import StepScheduledDQN
+
+        return StepScheduledDQN
+
+    def _prepared(self, model: Any) -> Any:
+        if self.params.exploration_steps:
+            model.exploration_steps = self.params.exploration_steps
+        return super()._prepared(model)
 
     def _values_of(self, model: Any, tensor: Any) -> Any:
         """The Q-values."""
