@@ -73,10 +73,12 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 )
 
 # geql modules that may be imported inside a function because they wrap an optional heavy
-# dependency (torch, SB3, Ray, Optuna, tensorboard) at their top. None does today: each
-# wrapper (agents/sb3.py, experiments/backends.py, tensorboard_log.py) imports the heavy
-# package inside its own functions, so importing the wrapper itself costs nothing.
-LOCAL_IMPORT_ALLOWED: frozenset[str] = frozenset()
+# dependency (torch, SB3, Ray, Optuna, tensorboard) at their top. The wrappers themselves
+# (agents/sb3.py, experiments/backends.py, tensorboard_log.py) import the heavy package inside
+# their own functions, so importing the wrapper costs nothing; agents/sb3_networks.py defines
+# torch and SB3 subclasses (MinAtar's network, a DQN), which need the packages at class
+# definition, so agents/sb3.py imports it inside its functions.
+LOCAL_IMPORT_ALLOWED: frozenset[str] = frozenset({"geql.agents.sb3_networks"})
 
 
 @dataclass(frozen=True)

@@ -76,8 +76,11 @@ def test_every_registered_agent_predicts_as_stable_baselines3_does(method, explo
     obs, _ = env.reset(seed=0)
     action, state = agent.predict(obs)
     assert type(action) is int and env.action_space.contains(action) and state is None
-    assert action == agent.greedy_action(obs)
-    assert agent.predict(obs, None, np.array([True]), deterministic=True) == (action, None)
+    if method != "random":  # the random agent's greedy action is a fresh uniform draw each time
+        assert action == agent.greedy_action(obs)
+        assert agent.predict(obs, None, np.array([True]), deterministic=True) == (action, None)
+    else:
+        assert agent.predict(obs, None, np.array([True]), deterministic=True)[1] is None
     for _ in range(10):
         drawn, state = agent.predict(obs, state=state, deterministic=False)
         assert type(drawn) is int and env.action_space.contains(drawn) and state is None
