@@ -185,3 +185,16 @@ def test_minatar_input_is_refused_on_another_env_before_any_work(env_id: str) ->
     with pytest.raises(ConfigError, match="needs MinAtar's 10 x 10 x C boolean frames") as caught:
         geql.make_agent(env_id, "sb3-dqn", seed=0, policy_input="minatar")
     assert "\n" not in str(caught.value)
+
+
+def test_the_docs_parameter_file_is_the_bundle(tmp_path: Path) -> None:
+    """The minatar-dqn.toml the MinAtar page shows is MINATAR_DQN, and geql reads it."""
+    import re
+
+    page = Path(__file__).parent.parent / "docs" / "guide" / "environments" / "minatar.md"
+    block = re.search(r"```toml\n(# minatar-dqn.toml.*?)```", page.read_text(), re.S)
+    assert block is not None
+    (tmp_path / "minatar-dqn.toml").write_text(block.group(1))
+    bundle = geql.load_params(tmp_path / "minatar-dqn.toml")
+    assert bundle.pop("approximator") == "sb3-dqn"
+    assert {k: v for k, v in bundle.items() if k not in ("exploration", "preset")} == MINATAR_DQN
