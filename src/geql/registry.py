@@ -276,7 +276,7 @@ register(
     "agent",
     "sb3-dqn",
     "geql.agents.sb3:SB3DQNAgent",
-    "Stable-Baselines3 DQN on pixels or features (a deep-RL baseline)",
+    "Stable-Baselines3 DQN on pixels, features or MinAtar frames (a deep-RL baseline)",
     color="tab:brown",
     label="SB3 DQN",
     requires=("stable_baselines3", "torch"),
@@ -286,11 +286,19 @@ register(
     "agent",
     "sb3-ppo",
     "geql.agents.sb3:SB3PPOAgent",
-    "Stable-Baselines3 PPO on pixels or features (a deep-RL baseline)",
+    "Stable-Baselines3 PPO on pixels, features or MinAtar frames (a deep-RL baseline)",
     color="tab:pink",
     label="SB3 PPO",
     requires=("stable_baselines3", "torch"),
     extra="compare",
+)
+register(
+    "agent",
+    "random",
+    "geql.agents.random_agent:RandomAgent",
+    "the uniform random policy: a baseline that learns nothing",
+    color="dimgray",
+    label="random",
 )
 register(
     "featurizer",

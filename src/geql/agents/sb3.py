@@ -8,15 +8,22 @@ spec runs, resumes and reports deep RL next to GEQL. What the network sees (``po
   SB3 users do with Atari's 84 x 84) and, if the observation has one, the occupancy grid, through
   SB3's ``MultiInputPolicy`` (its NatureCNN on the frame, concatenated with the grid);
 - ``"features"``: the agent's featurizer (the paper's 127 visual features on the visual tasks, the
-  default featurizer elsewhere) through ``MlpPolicy``.
+  default featurizer elsewhere) through ``MlpPolicy``;
+- ``"minatar"``: MinAtar's ``10 x 10 x C`` boolean frame, channels first, through MinAtar's
+  published network (:mod:`geql.agents.sb3_networks`: one convolution of 16 3 x 3 filters, then
+  one hidden layer of ``hidden`` units instead of two). Other envs are refused.
 
 The defaults are RL Zoo's hyperparameters for its closest tasks, adapted to budgets of a few
 thousand steps (the paper's 100 episodes of at most 80 steps): DQN from the Zoo's CartPole-v1
 settings (its small-budget task), with ``learning_starts`` cut to 500 steps and the exploration
 schedule over the first 16% of the run; PPO from the Zoo's MiniGrid settings (frames, one env:
 128 steps per rollout, 10 epochs, minibatches of 64). Every value is a parameter
-(``geql.DEFAULTS``); the discount follows the preset like every agent's (0.99 under geql's, the
-Zoo's value). Torch runs on the CPU with ``threads`` threads (1: workers share the cores).
+(``geql.DEFAULTS``; declared in :mod:`geql.agents.sb3_params`); the discount follows the preset
+like every agent's (0.99 under geql's, the Zoo's value). Torch runs on the CPU with ``threads``
+threads (1: workers share the cores).
+
+:data:`MINATAR_DQN` holds every setting of MinAtar's own DQN (``examples/dqn.py``, which ran the
+published results): ``make_agent("MinAtar/Breakout-v0", "sb3-dqn", **MINATAR_DQN)``.
 
 SB3 and torch come from ``pip install 'geql[compare]'``; without them ``make_agent`` and
 ``geql run`` stop with a one-line error before any work. The model is saved inside geql's
@@ -31,7 +38,6 @@ import math
 import zipfile
 from abc import abstractmethod
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -41,104 +47,21 @@ from gymnasium import spaces
 from geql import registry
 from geql.agents.base import Agent, LearningRun
 from geql.agents.checks import non_finite_message
-from geql.config import Interval, hyper
+from geql.agents.sb3_params import (  # noqa: F401  (re-exported: geql.agents.sb3.MINATAR_DQN)
+    DQN_OPTIMIZERS,
+    MINATAR_DQN,
+    POLICY_INPUTS,
+    DQNParams,
+    PPOParams,
+    SB3Params,
+)
+from geql.envs.minatar import SIDE
 from geql.errors import ConfigError, EnvironmentMismatchError
 from geql.featurizers import Featurizer
 from geql.registry import BuildContext
 
-POLICY_INPUTS = ("pixels", "features")
 MODEL_KEY = "sb3_model"
 STEPS_PER_EPISODE_FALLBACK = 1000  # the schedule's budget when the env has no time limit
-
-POSITIVE = Interval(0, 1e6, "right")
-COUNT = Interval(1, 10**8)
-
-
-@dataclass(frozen=True)
-class SB3Params:
-    """What both SB3 agents take."""
-
-    policy_input: str = hyper(
-        "features", "what the network sees", options=POLICY_INPUTS, kind=str, search=False
-    )
-    frame_size: int = hyper(
-        84, "side of the downsampled frame (pixels input)", interval=Interval(36, 1024), kind=int
-    )
-    gamma: float = hyper(0.95, "discount", interval=Interval(0, 1, "left"), search=(0.95, 0.999))
-    minibatch: int = hyper(
-        64,
-        "minibatch size (SB3's batch_size)",
-        interval=COUNT,
-        kind=int,
-        search=(16, 512),
-        log=True,
-    )
-    threads: int = hyper(1, "torch threads", interval=Interval(1, 256), kind=int)
-    hidden: int = hyper(
-        256, "width of the two hidden layers after the inputs", interval=Interval(1, 4096),
-        kind=int, search=(32, 512), log=True,
-    )  # fmt: skip
-
-
-@dataclass(frozen=True)
-class DQNParams(SB3Params):
-    """SB3 DQN's settings (RL Zoo's CartPole-v1, with learning starting after 500 steps)."""
-
-    dqn_learning_rate: float = hyper(
-        2.3e-3, "DQN's Adam step size", interval=POSITIVE, search=(1e-5, 1e-2), log=True
-    )
-    buffer_size: int = hyper(
-        100_000,
-        "replay buffer size",
-        interval=COUNT,
-        kind=int,
-        search=(10_000, 1_000_000),
-        log=True,
-    )
-    learning_starts: int = hyper(
-        500, "steps before learning", interval=Interval(0, 10**8), kind=int, search=(0, 5_000)
-    )
-    target_update_interval: int = hyper(
-        10, "steps between target syncs", interval=COUNT, kind=int, search=(1, 10_000), log=True
-    )
-    # train_freq and gradient_steps bounded so a trial does at most 8 gradient steps per env step
-    # (RL Zoo ties the two through a subsampling factor to the same end).
-    train_freq: int = hyper(
-        256, "steps between training phases", interval=COUNT, kind=int, search=(16, 512), log=True
-    )
-    gradient_steps: int = hyper(
-        128, "gradient steps per phase (-1: as many as steps)", interval=Interval(-1, 10**6),
-        kind=int, search=(4, 128), log=True,
-    )  # fmt: skip
-    exploration_fraction: float = hyper(
-        0.16,
-        "share of the run over which epsilon falls",
-        interval=Interval(0, 1),
-        search=(0.0, 0.5),
-    )
-    exploration_final_eps: float = hyper(
-        0.04, "final epsilon", interval=Interval(0, 1), search=(0.0, 0.2)
-    )
-
-
-@dataclass(frozen=True)
-class PPOParams(SB3Params):
-    """SB3 PPO's settings (RL Zoo's MiniGrid, one env)."""
-
-    ppo_learning_rate: float = hyper(
-        2.5e-4, "PPO's Adam step size", interval=POSITIVE, search=(1e-5, 1e-2), log=True
-    )
-    n_steps: int = hyper(
-        128, "steps per rollout", interval=Interval(2, 10**7), kind=int, search=(16, 2048), log=True
-    )
-    n_epochs: int = hyper(
-        10, "epochs per rollout", interval=Interval(1, 1000), kind=int, search=(1, 20)
-    )
-    gae_lambda: float = hyper(0.95, "GAE lambda", interval=Interval(0, 1), search=(0.8, 1.0))
-    clip_range: float = hyper(
-        0.2, "PPO clip range", interval=Interval(0, 10, "right"), search=(0.1, 0.4)
-    )
-    ent_coef: float = hyper(0.0, "entropy bonus", interval=Interval(0, 10), search=(0.0, 0.1))
 
 
 def _check_sb3() -> None:
@@ -166,6 +89,12 @@ class PolicyObservation(gym.ObservationWrapper):
         if policy_input == "features":
             n = featurizer.n_features
             self.observation_space = spaces.Box(-np.inf, np.inf, (n,), np.float32)
+            return
+        if policy_input == "minatar":
+            # uint8, not float32: the replay buffer stores what this space says, and 100,000
+            # frames of 10 x 10 x 10 floats (Seaquest's) would take 800 MB.
+            channels = minatar_channels(space)
+            self.observation_space = spaces.Box(0, 1, (channels, SIDE, SIDE), np.uint8)
             return
         if not (isinstance(space, spaces.Dict) and "rgb" in space.spaces):
             raise ConfigError(
@@ -206,6 +135,8 @@ class PolicyObservation(gym.ObservationWrapper):
     def observation(self, observation: Any) -> Any:
         if self.policy_input == "features":
             return np.asarray(self.featurizer(observation), dtype=np.float32)
+        if self.policy_input == "minatar":  # channels first, as MinAtar's get_state
+            return np.ascontiguousarray(np.moveaxis(observation, 2, 0), dtype=np.uint8)
         import cv2
 
         frame = cv2.resize(observation["rgb"], (self.size, self.size), interpolation=cv2.INTER_AREA)
@@ -213,6 +144,23 @@ class PolicyObservation(gym.ObservationWrapper):
         if "occupancy" in self.observation_space.spaces:
             out["occupancy"] = np.asarray(observation["occupancy"], np.float32).reshape(-1)
         return out
+
+
+def minatar_channels(space: spaces.Space) -> int:
+    """The channel count of MinAtar's ``10 x 10 x C`` frames, or a one-line ConfigError."""
+    shape = getattr(space, "shape", None)
+    if (
+        isinstance(space, spaces.Box)
+        and shape is not None
+        and len(shape) == 3
+        and shape[:2] == (SIDE, SIDE)
+        and space.dtype.kind in "bui"
+    ):
+        return int(shape[2])
+    raise ConfigError(
+        f"policy_input 'minatar' needs MinAtar's 10 x 10 x C boolean frames, but the env "
+        f"observes {space}"
+    )
 
 
 class SB3Agent(Agent):
@@ -263,6 +211,15 @@ class SB3Agent(Agent):
     def _model_kwargs(self) -> dict[str, Any]:
         """The SB3 constructor's keyword arguments from the parameters."""
 
+    def _policy_kwargs(self) -> dict[str, Any]:
+        """SB3's ``policy_kwargs``: the network (two hidden layers, or MinAtar's)."""
+        hidden = self.params.hidden
+        if self.params.policy_input != "minatar":
+            return {"net_arch": [hidden, hidden]}
+        from geql.agents.sb3_networks import MinAtarConv
+
+        return {"net_arch": [hidden], "features_extractor_class": MinAtarConv}
+
     def _make_model(self) -> Any:
         import torch
 
@@ -274,9 +231,13 @@ class SB3Agent(Agent):
             seed=self._model_seed,
             device="cpu",
             verbose=0,
-            policy_kwargs={"net_arch": [self.params.hidden, self.params.hidden]},
+            policy_kwargs=self._policy_kwargs(),
             **self._model_kwargs(),
         )
+        return self._prepared(model)
+
+    def _prepared(self, model: Any) -> Any:
+        """``model`` ready to run: silenced (and, for DQN, its schedule's step count set)."""
         return _silenced(model)
 
     # -- learning -----------------------------------------------------------------------------
@@ -371,7 +332,7 @@ class SB3Agent(Agent):
             raise ValueError(
                 f"the stored Stable-Baselines3 model cannot be loaded ({error})"
             ) from error
-        self.model_ = _silenced(model)
+        self.model_ = self._prepared(model)
 
 
 # Settings that name classes: taken from geql's own model even when stored as plain JSON.
@@ -454,7 +415,35 @@ class SB3DQNAgent(SB3Agent):
             "gradient_steps": p.gradient_steps,
             "exploration_fraction": p.exploration_fraction,
             "exploration_final_eps": p.exploration_final_eps,
+            "max_grad_norm": p.dqn_max_grad_norm or math.inf,  # clipping at inf changes nothing
         }
+
+    def _policy_kwargs(self) -> dict[str, Any]:
+        """The network, and MinAtar's centred RMSProp when ``dqn_optimizer`` asks for it."""
+        kwargs = super()._policy_kwargs()
+        if self.params.dqn_optimizer == "rmsprop-centered":
+            import torch
+
+            from geql.agents.sb3_networks import RMSPROP_KWARGS
+
+            kwargs |= {
+                "optimizer_class": torch.optim.RMSprop,
+                "optimizer_kwargs": dict(RMSPROP_KWARGS),
+            }
+        return kwargs
+
+    def _algorithm(self) -> Any:
+        """SB3's DQN, or, with ``exploration_steps``, its subclass with MinAtar's schedule."""
+        if self.params.exploration_steps == 0:
+            return super()._algorithm()
+        from geql.agents.sb3_networks import StepScheduledDQN
+
+        return StepScheduledDQN
+
+    def _prepared(self, model: Any) -> Any:
+        if self.params.exploration_steps:
+            model.exploration_steps = self.params.exploration_steps
+        return super()._prepared(model)
 
     def _values_of(self, model: Any, tensor: Any) -> Any:
         """The Q-values."""
