@@ -113,7 +113,35 @@ def _full_spec(**changes) -> dict:
     return data
 
 
+def _games_spec(**changes) -> dict:
+    """A spec on a games axis that sets every optional field of a game and a gamed config."""
+    data = _full_spec(
+        games=[
+            {"name": "short", "env_id": "geql/NChain-v0", "reference": 2.0, "label": "Short"},
+            {"name": "long", "env_id": "geql/NChain-v0", "reference": 4.0},
+        ],
+        reference_label="a published agent",
+        paper_greedy={"long.rmax": 1.5},
+        claims=[],
+        profile=None,
+    )
+    del data["env_id"]
+    data["scales"] = {"quick": {"trials": 3, "steps": 40}}
+    data["configs"] = [*data["configs"], {"name": "x", "approximator": "rmax", "game": "long"}]
+    data.update(changes)
+    return data
+
+
 def _spoilt(where: str, key: str, value) -> dict:
+    if where in ("game", "gamed config", "steps scale"):
+        data = _games_spec()
+        entry = {
+            "game": data["games"][0],
+            "gamed config": data["configs"][-1],
+            "steps scale": data["scales"]["quick"],
+        }[where]
+        entry[key] = value
+        return data
     data = _full_spec()
     entry = {
         "spec": data,
@@ -129,6 +157,19 @@ def _spoilt(where: str, key: str, value) -> dict:
 
 def test_the_full_spec_is_valid_and_round_trips() -> None:
     spec = spec_from_dict(_full_spec())
+    assert spec_from_dict(json.loads(json.dumps(spec.to_dict()))) == spec
+
+
+def test_the_games_spec_is_valid_expands_per_game_and_round_trips() -> None:
+    spec = spec_from_dict(_games_spec())
+    # Every config without a game, once per game, game-major; "x" plays only its own game.
+    assert [c.name for c in spec.configs] == [
+        "short.tab", "short.rmax", "long.tab", "long.rmax", "x",
+    ]  # fmt: skip
+    assert [c.game for c in spec.configs] == ["short", "short", "long", "long", "long"]
+    assert spec.config("long.tab").base_name() == "tab"
+    assert spec.scales["quick"].steps == 40 and spec.scales["quick"].episodes is None
+    # A manifest's spec holds the expanded configs: read back, nothing expands again.
     assert spec_from_dict(json.loads(json.dumps(spec.to_dict()))) == spec
 
 
@@ -226,6 +267,17 @@ WRONG_TYPES = [
     ("profile", "blocks", "2", "blocks must be an integer"),
     ("profile", "ylabel", 0, "ylabel must be a string"),
     ("profile", "colors", {"rmax": 0}, "colors must be a table of strings"),
+    ("spec", "games", {"name": "g"}, "games must be an array of tables"),
+    ("spec", "games", ["g"], "game number 1 must be a table"),
+    ("spec", "reference_label", 3, "reference_label must be a string"),
+    ("gamed config", "game", 1, "config 'x': game must be a string"),
+    ("steps scale", "steps", 40.0, "scale 'quick': steps must be an integer"),
+    ("steps scale", "steps", "40", "steps must be an integer"),
+    ("game", "name", 1, "game 1: name must be a string"),
+    ("game", "env_id", ["geql/NChain-v0"], "game 'short': env_id must be a string"),
+    ("game", "reference", "2", "reference must be a finite number"),
+    ("game", "reference", math.inf, "reference must be a finite number"),
+    ("game", "label", 0, "label must be a string"),
 ]
 
 
@@ -237,15 +289,28 @@ def test_every_field_is_type_checked(entry, key, value, message) -> None:
 
 
 def test_every_field_of_every_entry_is_in_the_table() -> None:
-    from geql.experiments.specs import ClaimSpec, ConfigSpec, ExperimentSpec, ProfileSpec, Scale
+    from geql.experiments.specs import (
+        ClaimSpec,
+        ConfigSpec,
+        ExperimentSpec,
+        GameSpec,
+        ProfileSpec,
+        Scale,
+    )
 
-    tested = {(e.removeprefix("learns "), k) for e, k, _, _ in WRONG_TYPES}
+    prefixes = ("learns ", "gamed ", "steps ")
+    tested = set()
+    for e, k, _, _ in WRONG_TYPES:
+        for prefix in prefixes:
+            e = e.removeprefix(prefix)
+        tested.add((e, k))
     entries = {
         "spec": ExperimentSpec,
         "config": ConfigSpec,
         "claim": ClaimSpec,
         "scale": Scale,
         "profile": ProfileSpec,
+        "game": GameSpec,
     }
     for entry, cls in entries.items():
         for name in cls.__dataclass_fields__:
@@ -407,3 +472,63 @@ def test_component_names_are_only_looked_up_never_imported(marker_module, change
     data = _full_spec(claims=[], profile=None, paper_greedy={}, **changes)
     with pytest.raises(ConfigError, match="unknown|expected one of|choose one of"):
         spec_from_dict(data)
+
+
+# -- 5. step budgets and the games axis ---------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "changes,message",
+    [
+        ({"env_id": "geql/NChain-v0"}, "spec 'toy': give env_id or games, not both"),
+        ({"games": []}, "spec 'toy': needs an env_id (or a games axis)"),
+        (
+            {"configs": [{"name": "x", "approximator": "rmax", "game": "wide"}]},
+            "config 'x' names game 'wide', which is not one of the spec's games",
+        ),
+        (
+            {"games": [{"name": "g", "env_id": "geql/NChain-v0"}] * 2, "paper_greedy": {}},
+            "game names must be unique; 'g' is used twice",
+        ),
+        (
+            {"games": [{"name": "a b", "env_id": "geql/NChain-v0"}], "paper_greedy": {}},
+            "game name 'a b' must be letters, digits",
+        ),
+        (
+            {"games": [{"name": "g", "env_id": "x.y:Env-v0"}], "paper_greedy": {}},
+            "names a module",
+        ),
+        (
+            {"games": [{"name": "g", "env_id": "geql/NChain-v0", "reference": 0}]},
+            "game 'g': reference must not be 0",
+        ),
+        ({"games": [{"env_id": "geql/NChain-v0"}]}, "game number 1 is missing required keys"),
+        ({"scales": {"quick": {"trials": 1, "steps": 5, "episodes": 2}}}, "not both"),
+        ({"scales": {"quick": {"trials": 1, "steps": 0}}}, "needs trials >= 1 and steps >= 1"),
+        ({"scales": {"quick": {"trials": 1}}}, "is missing required keys ['episodes'] (or"),
+    ],
+)
+def test_games_and_step_budget_rules_are_one_line(changes, message) -> None:
+    _refused(_games_spec(**changes), message)
+
+
+def test_a_games_spec_refused_by_the_cli_is_one_line_and_writes_nothing(
+    tmp_path, capsys, monkeypatch
+) -> None:
+    text = (
+        'name = "g"\ntitle = "G"\nseed = 1\n[scales.quick]\ntrials = 1\nsteps = 10\n'
+        '[[configs]]\nname = "r"\napproximator = "rmax"\n'
+        '[[games]]\nname = "g"\nenv_id = "geql/NoSuchChain-v0"\n'
+    )
+    line = _refused_by_the_cli(text, tmp_path, capsys, monkeypatch)
+    assert "geql/NoSuchChain-v0" in line and "not a registered" in line, line
+
+
+def test_new_fields_left_out_keep_every_shipped_hash() -> None:
+    # What the spec hash of a spec without a step budget or games reads: no new key.
+    spec = load_spec("nchain")
+    identity = spec.results_identity(30)
+    assert "steps" not in identity and identity["episodes"] == 30
+    assert all("game" not in c and "env_id" not in c for c in identity["configs"])
+    assert spec.spec_hash(30) == spec.spec_hash(30, None)
+    assert spec.spec_hash(30) != spec.spec_hash(None, 30)

@@ -189,3 +189,55 @@ def plot_performance_profile(
         return _save_png(fig, path)
     finally:
         plt.close(fig)
+
+
+def plot_panels(
+    panels: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]],
+    styles: dict[str, CurveStyle],
+    path: str | Path,
+    title: str,
+    ylabel: str,
+    x: dict[str, np.ndarray],
+    xlabel: str,
+    band_sigmas: float = 2.0,
+) -> Path:
+    """One panel per entry of ``panels`` (a game: config -> (mean, standard error)), in a row.
+
+    Each config is drawn against ``x[config]``; the legend, shared by all panels, is the first
+    panel's.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    from matplotlib import pyplot as plt
+
+    columns = min(len(panels), 3)
+    rows = -(-len(panels) // columns)
+    fig, axes = plt.subplots(
+        rows, columns, figsize=(4.2 * columns, 3.3 * rows), dpi=110, squeeze=False
+    )
+    try:
+        for ax, (panel, curves) in zip(axes.flat, panels.items(), strict=False):
+            for name, (mean, stderr) in curves.items():
+                style = styles[name]
+                ax.plot(
+                    x[name], mean, color=style.color, linestyle=style.linestyle,
+                    linewidth=1.4, label=style.label,
+                )  # fmt: skip
+                if style.band:
+                    ax.fill_between(
+                        x[name], mean - band_sigmas * stderr, mean + band_sigmas * stderr,
+                        color=style.color, alpha=0.15, linewidth=0,
+                    )  # fmt: skip
+            ax.set_title(panel, fontsize=9)
+            ax.set_xlabel(xlabel, fontsize=8)
+            ax.grid(alpha=0.3)
+        for ax in axes.flat[len(panels) :]:
+            ax.axis("off")
+        for row in axes:
+            row[0].set_ylabel(ylabel, fontsize=8)
+        axes.flat[0].legend(fontsize=7, loc="best")
+        fig.suptitle(f"{title} (bands: +-{band_sigmas:g} standard errors)", fontsize=10)
+        return _save_png(fig, path)
+    finally:
+        plt.close(fig)

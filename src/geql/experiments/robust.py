@@ -117,3 +117,45 @@ def _robust_stats(
     )
     profiles = {name: (np.asarray(fractions[name]), np.asarray(cis[name])) for name in scores}
     return RobustStats(intervals["run"], intervals["last"], improvement, taus, profiles)
+
+
+# The aggregates over games of normalised scores, in the report's column order.
+AGGREGATES = ("IQM", "mean", "median")
+
+
+def game_aggregates(scores: dict[str, np.ndarray], seed: int) -> dict[str, dict[str, Interval]]:
+    """IQM, mean and median over games of ``scores`` (config -> (runs, games)), by rliable.
+
+    The intervals are 95% stratified bootstrap intervals (runs resampled within each game);
+    with one run per game they collapse to the point (nothing to resample).
+    """
+    from rliable import library as rly
+    from rliable import metrics as rly_metrics
+
+    def aggregate(x: np.ndarray) -> np.ndarray:
+        return np.array(
+            [
+                rly_metrics.aggregate_iqm(x),
+                rly_metrics.aggregate_mean(x),
+                rly_metrics.aggregate_median(x),
+            ]
+        )
+
+    out: dict[str, dict[str, Interval]] = {}
+    saved = np.random.get_state()
+    np.random.seed(seed % 2**32)
+    try:
+        for name, matrix in scores.items():
+            points = aggregate(matrix)
+            if len(matrix) < 2:
+                cis = np.stack([points, points])
+            else:
+                _, intervals = rly.get_interval_estimates({name: matrix}, aggregate, reps=REPS_IQM)
+                cis = intervals[name]
+            out[name] = {
+                what: Interval(float(points[i]), float(cis[0, i]), float(cis[1, i]))
+                for i, what in enumerate(AGGREGATES)
+            }
+    finally:
+        np.random.set_state(saved)
+    return out

@@ -47,11 +47,19 @@ class RunPlan:
     spec: ExperimentSpec
     scale: str
     trials: int
-    episodes: int
+    episodes: int | None  # None: a budget of ``steps`` env steps per trial instead
+    steps: int | None = None
 
     @property
     def spec_hash(self) -> str:
-        return self.spec.spec_hash(self.episodes)
+        return self.spec.spec_hash(self.episodes, self.steps)
+
+    @property
+    def budget(self) -> str:
+        """``"300 episodes"`` or ``"5,000,000 env steps"`` per trial."""
+        if self.steps is not None:
+            return f"{self.steps:,} env steps"
+        return f"{self.episodes:,} episodes"
 
     @property
     def folder_name(self) -> str:
@@ -60,14 +68,15 @@ class RunPlan:
 
     def jobs(self) -> list[TrialJob]:
         """All trial jobs, interleaved across configs so that chunks mix cheap and dear ones."""
-        env_spec = gym.spec(self.spec.env_id)  # registered: the spec was validated
+        # Registered: the spec was validated.
+        env_specs = {env_id: gym.spec(env_id) for env_id in self.spec.env_ids()}
         return [
             TrialJob(
                 config=config.name,
                 config_index=index,
                 trial=trial,
                 root_seed=self.spec.seed,
-                env_id=self.spec.env_id,
+                env_id=self.spec.env_for(config),
                 env_kwargs=dict(self.spec.env_kwargs),
                 featurizer=self.spec.featurizer,
                 approximator=config.approximator,
@@ -77,7 +86,8 @@ class RunPlan:
                 step_info=self.spec.step_info,
                 greedy_episodes=self.spec.greedy_episodes,
                 model_size=self.spec.compute,
-                env_spec=env_spec,
+                env_spec=env_specs[self.spec.env_for(config)],
+                steps=self.steps,
             )
             for trial in range(self.trials)
             for index, config in enumerate(self.spec.configs)
@@ -90,11 +100,12 @@ class RunPlan:
             "spec_name": self.spec.name,
             "spec": self.spec.to_dict(),
             "spec_hash": self.spec_hash,
-            "results_identity": self.spec.results_identity(self.episodes),
+            "results_identity": self.spec.results_identity(self.episodes, self.steps),
             "geql_version": __version__,
             "scale": self.scale,
             "trials": self.trials,
             "episodes": self.episodes,
+            **({"steps": self.steps} if self.steps is not None else {}),
             "root_seed": self.spec.seed,
             "seeding": SEEDING,
             "configs": [
@@ -115,26 +126,36 @@ def make_plan(
     scale: str = "paper",
     trials: int | None = None,
     episodes: int | None = None,
+    steps: int | None = None,
 ) -> RunPlan:
-    """The plan for ``spec`` at ``scale``, with optional trial/episode overrides."""
+    """The plan for ``spec`` at ``scale``, with optional trial and budget overrides.
+
+    ``episodes`` or ``steps`` replaces the scale's budget, whichever kind the scale has.
+    """
     check_env_registered(spec)
     base = spec.scale(scale)
     trials = base.trials if trials is None else trials
-    episodes = base.episodes if episodes is None else episodes
-    if trials < 1 or episodes < 1:
-        raise ConfigError(f"--trials and --episodes must be >= 1, got {trials} and {episodes}")
-    if trials > MAX_TRIALS or episodes > MAX_EPISODES:
+    if episodes is not None and steps is not None:
+        raise ConfigError("give --episodes or --steps, not both")
+    if episodes is None and steps is None:
+        episodes, steps = base.episodes, base.steps
+    budget, what = (episodes, "--episodes") if steps is None else (steps, "--steps")
+    if trials < 1 or budget is None or budget < 1:
+        raise ConfigError(f"--trials and {what} must be >= 1, got {trials} and {budget}")
+    limit = MAX_EPISODES if steps is None else MAX_STEPS
+    if trials > MAX_TRIALS or budget > limit:
         raise ConfigError(
-            f"--trials must be at most {MAX_TRIALS:,} and --episodes at most {MAX_EPISODES:,} "
-            f"per trial, got {trials:,} and {episodes:,}"
+            f"--trials must be at most {MAX_TRIALS:,} and {what} at most {limit:,} "
+            f"per trial, got {trials:,} and {budget:,}"
         )
-    return RunPlan(spec, scale, trials, episodes)
+    return RunPlan(spec, scale, trials, episodes, steps)
 
 
 # Far beyond any figure (the paper's largest is 5000 trials), small enough that the job list
 # and the store's bookkeeping fit in memory: a typo such as --trials 10000000000 fails at once.
 MAX_TRIALS = 1_000_000
 MAX_EPISODES = 100_000_000
+MAX_STEPS = 10_000_000_000
 
 
 def check_runnable(spec: ExperimentSpec) -> None:
@@ -145,13 +166,19 @@ def check_runnable(spec: ExperimentSpec) -> None:
     need an observation space a tabular featurizer can number. Agent options were checked when
     the spec was loaded.
     """
+    for env_id in spec.env_ids():
+        _check_env_runnable(spec, env_id)
+
+
+def _check_env_runnable(spec: ExperimentSpec, env_id: str) -> None:
+    """:func:`check_runnable` for the configs that play ``env_id``."""
     where = f"spec {spec.name!r}"
     try:
-        env = gym.make(spec.env_id, **spec.env_kwargs)
+        env = gym.make(env_id, **spec.env_kwargs)
     except GeqlError as error:
         raise ConfigError(f"{where}: env_kwargs {spec.env_kwargs}: {error}") from error
     except (gym.error.Error, TypeError, ValueError, ImportError) as error:
-        raise ConfigError(f"{where}: cannot make env {spec.env_id!r}: {error}") from error
+        raise ConfigError(f"{where}: cannot make env {env_id!r}: {error}") from error
     try:
         check_action_space(env)
         if spec.featurizer == "visual" and not (
@@ -160,9 +187,9 @@ def check_runnable(spec: ExperimentSpec) -> None:
         ):
             raise ConfigError(
                 f"{where}: the visual featurizer needs frames ('rgb' in a Dict observation), "
-                f"but {spec.env_id} observes {env.observation_space}"
+                f"but {env_id} observes {env.observation_space}"
             )
-        for config in spec.configs:
+        for config in (c for c in spec.configs if spec.env_for(c) == env_id):
             choice = choose(config.approximator, config.exploration, spec.featurizer)
             try:
                 choice.agent.check_requirements()
@@ -266,7 +293,7 @@ def run_experiment(
         found: list[Any] = []
         for job in jobs:
             status, identity = store.check_trial_record(
-                job.config, job.trial, plan.episodes, plan.spec_hash
+                job.config, job.trial, plan.episodes, plan.spec_hash, plan.steps
             )
             corrupt += status == "corrupt"
             if status != "ok":
@@ -278,7 +305,9 @@ def run_experiment(
         )
         for environment in found:
             summary.note_environment(environment)
-        meta = {"spec_hash": plan.spec_hash, "spec_name": plan.spec.name}
+        meta: dict[str, Any] = {"spec_hash": plan.spec_hash, "spec_name": plan.spec.name}
+        if plan.steps is not None:
+            meta["steps"] = plan.steps  # the budget, so a trial file names it
         try:
             _execute(
                 store,

@@ -21,7 +21,7 @@ from geql.experiments.spec_fields import check_fields, duplicate, label
 from geql.presets import DEFAULT_PRESET
 
 if TYPE_CHECKING:  # annotations only: the spec dataclasses call these rules
-    from geql.experiments.specs import ClaimSpec, ConfigSpec, ExperimentSpec, ProfileSpec
+    from geql.experiments.specs import ClaimSpec, ConfigSpec, ExperimentSpec, ProfileSpec, Scale
 
 CLAIM_KINDS = ("greater", "no_difference", "learns", "positive")
 # The kinds that name configs, not pairs.
@@ -61,18 +61,19 @@ def check_env_id(where: str, env_id: str) -> None:
 
 
 def check_env_registered(spec: ExperimentSpec) -> None:
-    """A ConfigError unless the spec's env id is registered: else every trial would fail."""
-    try:
-        register_on_demand(spec.env_id)
-    except EnvironmentMismatchError as error:
-        raise ConfigError(f"spec {label(spec.name)}: {error}") from error
-    if spec.env_id not in gym.registry:
-        close = difflib.get_close_matches(spec.env_id, list(gym.registry), n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise ConfigError(
-            f"spec {label(spec.name)}: env_id {spec.env_id!r} is not a registered Gymnasium "
-            f"environment{hint}"
-        )
+    """A ConfigError unless the spec's env ids are registered: else every trial would fail."""
+    for env_id in spec.env_ids():
+        try:
+            register_on_demand(env_id)
+        except EnvironmentMismatchError as error:
+            raise ConfigError(f"spec {label(spec.name)}: {error}") from error
+        if env_id not in gym.registry:
+            close = difflib.get_close_matches(env_id, list(gym.registry), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ConfigError(
+                f"spec {label(spec.name)}: env_id {env_id!r} is not a registered Gymnasium "
+                f"environment{hint}"
+            )
 
 
 def validate_spec(spec: ExperimentSpec) -> None:
@@ -81,6 +82,7 @@ def validate_spec(spec: ExperimentSpec) -> None:
     _check_all_fields(where, spec)
     if not spec.configs:
         raise ConfigError(f"{where}: needs at least one config")
+    validate_games(where, spec)
     names = [c.name for c in spec.configs]
     if len(set(names)) != len(names):
         raise ConfigError(f"{where}: config names must be unique, got {names}")
@@ -89,8 +91,7 @@ def validate_spec(spec: ExperimentSpec) -> None:
     if not spec.scales:
         raise ConfigError(f"{where}: needs at least one scale")
     for scale_name, scale in spec.scales.items():
-        if scale.trials < 1 or scale.episodes < 1:
-            raise ConfigError(f"{where}: scale {scale_name!r} needs trials >= 1 and episodes >= 1")
+        validate_scale(where, scale_name, scale)
     if spec.seed < 0:
         raise ConfigError(f"{where}: seed must be a non-negative int, got {spec.seed!r}")
     if spec.last_k < 1:
@@ -122,7 +123,14 @@ def _check_all_fields(where: str, spec: ExperimentSpec) -> None:
     check_fields(where, spec)
     if not spec.name or not spec.name.replace("-", "").replace("_", "").isalnum():
         raise ConfigError(f"{where}: name must be letters, digits, '-' or '_'")
-    check_env_id(where, spec.env_id)
+    for game in spec.games:
+        check_fields(f"{where}, game {label(game.name)}", game)
+    if spec.games and spec.env_id:
+        raise ConfigError(f"{where}: give env_id or games, not both")
+    if not spec.games and not spec.env_id:
+        raise ConfigError(f"{where}: needs an env_id (or a games axis)")
+    for env_id in [spec.env_id] if not spec.games else [g.env_id for g in spec.games]:
+        check_env_id(where, env_id)
     for c in spec.configs:
         check_fields(f"{where}, config {label(c.name)}", c)
     for scale_name, scale in spec.scales.items():
@@ -131,6 +139,45 @@ def _check_all_fields(where: str, spec: ExperimentSpec) -> None:
         check_fields(f"{where}, claim {label(claim.id)}", claim)
     if spec.profile is not None:
         check_fields(f"{where}, profile", spec.profile)
+
+
+def validate_scale(where: str, name: str, scale: Scale) -> None:
+    """A scale's budget: trials, and episodes or env steps per trial."""
+    if scale.episodes is None and scale.steps is None:
+        raise ConfigError(
+            f"{where}, scale {name!r} is missing required keys ['episodes'] (or 'steps')"
+        )
+    if scale.episodes is not None and scale.steps is not None:
+        raise ConfigError(f"{where}: scale {name!r} takes episodes or steps, not both")
+    if scale.steps is not None:
+        if scale.trials < 1 or scale.steps < 1:
+            raise ConfigError(f"{where}: scale {name!r} needs trials >= 1 and steps >= 1")
+    elif scale.trials < 1 or scale.episodes < 1:  # type: ignore[operator]
+        raise ConfigError(f"{where}: scale {name!r} needs trials >= 1 and episodes >= 1")
+
+
+def validate_games(where: str, spec: ExperimentSpec) -> None:
+    """The games axis: unique names, every config on one of them (or none without games)."""
+    names = [g.name for g in spec.games]
+    for game in spec.games:
+        if not game.name or not game.name.replace("-", "").replace("_", "").isalnum():
+            raise ConfigError(
+                f"{where}: game name {game.name!r} must be letters, digits, '-' or '_'"
+            )
+        if game.reference is not None and game.reference == 0:
+            raise ConfigError(f"{where}: game {game.name!r}: reference must not be 0")
+    if duplicate(names) is not None:
+        raise ConfigError(f"{where}: game names must be unique; {duplicate(names)!r} is used twice")
+    for c in spec.configs:
+        if c.game is not None and c.game not in names:
+            raise ConfigError(
+                f"{where}: config {c.name!r} names game {c.game!r}, which is not one of the "
+                f"spec's games {names}"
+            )
+        if c.game is None and spec.games:
+            raise ConfigError(f"{where}: config {c.name!r} has no game")
+    if spec.games and spec.featurizer == "visual":
+        raise ConfigError(f"{where}: the visual featurizer's shared system takes one env_id")
 
 
 def _validate_config(where: str, c: ConfigSpec) -> None:

@@ -14,6 +14,7 @@ editing a claim does not invalidate finished runs.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import tomllib
@@ -57,6 +58,7 @@ __all__ = [
     "ClaimSpec",
     "ConfigSpec",
     "ExperimentSpec",
+    "GameSpec",
     "ProfileSpec",
     "Scale",
     "available_specs",
@@ -87,14 +89,42 @@ class ConfigSpec:
     color: str | None = None
     linestyle: str | None = None
     band: bool | None = None
+    # The game of the spec's games axis this config plays (None: the spec has no games).
+    game: str | None = None
+
+    def base_name(self) -> str:
+        """The config's name without its game's prefix: the same config across games."""
+        prefix = f"{self.game}."
+        if self.game is not None and self.name.startswith(prefix):
+            return self.name[len(prefix) :]
+        return self.name
 
 
 @dataclass(frozen=True)
 class Scale:
-    """How big a run is: trials per configuration and episodes per trial."""
+    """How big a run is: trials per configuration, and episodes or env steps per trial.
+
+    ``steps``: each trial learns for that many env steps (``learn(total_timesteps=...)``), and
+    its file holds however many episodes that took; give it or ``episodes``, not both.
+    """
 
     trials: int
-    episodes: int
+    episodes: int | None = None
+    steps: int | None = None
+
+
+@dataclass(frozen=True)
+class GameSpec:
+    """One game of a spec's games axis: a name (a prefix of config names), an env id.
+
+    ``reference``: a published return the report normalises this game's returns by (the
+    spec's ``reference_label`` says whose), for the IQM over games.
+    """
+
+    name: str
+    env_id: str
+    reference: float | None = None
+    label: str | None = None
 
 
 @dataclass(frozen=True)
@@ -144,10 +174,10 @@ class ExperimentSpec:
 
     name: str
     title: str
-    env_id: str
     configs: tuple[ConfigSpec, ...]
     scales: dict[str, Scale]
     seed: int
+    env_id: str = ""  # one env for every config; or a games axis (``games``) instead
     description: str = ""
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     featurizer: str | None = None
@@ -161,6 +191,10 @@ class ExperimentSpec:
     paper_greedy: dict[str, float] = field(default_factory=dict)
     # Record each trial's saved model size and draw the returns against wall-clock time too.
     compute: bool = False
+    # The games axis: every config runs on every game (see spec_from_dict).
+    games: tuple[GameSpec, ...] = ()
+    # Whose returns the games' ``reference`` numbers are, with the source, for the report.
+    reference_label: str = ""
 
     def __post_init__(self) -> None:
         validate_spec(self)
@@ -187,6 +221,25 @@ class ExperimentSpec:
         )
         return shared | config.agent_kwargs
 
+    def env_for(self, config: ConfigSpec) -> str:
+        """The env id ``config``'s trials play: its game's, else the spec's."""
+        if config.game is not None:
+            for game in self.games:
+                if game.name == config.game:
+                    return game.env_id
+        return self.env_id
+
+    def env_ids(self) -> list[str]:
+        """Every env id the spec's trials play, each once, in order."""
+        return list(dict.fromkeys(self.env_for(c) for c in self.configs))
+
+    def game(self, name: str) -> GameSpec:
+        """The game called ``name``."""
+        for game in self.games:
+            if game.name == name:
+                return game
+        raise ConfigError(f"spec {self.name!r} has no game {name!r}")
+
     def scale(self, name: str) -> Scale:
         """The scale called ``name`` (``quick`` or ``paper``)."""
         if name not in self.scales:
@@ -195,15 +248,21 @@ class ExperimentSpec:
             )
         return self.scales[name]
 
-    def results_identity(self, episodes: int) -> dict[str, Any]:
-        """What a trial's numbers depend on (see the module docstring); hashed by ``spec_hash``."""
+    def results_identity(self, episodes: int | None, steps: int | None = None) -> dict[str, Any]:
+        """What a trial's numbers depend on (see the module docstring); hashed by ``spec_hash``.
+
+        The budget is ``episodes`` per trial or, with ``steps``, env steps per trial. Keys that
+        came after the first results (a step budget, a config's game) appear only when used, so
+        the hashes of specs without them never moved.
+        """
+        budget = {"episodes": episodes} if steps is None else {"steps": steps}
         return {
             "results_format": RESULTS_FORMAT,
             "env_id": self.env_id,
             "env_kwargs": self.env_kwargs,
             "featurizer": self.featurizer,
             "seed": self.seed,
-            "episodes": episodes,
+            **budget,
             **({"step_info": list(self.step_info)} if self.step_info is not None else {}),
             **({"greedy_episodes": self.greedy_episodes} if self.greedy_episodes else {}),
             **({"compute": True} if self.compute else {}),
@@ -214,6 +273,7 @@ class ExperimentSpec:
                     "exploration": c.exploration,
                     "agent_kwargs": self.merged_agent_kwargs(c),
                     "resolved": self.resolved_parameters(c),
+                    **({"game": c.game, "env_id": self.env_for(c)} if c.game else {}),
                 }
                 for c in self.configs
             ],
@@ -235,9 +295,9 @@ class ExperimentSpec:
             resolved |= non_defaults(value)
         return json.loads(json.dumps(resolved, sort_keys=True, default=str))
 
-    def spec_hash(self, episodes: int) -> str:
+    def spec_hash(self, episodes: int | None, steps: int | None = None) -> str:
         """SHA-256 (hex) of the canonical JSON of :meth:`results_identity`."""
-        identity = self.results_identity(episodes)
+        identity = self.results_identity(episodes, steps)
         canonical = json.dumps(identity, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(canonical.encode()).hexdigest()
 
@@ -248,6 +308,7 @@ class ExperimentSpec:
         data["claims"] = [asdict(c) for c in self.claims]
         data["profile"] = asdict(self.profile) if self.profile is not None else None
         data["scales"] = {k: asdict(v) for k, v in self.scales.items()}
+        data["games"] = [asdict(g) for g in self.games]
         return data
 
 
@@ -284,6 +345,24 @@ def _grid_configs(where: str, grid: Any) -> list[ConfigSpec]:
     ]
 
 
+def _per_game(configs: list[ConfigSpec], games: tuple[GameSpec, ...]) -> list[ConfigSpec]:
+    """Each config without a game, once per game (``<game>.<config>``); the others as they are.
+
+    Game-major, so a game's configs sit together; a config that names its ``game`` (a spec
+    written back from a manifest has only such configs) plays that game alone.
+    """
+    if not games:
+        return configs
+    ungamed = [c for c in configs if c.game is None]
+    expanded = [
+        dataclasses.replace(c, name=f"{game.name}.{c.name}", game=game.name)
+        for game in games
+        if isinstance(game.name, str)
+        for c in ungamed
+    ]
+    return expanded + [c for c in configs if c.game is not None]
+
+
 def spec_from_dict(data: dict[str, Any], source: str | None = None) -> ExperimentSpec:
     """Build a spec from TOML-shaped data; a ``grid`` table expands to ``approx-exploration``.
 
@@ -291,6 +370,11 @@ def spec_from_dict(data: dict[str, Any], source: str | None = None) -> Experimen
     ``"<approximator>-<exploration>"``, before any explicit ``[[configs]]``. An optional
     ``[grid.agent_kwargs.<approximator>]`` table gives that approximator's configs extra
     ``make_agent`` keyword arguments (e.g. the booster's ``window``).
+
+    ``[[games]]`` (``name``, ``env_id``, optional ``reference`` and ``label``) is a games axis
+    in place of ``env_id``: every config (from the grid or ``[[configs]]``) runs on every game,
+    as ``<game>.<config>`` with its ``game`` set; a config that names its ``game`` plays that
+    one only.
 
     Parameters
     ----------
@@ -311,7 +395,9 @@ def spec_from_dict(data: dict[str, Any], source: str | None = None) -> Experimen
     else:
         where = f"spec {source!r}" if source is not None else "spec"
     hints = field_types(ExperimentSpec)
-    data = table(where, data, [*hints, "grid"], ["name", "title", "env_id", "seed"])
+    games_given = isinstance(data, dict) and "games" in data
+    required = ["name", "title", "seed"] + ([] if games_given else ["env_id"])
+    data = table(where, data, [*hints, "grid"], required)
     configs = _grid_configs(where, data.pop("grid")) if "grid" in data else []
     for index, raw in enumerate(entries(where, data.pop("configs", []), "configs")):
         at = entry_where(where, "config", raw, "name", index)
@@ -323,6 +409,13 @@ def spec_from_dict(data: dict[str, Any], source: str | None = None) -> Experimen
     ]
     scales = table(f"{where}: scales", data.pop("scales", {}), SCALES)
     scales = {k: build(Scale, f"{where}, scale {k!r}", v) for k, v in scales.items()}
+    if games_given:
+        games = tuple(
+            build(GameSpec, entry_where(where, "game", raw, "name", index), raw)
+            for index, raw in enumerate(entries(where, data.pop("games"), "games"))
+        )
+        data["games"] = games
+        configs = _per_game(configs, games)
     if data.get("profile") is not None:
         data["profile"] = build(ProfileSpec, f"{where}, profile", data["profile"])
     data = {k: tuples(v, hints[k]) for k, v in data.items()}

@@ -258,17 +258,29 @@ class ResultStore:
         return path
 
     def read_trial(
-        self, config: str, trial: int, episodes: int, spec_hash: str
+        self,
+        config: str,
+        trial: int,
+        episodes: int | None,
+        spec_hash: str,
+        steps: int | None = None,
     ) -> dict[str, np.ndarray]:
         """One trial's columns; raises :class:`CorruptFileError` unless the file is exactly right.
 
         Checked: Parquet structure and page CRCs, the identity metadata (spec hash, config,
         trial), the column list, the core columns' presence and dtypes, and one row per episode.
+        On a budget of ``steps`` env steps (``episodes`` None) a trial has as many rows as its
+        episodes, at least one, and the record of the budget it ran.
         """
-        return self.read_trial_record(config, trial, episodes, spec_hash)[0]
+        return self.read_trial_record(config, trial, episodes, spec_hash, steps)[0]
 
     def read_trial_record(
-        self, config: str, trial: int, episodes: int, spec_hash: str
+        self,
+        config: str,
+        trial: int,
+        episodes: int | None,
+        spec_hash: str,
+        steps: int | None = None,
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """A trial's columns and its identity metadata (with the worker's ``environment``)."""
         path = self.trial_path(config, trial)
@@ -285,8 +297,12 @@ class ResultStore:
         if identity.get("config") != config or identity.get("trial") != trial:
             problems.append("it belongs to another config or trial")
         rows = len(columns["return"])
-        if rows != episodes:
+        if episodes is not None and rows != episodes:
             problems.append(f"it has {rows} rows, expected {episodes}")
+        if episodes is None and rows < 1:
+            problems.append("it has no rows")
+        if identity.get("steps") != steps:
+            problems.append(f"it ran a budget of {identity.get('steps')} steps, not {steps}")
         if problems:
             raise TrialMismatch(path, problems)
         return columns, identity
@@ -302,16 +318,28 @@ class ResultStore:
         os.replace(path, target)
         return target
 
-    def check_trial(self, config: str, trial: int, episodes: int, spec_hash: str) -> str:
+    def check_trial(
+        self,
+        config: str,
+        trial: int,
+        episodes: int | None,
+        spec_hash: str,
+        steps: int | None = None,
+    ) -> str:
         """``"ok"``, ``"missing"`` or ``"corrupt"`` (a corrupt file is quarantined)."""
-        return self.check_trial_record(config, trial, episodes, spec_hash)[0]
+        return self.check_trial_record(config, trial, episodes, spec_hash, steps)[0]
 
     def check_trial_record(
-        self, config: str, trial: int, episodes: int, spec_hash: str
+        self,
+        config: str,
+        trial: int,
+        episodes: int | None,
+        spec_hash: str,
+        steps: int | None = None,
     ) -> tuple[str, dict[str, Any] | None]:
         """:meth:`check_trial`'s status and, for a good file, its identity metadata."""
         try:
-            _, identity = self.read_trial_record(config, trial, episodes, spec_hash)
+            _, identity = self.read_trial_record(config, trial, episodes, spec_hash, steps)
         except FileNotFoundError:
             return "missing", None
         except CorruptFileError:
@@ -382,14 +410,20 @@ def merge_manifests(old: dict[str, Any], new: dict[str, Any]) -> dict[str, Any]:
     return merged
 
 
+def _budget(manifest: dict[str, Any]) -> str:
+    if manifest.get("steps") is not None:
+        return f"steps={manifest.get('steps')}"
+    return f"episodes={manifest.get('episodes')}"
+
+
 def _mismatch_message(run_dir: Path, old: dict[str, Any] | None, new: dict[str, Any]) -> str:
     if old is None:
         found = "holds files but no manifest"
     else:
         found = (
             f"holds results of spec hash {str(old.get('spec_hash'))[:12]} "
-            f"(episodes={old.get('episodes')}), but this run has spec hash "
-            f"{new['spec_hash'][:12]} (episodes={new['episodes']})"
+            f"({_budget(old)}), but this run has spec hash "
+            f"{new['spec_hash'][:12]} ({_budget(new)})"
         )
     return (
         f"{run_dir} {found}; pass --force to move the old results aside "

@@ -49,7 +49,7 @@ class TrialJob:
     approximator: str
     exploration: str | None
     agent_kwargs: dict[str, Any]
-    episodes: int
+    episodes: int | None  # None: a budget of ``steps`` env steps
     step_info: tuple[str, ...] | None = None  # None: what the env declares
     visual_system: str | None = None  # the run's shared visual system (path), if any
     visual_system_sha256: str | None = None
@@ -59,6 +59,8 @@ class TrialJob:
     # The run's gymnasium.EnvSpec for env_id: a worker makes the env the run's process
     # registered (in code) without registering it again, and a spec never names a module.
     env_spec: Any = None
+    # A budget of env steps (``learn(total_timesteps=...)``) instead of ``episodes`` (None).
+    steps: int | None = None
 
     def make_env(self) -> Any:
         """A fresh env for this trial (a ``gymnasium.Env``)."""
@@ -99,7 +101,11 @@ TrialFn = Callable[[TrialJob], dict[str, np.ndarray]]
 
 
 def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
-    """Train one agent for ``job.episodes`` episodes and return its per-episode columns."""
+    """Train one agent for ``job.episodes`` episodes (or ``job.steps`` env steps); its columns.
+
+    On a step budget the trial holds however many episodes the steps took (geql's agents end
+    on the episode that reaches the budget; SB3's leave out an episode the budget cut short).
+    """
     env = job.make_env()
     try:
         kwargs = dict(job.agent_kwargs)
@@ -122,32 +128,36 @@ def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
             folder = Path(job.tensorboard_dir) / job.config
             board = TensorBoardLog(fresh_folder(folder, f"trial-{job.trial}", first=None))
         try:
-            agent.learn(episodes=job.episodes, progress_bar=False, tensorboard_log=board)
+            budget = (
+                {"episodes": job.episodes} if job.steps is None else {"total_timesteps": job.steps}
+            )
+            agent.learn(progress_bar=False, tensorboard_log=board, **budget)
         finally:
             if board is not None:
                 board.close()
         # learn returns the returns; the agent's history_ holds every per-episode column.
         columns = agent.history_.to_dict()
+        rows = len(columns["return"])
         if job.greedy_episodes:
-            columns[GREEDY_COLUMN] = _greedy_column(agent, job)
+            columns[GREEDY_COLUMN] = _greedy_column(agent, job, rows)
         if job.model_size:
-            columns[MODEL_BYTES_COLUMN] = _model_bytes_column(agent, job)
+            columns[MODEL_BYTES_COLUMN] = _model_bytes_column(agent, rows)
         return columns
     finally:
         env.close()
 
 
-def _model_bytes_column(agent: Any, job: TrialJob) -> np.ndarray:
+def _model_bytes_column(agent: Any, rows: int) -> np.ndarray:
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "model.npz"
         agent.save(path)
         size = path.stat().st_size
-    column = np.full(job.episodes, np.nan)
+    column = np.full(rows, np.nan)
     column[-1] = float(size)
     return column
 
 
-def _greedy_column(agent: Any, job: TrialJob) -> np.ndarray:
+def _greedy_column(agent: Any, job: TrialJob, rows: int) -> np.ndarray:
     """The column holding the greedy evaluation (fresh env, its own seed from the trial's)."""
     env = job.make_env()
     try:
@@ -156,7 +166,7 @@ def _greedy_column(agent: Any, job: TrialJob) -> np.ndarray:
         returns = evaluate_greedy(agent, env, job.greedy_episodes, seed)
     finally:
         env.close()
-    column = np.full(job.episodes, np.nan)
+    column = np.full(rows, np.nan)
     column[-1] = float(returns.mean())
     return column
 
@@ -191,11 +201,15 @@ def run_chunk(trial_fn: TrialFn, jobs: list[TrialJob]) -> list[TrialOutcome]:
     return outcomes
 
 
-def _check_columns(columns: dict[str, np.ndarray], episodes: int) -> None:
+def _check_columns(columns: dict[str, np.ndarray], episodes: int | None) -> None:
+    """Core columns present, every column one row per episode (``None``: any number >= 1)."""
     for name, dtype in CORE_COLUMNS.items():
         if name not in columns:
             raise ValueError(f"the agent's history has no {name!r} column")
         columns[name] = np.asarray(columns[name], dtype=dtype)
+    expected = len(columns["return"]) if episodes is None else episodes
+    if expected < 1:
+        raise ValueError("the trial finished no episode within its budget of env steps")
     for name, values in columns.items():
-        if len(values) != episodes:
-            raise ValueError(f"column {name!r} has {len(values)} rows, expected {episodes}")
+        if len(values) != expected:
+            raise ValueError(f"column {name!r} has {len(values)} rows, expected {expected}")

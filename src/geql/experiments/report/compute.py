@@ -7,14 +7,21 @@ per-step profile and the robust statistics.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from geql.experiments.claims import ClaimResult, evaluate_claims
 from geql.experiments.layout import CPU_TIME_COLUMN, GREEDY_COLUMN, MODEL_BYTES_COLUMN
 from geql.experiments.report.load import ConfigResults, LoadedRun
-from geql.experiments.robust import RobustStats, robust_stats
+from geql.experiments.report.steps import (
+    games_of,
+    normalised_scores,
+    ragged_metrics,
+    step_curve,
+    step_grid,
+)
+from geql.experiments.robust import Interval, RobustStats, game_aggregates, robust_stats
 from geql.experiments.stats import (
     Comparison,
     TrialMetrics,
@@ -93,6 +100,12 @@ class ReportData:
     clocks: dict[str, np.ndarray]  # mean cumulative training seconds per episode
     profiles: dict[str, StepProfile]  # the spec's per-step profile, per config that has it
     robust: RobustStats | None
+    # A step budget: the env-step grid the curves and clocks are sampled on (None: episodes).
+    grid: np.ndarray | None = None
+    # A games axis with references: per config, normalised scores (runs, games) and their
+    # aggregates over games (IQM, mean, median with 95% intervals).
+    normalised: dict[str, np.ndarray] = field(default_factory=dict)
+    aggregates: dict[str, dict[str, Interval]] = field(default_factory=dict)
 
 
 def _mean_and_error(samples: np.ndarray) -> MeanAndError:
@@ -121,6 +134,15 @@ def _welch_rows(metrics: dict[str, TrialMetrics]) -> list[WelchRow]:
     ]
 
 
+def _last_rows(result: ConfigResults, column: str) -> np.ndarray | None:
+    """The last row of ``column`` in each trial (where the after-the-run values are kept)."""
+    if column in result.ragged:
+        return np.array([np.asarray(v, dtype=np.float64)[-1] for v in result.ragged[column]])
+    if column in result.extras:
+        return np.asarray(result.extras[column], dtype=np.float64)[:, -1]
+    return None
+
+
 def _greedy_rows(run: LoadedRun, present: dict[str, ConfigResults]) -> list[GreedyRow]:
     """Mean +- standard error over trials; empty unless the spec evaluates the greedy policy."""
     if not run.spec.greedy_episodes:
@@ -128,16 +150,39 @@ def _greedy_rows(run: LoadedRun, present: dict[str, ConfigResults]) -> list[Gree
     rows = []
     for config in run.spec.configs:
         result = present.get(config.name)
-        if result is None or GREEDY_COLUMN not in result.extras:
+        values = None if result is None else _last_rows(result, GREEDY_COLUMN)
+        if values is None:
             continue
-        values = np.asarray(result.extras[GREEDY_COLUMN], dtype=np.float64)[:, -1]
         greedy = _mean_and_error(values[:, None])
         paper = run.spec.paper_greedy.get(config.name)
         rows.append(GreedyRow(config.name, len(values), greedy, paper))
     return rows
 
 
+def _ragged_compute_row(result: ConfigResults, model_size: bool) -> ComputeRow:
+    """:func:`_compute_row` for trials of different episode counts (a step budget)."""
+    columns = result.ragged
+    wall = np.array([np.sum(w, dtype=np.float64) for w in columns["wall_time"]])
+    steps = sum(float(np.sum(n)) for n in columns["length"])
+    cpu_seconds = None
+    if CPU_TIME_COLUMN in columns:
+        per_trial = np.array([np.sum(c, dtype=np.float64) for c in columns[CPU_TIME_COLUMN]])
+        if np.isfinite(per_trial).all():
+            cpu_seconds = _mean_and_error(per_trial[:, None])
+    size = _last_rows(result, MODEL_BYTES_COLUMN) if model_size else None
+    return ComputeRow(
+        result.name,
+        len(wall),
+        _mean_and_error(wall[:, None]),
+        cpu_seconds,
+        steps / max(float(wall.sum()), 1e-12),
+        None if size is None else float(size.mean() / 1e6),
+    )
+
+
 def _compute_row(result: ConfigResults, model_size: bool) -> ComputeRow:
+    if result.ragged:
+        return _ragged_compute_row(result, model_size)
     wall = np.asarray(result.extras["wall_time"], dtype=np.float64)
     lengths = np.asarray(result.extras["length"], dtype=np.float64)
     cpu = result.extras.get(CPU_TIME_COLUMN)
@@ -192,18 +237,44 @@ def compute(run: LoadedRun) -> ReportData:
     """The numbers of ``run``'s report."""
     spec = run.spec
     present = run.present()
-    metrics = {n: trial_metrics(r.returns, spec.last_k) for n, r in present.items()}
+    steps = run.manifest.steps
+    if steps is None:
+        metrics = {n: trial_metrics(r.returns, spec.last_k) for n, r in present.items()}
+        curves = {n: mean_and_stderr(running_average(r.returns)) for n, r in present.items()}
+        clocks = {n: _clock(r) for n, r in present.items()}
+        grid = None
+    else:
+        metrics = {n: ragged_metrics(r.ragged["return"], spec.last_k) for n, r in present.items()}
+        grid = step_grid(steps)
+        sampled = {n: step_curve(r, grid, spec.last_k) for n, r in present.items()}
+        curves = {n: curve for n, (curve, _) in sampled.items()}
+        clocks = {n: clock for n, (_, clock) in sampled.items()}
     claims = evaluate_claims(spec.claims, metrics)
+    if spec.games:  # configs are compared within their game; across games, by aggregates
+        groups = games_of(spec).values()
+        welch = [row for names in groups for row in _welch_rows(_subset(metrics, names))]
+        robust = None
+    else:
+        welch = _welch_rows(metrics)
+        robust = robust_stats(metrics, _claimed_pairs(claims), spec.seed)
+    normalised = normalised_scores(spec, metrics)
     return ReportData(
         present=present,
         metrics=metrics,
         claims=claims,
-        curves={n: mean_and_stderr(running_average(r.returns)) for n, r in present.items()},
+        curves=curves,
         final=_final_rows(run, metrics),
-        welch=_welch_rows(metrics),
+        welch=welch,
         greedy=_greedy_rows(run, present),
         compute=[_compute_row(r, spec.compute) for r in present.values()],
-        clocks={n: _clock(r) for n, r in present.items()},
+        clocks=clocks,
         profiles=_step_profiles(run, present),
-        robust=robust_stats(metrics, _claimed_pairs(claims), spec.seed),
+        robust=robust,
+        grid=grid,
+        normalised=normalised,
+        aggregates=game_aggregates(normalised, spec.seed) if normalised else {},
     )
+
+
+def _subset(metrics: dict[str, TrialMetrics], names: list[str]) -> dict[str, TrialMetrics]:
+    return {n: metrics[n] for n in names if n in metrics}

@@ -35,10 +35,18 @@ class RunManifest:
     spec_hash: str
     scale: str
     trials: int
-    episodes: int
+    episodes: int | None  # None: a budget of ``steps`` env steps per trial
     geql_version: str
     root_seed: str
     seeding: str
+    steps: int | None = None
+
+    @property
+    def budget(self) -> str:
+        """Per trial: ``"300 episodes"`` or ``"5,000,000 env steps"``."""
+        if self.steps is not None:
+            return f"{self.steps:,} env steps"
+        return f"{self.episodes} episodes"
 
 
 @dataclass(frozen=True)
@@ -53,12 +61,17 @@ class FailedTrial:
 
 @dataclass
 class ConfigResults:
-    """The verified trials of one config: their indices and a (trials, episodes) return matrix."""
+    """The verified trials of one config: their indices and a (trials, episodes) return matrix.
+
+    On a budget of env steps, trials differ in their number of episodes: ``returns`` is then
+    empty (trials, 0) and ``ragged`` holds every column as one array per trial.
+    """
 
     name: str
     trials: list[int]
     returns: np.ndarray
     extras: dict[str, np.ndarray] = field(default_factory=dict)
+    ragged: dict[str, list[np.ndarray]] = field(default_factory=dict)
 
 
 @dataclass
@@ -100,17 +113,23 @@ class LoadedRun:
 
 def _check_manifest(path: Path, manifest: Any) -> RunManifest:
     """The manifest's fields, or a CorruptFileError unless it has the shape the report reads."""
+
+    def count(key: str, most: int) -> bool:
+        value = manifest.get(key)
+        return isinstance(value, int) and not isinstance(value, bool) and 1 <= value <= most
+
+    by_steps = isinstance(manifest, dict) and manifest.get("steps") is not None
     ok = (
         isinstance(manifest, dict)
         and isinstance(manifest.get("spec"), dict)
         and isinstance(manifest.get("spec_hash"), str)
         and isinstance(manifest.get("scale"), str)
-        and all(
-            isinstance(manifest.get(k), int) and not isinstance(manifest.get(k), bool)
-            for k in ("trials", "episodes")
+        and count("trials", 1_000_000)
+        and (
+            count("steps", 10_000_000_000) and manifest.get("episodes") is None
+            if by_steps
+            else count("episodes", 100_000_000)
         )
-        and 1 <= manifest["trials"] <= 1_000_000
-        and 1 <= manifest["episodes"] <= 100_000_000
     )
     if not ok:
         raise CorruptFileError(f"{path} is not a valid geql manifest")
@@ -122,6 +141,7 @@ def _check_manifest(path: Path, manifest: Any) -> RunManifest:
         str(manifest["geql_version"]),
         str(manifest["root_seed"]),
         str(manifest["seeding"]),
+        manifest.get("steps"),
     )
 
 
@@ -166,7 +186,7 @@ def _load_config(
     for trial in range(manifest.trials):
         try:
             columns, identity = store.read_trial_record(
-                name, trial, manifest.episodes, manifest.spec_hash
+                name, trial, manifest.episodes, manifest.spec_hash, manifest.steps
             )
         except FileNotFoundError:
             found.missing.setdefault(name, []).append(trial)
@@ -186,6 +206,9 @@ def _load_config(
         for column, values in columns.items():
             if column != "return":  # length and wall_time feed the compute table
                 extras.setdefault(column, []).append(values)
+    if manifest.episodes is None:  # a step budget: as many episodes as each trial took
+        ragged = {"return": rows} | {k: v for k, v in extras.items() if len(v) == len(rows)}
+        return ConfigResults(name, trials, np.zeros((len(rows), 0)), {}, ragged)
     returns = np.stack(rows) if rows else np.zeros((0, manifest.episodes))
     stacked = {k: np.stack(v) for k, v in extras.items() if len(v) == len(rows)}
     return ConfigResults(name, trials, returns, stacked)

@@ -49,9 +49,14 @@ def _software_line(environments: dict[str | None, int]) -> str:
 def header(run: LoadedRun, written: str) -> list[str]:
     """The title, the spec's description and what the run was: scale, hash, software, time."""
     spec, manifest = run.spec, run.manifest
+    envs = (
+        f"env `{spec.env_id}`"
+        if not spec.games
+        else f"{len(spec.games)} games: " + ", ".join(f"`{g.env_id}`" for g in spec.games)
+    )
     facts = [
         f"- scale: `{manifest.scale}`, {manifest.trials} trials x "
-        f"{manifest.episodes} episodes per config; env `{spec.env_id}` "
+        f"{manifest.budget} per config; {envs} "
         f"{spec.env_kwargs or ''}",
         f"- spec hash `{manifest.spec_hash[:16]}`, geql {manifest.geql_version}, "
         f"root seed {manifest.root_seed} ({manifest.seeding})",
@@ -68,30 +73,94 @@ def figure(run: LoadedRun, figures: Figures) -> list[str]:
         if figures.running_average is None
         else [image(run.spec.title, figures.running_average.name)]
     )
-    return section(
-        "Figure",
-        *shown,
-        "Running average per-episode return: for each trial, the value at episode t is the mean "
-        "of its returns over episodes 1..t; the curve is the mean over trials and the band is "
-        "+-2 standard errors across trials (ddof=1).",
-    )
+    if run.manifest.steps is not None:
+        text = (
+            f"Running return against env steps: for each trial, the value at env step s is the "
+            f"mean return of the last {run.spec.last_k} episodes it had finished by step s "
+            "(fewer at the start); the curve is the mean over trials and the band is +-2 "
+            "standard errors across trials (ddof=1)."
+        )
+    else:
+        text = (
+            "Running average per-episode return: for each trial, the value at episode t is the "
+            "mean of its returns over episodes 1..t; the curve is the mean over trials and the "
+            "band is +-2 standard errors across trials (ddof=1)."
+        )
+    panels = " One panel per game." if run.spec.games else ""
+    return section("Figure", *shown, text + panels)
 
 
-def _last_k(run: LoadedRun) -> int:
-    return min(run.spec.last_k, run.manifest.episodes)
+def _last_k(run: LoadedRun, data: ReportData | None = None) -> int:
+    if run.manifest.episodes is not None:
+        return min(run.spec.last_k, run.manifest.episodes)
+    ks = [m.k for m in data.metrics.values()] if data is not None else []
+    return min(ks) if ks else run.spec.last_k
 
 
 def final_performance(run: LoadedRun, data: ReportData) -> list[str]:
     """Each config's mean return over the whole run and over its last k episodes."""
-    k = _last_k(run)
-    rows = [
-        [row.config, str(row.trials), _pm(row.whole_run), _pm(row.last_k)] for row in data.final
-    ]
-    return section(
-        "Final performance",
+    k = _last_k(run, data)
+    text = (
         f"Mean over trials (+- standard error) of each trial's mean return over the whole run "
-        f"and over its last {k} episodes.",
-        table(["config", "trials", "whole run", f"last {k} episodes"], "lrrr", rows),
+        f"and over its last {k} episodes."
+    )
+    if not run.spec.games:
+        rows = [
+            [row.config, str(row.trials), _pm(row.whole_run), _pm(row.last_k)] for row in data.final
+        ]
+        return section(
+            "Final performance",
+            text,
+            table(["config", "trials", "whole run", f"last {k} episodes"], "lrrr", rows),
+        )
+    blocks: list[str] = [text]
+    reference = run.spec.reference_label or "the reference"
+    for game in run.spec.games:
+        rows = []
+        for row in data.final:
+            config = run.spec.config(row.config)
+            if config.game != game.name:
+                continue
+            ratio = ""
+            if game.reference is not None and row.last_k is not None:
+                ratio = _f(row.last_k.mean / game.reference, 2)
+            cells = [config.base_name(), str(row.trials), _pm(row.whole_run), _pm(row.last_k)]
+            rows.append(cells + [ratio])
+        ref = "" if game.reference is None else f" ({reference}: {game.reference:g})"
+        blocks += [
+            f"**{game.label or game.name}** (`{game.env_id}`){ref}",
+            table(
+                ["config", "trials", "whole run", f"last {k} episodes", f"last {k} / reference"],
+                "lrrrr",
+                rows,
+            ),
+        ]
+    return section("Final performance", *blocks)
+
+
+def game_aggregates(run: LoadedRun, data: ReportData) -> list[str] | None:
+    """The IQM, mean and median over games of the normalised final returns (rliable)."""
+    if not data.aggregates:
+        return None
+    spec = run.spec
+    k = _last_k(run, data)
+    rows = []
+    for name, values in data.aggregates.items():
+        cells = [name, str(len(data.normalised[name]))]
+        for what in ("IQM", "mean", "median"):
+            v = values[what]
+            cells.append(f"{_f(v.value, 2)} [{_f(v.low, 2)}, {_f(v.high, 2)}]")
+        rows.append(cells)
+    games = ", ".join(f"{g.name} {g.reference:g}" for g in spec.games)
+    return section(
+        "Aggregate over games",
+        f"Each trial's mean return over its last {k} episodes divided by the game's reference "
+        f"return ({spec.reference_label or 'the reference'}: {games}), so 1.0 is the "
+        "reference's level on every game; then, with rliable (Agarwal et al. 2021), the "
+        "interquartile mean (IQM), mean and median over all games' runs of those scores, with "
+        "95% stratified bootstrap confidence intervals (runs resampled within each game). Each "
+        "game contributes as many runs as the game with the fewest.",
+        table(["config", "runs per game", "IQM [95% CI]", "mean", "median"], "lrlll", rows),
     )
 
 
@@ -101,7 +170,7 @@ def _significance(p: float) -> str:
 
 def welch_tests(run: LoadedRun, data: ReportData) -> list[str]:
     """Every pair of configs, compared over the whole run and over the last k episodes."""
-    k = _last_k(run)
+    k = _last_k(run, data)
     rows = [
         [
             row.whole_run.a,
@@ -114,10 +183,11 @@ def welch_tests(run: LoadedRun, data: ReportData) -> list[str]:
         for row in data.welch
     ]
     columns = ["A", "B", "A - B (whole run)", "p (whole run)", f"A - B (last {k})", f"p (last {k})"]
+    within = " Configs are compared within each game." if run.spec.games else ""
     return section(
         "Pairwise Welch t-tests",
         "Welch's t-test (unequal variances, two-sided) on per-trial means; "
-        "significant means p < 0.05.",
+        "significant means p < 0.05." + within,
         table(columns, "llrrrr", rows),
     )
 
@@ -292,5 +362,6 @@ def render(run: LoadedRun, data: ReportData, figures: Figures, written: str) -> 
         compute(run, data, figures),
         step_profile(run, figures),
         robust(run, data, figures),
+        game_aggregates(run, data),
     ]
     return document([s for s in sections if s is not None])

@@ -9,6 +9,7 @@ behind them were not kept): ``validate_summary`` checks both.
 from __future__ import annotations
 
 import json
+from dataclasses import asdict
 from typing import Any
 
 from geql.experiments.claims import ClaimResult
@@ -39,6 +40,9 @@ TOP_KEYS = (
     "compute",
     "claims",
 )
+# After those, only in summaries of specs that use them: the step budget, the games axis and
+# the aggregates over games.
+OPTIONAL_KEYS = ("steps", "games", "aggregate")
 
 
 def claim_test(c: ClaimSpec) -> str:
@@ -85,7 +89,7 @@ def summarize(run: LoadedRun, data: ReportData, written: str) -> dict[str, Any]:
         "env_id": spec.env_id,
         "trials": manifest.trials,
         "episodes": manifest.episodes,
-        "last_k": min(spec.last_k, manifest.episodes),
+        "last_k": min(spec.last_k, manifest.episodes or spec.last_k),
         "provenance": {
             "source": "geql report, from the run's trial files",
             "spec_hash": manifest.spec_hash,
@@ -120,6 +124,21 @@ def summarize(run: LoadedRun, data: ReportData, written: str) -> dict[str, Any]:
             for c in data.compute
         ],
         "claims": [_claim(r) for r in data.claims],
+        **({"steps": manifest.steps} if manifest.steps is not None else {}),
+        **(
+            {"games": [asdict(g) for g in spec.games], "aggregate": _aggregate(data)}
+            if spec.games
+            else {}
+        ),
+    }
+
+
+def _aggregate(data: ReportData) -> dict[str, Any]:
+    """Per config: runs per game and each aggregate over games as value, low, high."""
+    return {
+        name: {"runs": len(data.normalised[name])}
+        | {what: asdict(interval) for what, interval in values.items()}
+        for name, values in data.aggregates.items()
     }
 
 
@@ -135,8 +154,12 @@ def validate_summary(summary: Any) -> list[str]:
     problems = []
     if summary.get("schema") != SCHEMA:
         problems.append(f"schema is {summary.get('schema')!r}, not {SCHEMA!r}")
-    if tuple(summary) != TOP_KEYS:
-        problems.append(f"top-level keys {list(summary)} are not {list(TOP_KEYS)}")
+    head, rest = tuple(summary)[: len(TOP_KEYS)], tuple(summary)[len(TOP_KEYS) :]
+    if head != TOP_KEYS or not set(rest) <= set(OPTIONAL_KEYS):
+        problems.append(
+            f"top-level keys {list(summary)} are not {list(TOP_KEYS)} "
+            f"(then optionally {list(OPTIONAL_KEYS)})"
+        )
     parts = (
         ("provenance", PROVENANCE_KEYS),
         ("final", FINAL_KEYS),
