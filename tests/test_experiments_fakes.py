@@ -41,3 +41,29 @@ def flaky_trial(marker_dir: str, mode: str, job: TrialJob) -> dict[str, np.ndarr
         if first and mode == "crash":
             os._exit(3)
     return fake_trial(job)
+
+
+GAME_MEANS = {"short": 1.0, "long": 4.0}
+
+
+def fake_step_trial(job: TrialJob) -> dict[str, np.ndarray]:
+    """A stand-in agent on a budget of env steps: episodes of random length until the budget.
+
+    Like geql's agents, it ends on the episode that reaches the budget, so trials differ in
+    their number of episodes; returns grow with the config ("rmax" learns more) and the game.
+    """
+    assert job.episodes is None and job.steps is not None
+    rng = np.random.default_rng(job.seed_sequence())
+    game = job.config.split(".")[0]
+    lengths: list[int] = []
+    while sum(lengths) < job.steps:
+        lengths.append(int(rng.integers(1, 8)))
+    n = len(lengths)
+    scale = 2.0 if job.config.endswith("rmax") else 1.0
+    returns = GAME_MEANS.get(game, 1.0) * scale * np.linspace(0.2, 1.0, n) + rng.normal(0, 0.1, n)
+    return {
+        "return": returns,
+        "length": np.asarray(lengths),
+        "wall_time": np.full(n, 0.001),
+        "cpu_time": np.full(n, 0.0008),
+    }

@@ -13,7 +13,7 @@ from geql.errors import ConfigError
 from geql.experiments.backends import make_backend
 from geql.experiments.report import check_index_path, write_index, write_report
 from geql.experiments.runner import RunPlan, check_runnable, make_plan, run_experiment
-from geql.experiments.specs import SCALES, available_specs, load_spec
+from geql.experiments.specs import SCALES, available_specs, check_env_registered, load_spec
 
 # Far more than any machine's cores; a cluster of more CPUs runs Ray tasks, not local processes.
 MAX_WORKERS = 1024
@@ -91,6 +91,11 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--episodes", type=positive_int, help="episodes per trial (overrides the scale)"
     )
+    parser.add_argument(
+        "--steps",
+        type=bounded_int(1, 10_000_000_000),
+        help="env steps per trial, however many episodes they take (overrides the scale)",
+    )
     parser.add_argument("--backend", choices=("local", "ray"), default="local")
     parser.add_argument(
         "--workers",
@@ -135,7 +140,7 @@ def _plan(spec_name: str, args: argparse.Namespace) -> RunPlan:
             f"spec {spec.name!r} has no {args.scale} scale{given}; give --scale "
             + " or --scale ".join(sorted(spec.scales))
         )
-    return make_plan(spec, args.scale, args.trials, args.episodes)
+    return make_plan(spec, args.scale, args.trials, args.episodes, args.steps)
 
 
 def _describe(plan: RunPlan, run_dir: Path) -> str:
@@ -143,7 +148,7 @@ def _describe(plan: RunPlan, run_dir: Path) -> str:
     configs = len(plan.spec.configs)
     return (
         f"{plan.spec.name} at {plan.scale} scale: {configs} configs x {plan.trials:,} trials x "
-        f"{plan.episodes:,} episodes ({configs * plan.trials:,} trials) -> {run_dir}"
+        f"{plan.budget} ({configs * plan.trials:,} trials) -> {run_dir}"
     )
 
 
@@ -278,6 +283,10 @@ def _reproduce_skip(spec, scale: str) -> str:
     """Why ``reproduce`` leaves ``spec`` out at ``scale`` ("" if it runs it)."""
     if scale not in spec.scales:
         return f"it has no {scale} scale; it runs at {', '.join(sorted(spec.scales))} scale"
+    try:
+        check_env_registered(spec)  # an env of an extra not installed (MinAtar)
+    except ConfigError as error:
+        return str(error)
     for config in spec.configs:
         try:
             choose(
@@ -292,8 +301,11 @@ def _list(args: argparse.Namespace) -> int:
     for name in available_specs():
         spec = load_spec(name)
         scales = ", ".join(
-            f"{k}: {v.trials} trials x {v.episodes} episodes" for k, v in spec.scales.items()
+            f"{k}: {v.trials} trials x "
+            + (f"{v.episodes} episodes" if v.steps is None else f"{v.steps:,} env steps")
+            for k, v in spec.scales.items()
         )
-        print(f"{name:<20} {spec.title} [{spec.env_id}] ({scales})")
+        envs = spec.env_id or f"{len(spec.games)} games"
+        print(f"{name:<20} {spec.title} [{envs}] ({scales})")
         print(f"{'':<20} configs: {', '.join(c.name for c in spec.configs)}")
     return 0

@@ -245,7 +245,10 @@ def compute(run: LoadedRun) -> ReportData:
         grid = None
     else:
         metrics = {n: ragged_metrics(r.ragged["return"], spec.last_k) for n, r in present.items()}
-        grid = step_grid(steps)
+        # To the last step any trial took: geql's agents end on the episode that reaches the
+        # budget, so the last one ends past it (an episode still running at the budget counts).
+        ends = [int(np.sum(n)) for r in present.values() for n in r.ragged["length"]]
+        grid = step_grid(max([steps, *ends]))
         sampled = {n: step_curve(r, grid, spec.last_k) for n, r in present.items()}
         curves = {n: curve for n, (curve, _) in sampled.items()}
         clocks = {n: clock for n, (_, clock) in sampled.items()}

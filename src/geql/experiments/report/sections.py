@@ -90,19 +90,20 @@ def figure(run: LoadedRun, figures: Figures) -> list[str]:
     return section("Figure", *shown, text + panels)
 
 
-def _last_k(run: LoadedRun, data: ReportData | None = None) -> int:
-    if run.manifest.episodes is not None:
-        return min(run.spec.last_k, run.manifest.episodes)
-    ks = [m.k for m in data.metrics.values()] if data is not None else []
-    return min(ks) if ks else run.spec.last_k
+def _last_k(run: LoadedRun) -> int:
+    # On a step budget, a trial with fewer than k episodes is averaged over all of them.
+    if run.manifest.episodes is None:
+        return run.spec.last_k
+    return min(run.spec.last_k, run.manifest.episodes)
 
 
 def final_performance(run: LoadedRun, data: ReportData) -> list[str]:
     """Each config's mean return over the whole run and over its last k episodes."""
-    k = _last_k(run, data)
+    k = _last_k(run)
+    fewer = " (all of them, in a trial with fewer)" if run.manifest.steps is not None else ""
     text = (
         f"Mean over trials (+- standard error) of each trial's mean return over the whole run "
-        f"and over its last {k} episodes."
+        f"and over its last {k} episodes{fewer}."
     )
     if not run.spec.games:
         rows = [
@@ -143,7 +144,7 @@ def game_aggregates(run: LoadedRun, data: ReportData) -> list[str] | None:
     if not data.aggregates:
         return None
     spec = run.spec
-    k = _last_k(run, data)
+    k = _last_k(run)
     rows = []
     for name, values in data.aggregates.items():
         cells = [name, str(len(data.normalised[name]))]
@@ -170,7 +171,7 @@ def _significance(p: float) -> str:
 
 def welch_tests(run: LoadedRun, data: ReportData) -> list[str]:
     """Every pair of configs, compared over the whole run and over the last k episodes."""
-    k = _last_k(run, data)
+    k = _last_k(run)
     rows = [
         [
             row.whole_run.a,
@@ -285,7 +286,10 @@ def compute(run: LoadedRun, data: ReportData, figures: Figures) -> list[str] | N
     ]
     if figures.wallclock is not None:
         blocks += [
-            "The running average against the mean training wall-clock time instead of episodes:",
+            "The running average against the mean training wall-clock time instead of episodes:"
+            if run.manifest.steps is None
+            else "The running return against the mean training wall-clock time instead of env "
+            "steps:",
             image(f"{spec.title} against wall-clock time", figures.wallclock.name),
         ]
     return section("Compute", *blocks)

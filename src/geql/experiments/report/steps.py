@@ -40,17 +40,17 @@ def step_grid(steps: int, points: int = GRID_POINTS) -> np.ndarray:
 def ragged_metrics(returns: list[np.ndarray], k: int) -> TrialMetrics:
     """:class:`TrialMetrics` of trials with different episode counts.
 
-    ``k`` is capped at the shortest trial; ``returns`` of the metrics (what the ``learns``
-    claims compare blocks of) holds each trial's first episodes, as many as the shortest has.
+    ``last_mean`` and ``first_mean`` of a trial with fewer than ``k`` episodes are over all of
+    them. The metrics' ``k`` and ``returns`` (what the ``learns`` claims compare blocks of) are
+    capped at the shortest trial: each trial's first episodes, as many as the shortest has.
     """
     arrays = [np.asarray(r, dtype=np.float64) for r in returns]
     shortest = min(len(r) for r in arrays)
-    k = max(1, min(k, shortest))
     return TrialMetrics(
         run_mean=np.array([r.mean() for r in arrays]),
         last_mean=np.array([r[-k:].mean() for r in arrays]),
         first_mean=np.array([r[:k].mean() for r in arrays]),
-        k=k,
+        k=max(1, min(k, shortest)),
         returns=np.stack([r[:shortest] for r in arrays]),
     )
 
