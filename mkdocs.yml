@@ -72,6 +72,7 @@ nav:
 # The experiment reports under results/ are reached from the reproduction pages, not the nav.
 not_in_nav: |
   results/*/report.md
+  results/tune/*/report.md
 
 exclude_docs: |
   images/*.py

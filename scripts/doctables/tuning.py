@@ -8,6 +8,7 @@ run's wall time beside the whole study's wall and CPU time.
 
 from __future__ import annotations
 
+import statistics
 from typing import Any
 
 from .common import RESULTS, compare_run, fixed, header, p_value, read_json, row
@@ -33,8 +34,13 @@ def _dqn(task: str, run: str) -> dict[str, Any] | None:
     return found[0] if found else None
 
 
-def _held_out(value: dict[str, float], digits: int) -> str:
-    return f"{fixed(value['mean'], digits)} ± {fixed(value['stderr'], digits)}"
+def _held_out(value: dict[str, Any], digits: int) -> str:
+    """``mean ± s.e.``, and the median where the per-seed values are kept (one seed that never
+    learns moves a mean of 20 far more than it moves what most seeds do)."""
+    shown = f"{fixed(value['mean'], digits)} ± {fixed(value['stderr'], digits)}"
+    if value.get("values"):
+        shown += f"; median {fixed(float(statistics.median(value['values'])), digits)}"
+    return shown
 
 
 def _seeds(seeds: list[int]) -> str:
@@ -64,8 +70,8 @@ def studies_table() -> list[str]:
     titles = [
         "task (budget)",
         "study",
-        "tuned (held-out seeds)",
-        "defaults",
+        "tuned (held-out seeds): mean ± s.e.; median",
+        "defaults (`base` preset)",
         "Welch p",
         "SB3 DQN (same seeds)",
         "study wall time",
@@ -86,7 +92,9 @@ def studies_table() -> list[str]:
         if dqn is not None:
             first, last = dqn["seeds"]
             dqn_cell = f"{_held_out(dqn['greedy_return'], 1)} (seeds {first}-{last})"
-        time_cell = "" if dqn_time is None else f"{dqn_time['wall_s']:.0f} s"
+        time_cell = ""
+        if dqn_time is not None:
+            time_cell = f"{dqn_time['wall_s']:.0f} s wall, {dqn_time['cpu_s']:.0f} s CPU"
         lines.append(
             row(
                 [

@@ -20,6 +20,7 @@ player is hit or runs out of oxygen or lives.
 from __future__ import annotations
 
 import importlib.util
+import warnings
 from typing import Any
 
 import gymnasium as gym
@@ -85,6 +86,9 @@ def register_minatar(env_id: str) -> bool:
     for name, kwargs in MINATAR_SPECS.items():
         if name not in gym.registry:
             gym.register(id=name, entry_point=ENTRY_POINT, kwargs=dict(kwargs))
+    # Gymnasium calls a -v0 id "out of date" once a -v1 exists; MinAtar's -v1 is the minimal
+    # action set, not a newer game, and -v0 is what the published results use.
+    warnings.filterwarnings("ignore", message=r".*MinAtar/\w+-v0 is out of date")
     return True
 
 
