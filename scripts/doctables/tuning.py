@@ -71,7 +71,7 @@ def studies_table() -> list[str]:
         "task (budget)",
         "study",
         "tuned (held-out seeds): mean ± s.e.; median",
-        "defaults (`base` preset)",
+        "defaults (the base preset)",
         "Welch p",
         "SB3 DQN (same seeds)",
         "study wall time",
