@@ -121,12 +121,18 @@ def test_a_greedy_episode_that_loops_ends_at_the_cap() -> None:
     assert (rollouts.returns == 0).all()
 
 
-SEEDS = 10
+SEEDS = 4
 EVAL_EPISODES = 50
+# The suite's tasks with the smallest budgets: the whole suite over more seeds is
+# benchmarks/sparse_suite.py's table (docs/benchmarks/sparse.md), minutes of CPU per task where
+# the test suite has a few for all of these.
+TESTED = ("frozenlake-4x4-slippery", "frozenlake-4x4", "minigrid-empty-5x5")
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sparse_task", available_tasks(), ids=lambda t: t.name)
+@pytest.mark.parametrize(
+    "sparse_task", [t for t in available_tasks() if t.name in TESTED], ids=lambda t: t.name
+)
 @pytest.mark.parametrize("exploration", ["uniform", "iauu"])
 def test_the_defaults_do_not_lose_to_random_play(sparse_task, exploration) -> None:
     """Each default config's mean greedy return >= random's less two standard errors.
