@@ -181,13 +181,14 @@ def test_version_comparison_of_a_revision_with_itself_trains_the_same_model() ->
         pytest.skip("not a git checkout")
     done = _run("bench_versions.py", "--ref", "HEAD", "--budget", "300", "--pairs", "2")
     assert done.returncode == 0, done.stderr
-    assert "| 2 | 1 |" in done.stdout and "same model in" in done.stdout, done.stdout
+    assert "| 2 | 1 |" in done.stdout, done.stdout  # both pairs ran
     edited = subprocess.run(
         ["git", "-C", str(BENCHMARKS), "status", "--porcelain", "--", "../src"],
         capture_output=True, text=True,
     ).stdout  # fmt: skip
     if not edited:  # a clean checkout (CI): HEAD is this code, so the models are the same
-        assert "same model in 2 of 2" in done.stdout, done.stdout
+        # The summary row's last cell: the pairs whose two models were the same.
+        assert done.stdout.rstrip().endswith("| 2 of 2 |"), done.stdout
 
 
 @pytest.mark.slow

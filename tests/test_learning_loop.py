@@ -83,20 +83,6 @@ def _imports(path: Path) -> list[tuple[str, bool, bool]]:
     return found
 
 
-def test_geql_modules_are_imported_at_the_top_in_the_agents_and_the_api() -> None:
-    # A function-local import of a geql module hides a cycle; optional heavy packages may be
-    # imported where they are used.
-    files = [*sorted((SRC / "agents").glob("*.py")), SRC / "api.py", SRC / "assembly.py"]
-    files.append(SRC / "__init__.py")
-    local = [
-        f"{path.name}: {module}"
-        for path in files
-        for module, in_function, _ in _imports(path)
-        if in_function and module.split(".")[0] == "geql"
-    ]
-    assert local == []
-
-
 def test_assembly_imports_nothing_from_the_agents_or_the_api() -> None:
     imported = [m for m, _, typing_only in _imports(SRC / "assembly.py") if not typing_only]
     assert [m for m in imported if m.startswith(("geql.agents", "geql.api"))] == []

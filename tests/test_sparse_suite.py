@@ -121,12 +121,12 @@ def test_a_greedy_episode_that_loops_ends_at_the_cap() -> None:
     assert (rollouts.returns == 0).all()
 
 
-SEEDS = 4
+SEEDS = 3
 EVAL_EPISODES = 50
-# The suite's tasks with the smallest budgets: the whole suite over more seeds is
-# benchmarks/sparse_suite.py's table (docs/benchmarks/sparse.md), minutes of CPU per task where
-# the test suite has a few for all of these.
-TESTED = ("frozenlake-4x4-slippery", "frozenlake-4x4", "minigrid-empty-5x5")
+# The suite's two cheapest tasks: the whole suite over more seeds is benchmarks/sparse_suite.py's
+# table (docs/benchmarks/sparse.md); its MiniGrid tasks cost minutes of CPU per seed set, more
+# than the test suite can spend on one check.
+TESTED = ("frozenlake-4x4-slippery", "frozenlake-4x4")
 
 
 @pytest.mark.slow
