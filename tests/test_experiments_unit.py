@@ -350,6 +350,38 @@ def test_step_profile_averages_values_relative_to_the_start_per_block():
     np.testing.assert_allclose(blocks[1][2], [0.0, 2.5, 5.0, 7.5, 10.0, 15.0])
 
 
+def test_the_vectorised_bootstrap_agrees_with_rliables():
+    """Same point estimates as rliable's functions; intervals within bootstrap noise of
+    rliable's own get_interval_estimates (both with 2,000 resamples)."""
+    from rliable import library as rly
+    from rliable import metrics as rly_metrics
+
+    from geql.experiments.robust import REPS, _improvement, _iqm, bootstrap_interval
+
+    data = np.random.default_rng(3)
+    x = data.normal(1.0, 1.0, (12, 2))
+    y = np.round(data.normal(0.5, 1.0, (9, 2)), 1)  # ties within y
+    rng = np.random.default_rng(0)
+    np.random.seed(0)
+    mine = bootstrap_interval((x,), _iqm, REPS, rng)[:, 0]
+    _, theirs = rly.get_interval_estimates(
+        {"x": x}, lambda s: np.array([rly_metrics.aggregate_iqm(s)]), reps=REPS
+    )
+    np.testing.assert_allclose(mine, theirs["x"][:, 0], atol=0.08)
+    one = _iqm(x[None])[0, 0]
+    assert one == pytest.approx(rly_metrics.aggregate_iqm(x), rel=1e-12)
+    both = (x[None], y[None])
+    assert _improvement(*both)[0, 0] == pytest.approx(
+        rly_metrics.probability_of_improvement(x, y), rel=1e-12
+    )
+    assert _improvement(x[None], x[None])[0, 0] == 0.5
+    mine = bootstrap_interval((x, y), _improvement, REPS, rng)[:, 0]
+    _, theirs = rly.get_interval_estimates(
+        {"p": (x, y)}, rly_metrics.probability_of_improvement, reps=500
+    )
+    np.testing.assert_allclose(mine, theirs["p"][:, 0], atol=0.06)
+
+
 def test_robust_statistics_come_from_rliable_and_are_reproducible():
     from scipy.stats import trim_mean
 
