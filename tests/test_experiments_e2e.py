@@ -144,7 +144,7 @@ def test_blackjack_reproduce_writes_reports_and_index(tmp_path):
             "--trials",
             "2",
             "--episodes",
-            "12",
+            "6",  # one retrain of the batch approximators (every 5 episodes)
             "--workers",
             "2",
             "--no-progress",
@@ -159,7 +159,7 @@ def test_blackjack_reproduce_writes_reports_and_index(tmp_path):
     for name in ("blackjack-quick", "nchain-quick", "visual-grid-quick", "hill-climbing-quick"):
         assert (out / name / "report.md").exists() and (out / name / "running-average.png").exists()
     assert (out / "hill-climbing-quick" / "elevation-profile.png").exists()
-    returns = returns_in(out / "blackjack-quick", "blackjack", 2, 12)
+    returns = returns_in(out / "blackjack-quick", "blackjack", 2, 6)
     assert len(returns) == 20 and all(
         np.all(np.isin(r, [-1.0, 0.0, 1.0, 1.5])) for r in returns.values()
     )
