@@ -203,3 +203,38 @@ def test_the_cli_takes_a_step_budget_and_says_so(tmp_path, capsys) -> None:
     code = main(["run", str(path), "--steps", "5", "--episodes", "2", "--out", str(out)])
     assert code == 2 and "not both" in capsys.readouterr().err
     assert not Path(out).exists()
+
+
+def test_a_config_may_name_its_own_featurizer(tmp_path) -> None:
+    """A featurizer study in one spec: the config's featurizer over the spec's, in its trials'
+    jobs and in the results identity (a spec naming none keeps its hash)."""
+    pytest.importorskip("minatar")
+    from geql.experiments.trials import run_trial
+
+    configs = [
+        {"name": "flat", "approximator": "booster", "exploration": "uniform"},
+        {
+            "name": "coords",
+            "approximator": "booster",
+            "exploration": "uniform",
+            "featurizer": "minatar-coords",
+        },
+    ]
+    games = [{"name": "breakout", "env_id": "MinAtar/Breakout-v0", "reference": 10.0}]
+    scales = {"quick": {"trials": 1, "steps": 40}}
+    spec = games_spec(
+        configs=configs, games=games, scales=scales, claims=[], featurizer="minatar-flat"
+    )
+    plan = make_plan(spec, "quick")
+    by_config = {job.config: job for job in plan.jobs()}
+    assert by_config["breakout.flat"].featurizer == "minatar-flat"
+    assert by_config["breakout.coords"].featurizer == "minatar-coords"
+    identity = spec.results_identity(None, 40)["configs"]
+    assert "featurizer" not in identity[0] and identity[1]["featurizer"] == "minatar-coords"
+    assert spec_from_dict(json.loads(json.dumps(spec.to_dict()))) == spec
+    columns = run_trial(by_config["breakout.coords"])
+    assert columns["length"].sum() >= 40
+    with pytest.raises(ConfigError, match="config 'breakout.coords': unknown featurizer 'nope'"):
+        games_spec(
+            configs=[{**configs[1], "featurizer": "nope"}], games=games, scales=scales, claims=[]
+        )

@@ -246,6 +246,7 @@ WRONG_TYPES = [
     ("config", "label", 42, "config 'tab': label must be a string, got 42"),
     ("config", "color", [1, 0, 0], "color must be a string"),
     ("config", "linestyle", 1, "linestyle must be a string"),
+    ("config", "featurizer", 2, "featurizer must be a string"),
     ("config", "band", "false", "band must be true or false, got 'false'"),
     ("config", "band", 1, "band must be true or false"),
     ("claim", "id", 1, "claim 1: id must be a string"),

@@ -78,7 +78,7 @@ class RunPlan:
                 root_seed=self.spec.seed,
                 env_id=self.spec.env_for(config),
                 env_kwargs=dict(self.spec.env_kwargs),
-                featurizer=self.spec.featurizer,
+                featurizer=self.spec.featurizer_for(config),
                 approximator=config.approximator,
                 exploration=config.exploration,
                 agent_kwargs=self.spec.agent_options(config),
@@ -190,7 +190,7 @@ def _check_env_runnable(spec: ExperimentSpec, env_id: str) -> None:
                 f"but {env_id} observes {env.observation_space}"
             )
         for config in (c for c in spec.configs if spec.env_for(c) == env_id):
-            choice = choose(config.approximator, config.exploration, spec.featurizer)
+            choice = choose(config.approximator, config.exploration, spec.featurizer_for(config))
             try:
                 choice.agent.check_requirements()
             except ConfigError as error:

@@ -245,11 +245,15 @@ def validate_agent_options(spec: ExperimentSpec) -> None:
     """Every config's components and parameters, checked now rather than inside its trials."""
     where = f"spec {spec.name!r}"
     # Names are only ever looked up in geql's registry, never imported ("module:attr").
-    if spec.featurizer is not None and spec.featurizer not in registry.names("featurizer"):
-        raise ConfigError(
-            f"{where}: unknown featurizer {spec.featurizer!r}; "
-            f"choose one of {list(registry.names('featurizer'))}"
-        )
+    named = [(where, spec.featurizer)] + [
+        (f"{where}, config {c.name!r}", c.featurizer) for c in spec.configs
+    ]
+    for at, featurizer in named:
+        if featurizer is not None and featurizer not in registry.names("featurizer"):
+            raise ConfigError(
+                f"{at}: unknown featurizer {featurizer!r}; "
+                f"choose one of {list(registry.names('featurizer'))}"
+            )
     taken: set[str] = {"preset"}
     for c in spec.configs:
         choice, _ = resolve_config(spec, c, f"{where}, config {c.name!r}")

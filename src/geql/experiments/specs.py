@@ -91,6 +91,8 @@ class ConfigSpec:
     band: bool | None = None
     # The game of the spec's games axis this config plays (None: the spec has no games).
     game: str | None = None
+    # This config's featurizer, over the spec's (a featurizer study in one spec).
+    featurizer: str | None = None
 
     def base_name(self) -> str:
         """The config's name without its game's prefix: the same config across games."""
@@ -217,9 +219,13 @@ class ExperimentSpec:
         not reach the booster), then its own.
         """
         shared = options_taken(
-            config.approximator, config.exploration, self.agent_kwargs, self.featurizer
+            config.approximator, config.exploration, self.agent_kwargs, self.featurizer_for(config)
         )
         return shared | config.agent_kwargs
+
+    def featurizer_for(self, config: ConfigSpec) -> str | None:
+        """The featurizer ``config``'s trials use: its own ``featurizer``, else the spec's."""
+        return config.featurizer or self.featurizer
 
     def env_for(self, config: ConfigSpec) -> str:
         """The env id ``config``'s trials play: its game's, else the spec's."""
@@ -252,8 +258,8 @@ class ExperimentSpec:
         """What a trial's numbers depend on (see the module docstring); hashed by ``spec_hash``.
 
         The budget is ``episodes`` per trial or, with ``steps``, env steps per trial. Keys that
-        came after the first results (a step budget, a config's game) appear only when used, so
-        the hashes of specs without them never moved.
+        came after the first results (a step budget, a config's game or featurizer) appear only
+        when used, so the hashes of specs without them never moved.
         """
         budget = {"episodes": episodes} if steps is None else {"steps": steps}
         return {
@@ -274,6 +280,7 @@ class ExperimentSpec:
                     "agent_kwargs": self.merged_agent_kwargs(c),
                     "resolved": self.resolved_parameters(c),
                     **({"game": c.game, "env_id": self.env_for(c)} if c.game else {}),
+                    **({"featurizer": c.featurizer} if c.featurizer else {}),
                 }
                 for c in self.configs
             ],
