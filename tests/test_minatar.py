@@ -124,7 +124,7 @@ def test_the_cli_and_make_agent_find_the_ids(unregistered: None) -> None:
 
 @needs_minatar
 @pytest.mark.parametrize("game", sorted(GAMES))
-def test_the_flat_featurizer_is_the_default_one_on_real_frames(game: str) -> None:
+def test_the_flat_featurizer_is_the_spaces_flattening_on_real_frames(game: str) -> None:
     seen = frames(f"MinAtar/{game}-v0", 60)
     space = gym.make(f"MinAtar/{game}-v0").observation_space
     flat, default = flat_featurizer(space), default_featurizer(space)
@@ -282,3 +282,26 @@ def test_a_stored_minatar_spec_naming_other_code_is_refused(
     with pytest.raises(UnsafeFileError, match="entry_point"):
         geql.load(evil)
     assert gym.spec("MinAtar/Breakout-v0").entry_point == "minatar.gym:BaseEnv"
+
+
+@needs_minatar
+def test_geqls_default_on_minatar_is_the_coords_featurizer_and_old_flat_files_still_load(
+    tmp_path: Path,
+) -> None:
+    register_on_demand("MinAtar/Breakout-v0")
+    agent = geql.make_agent("MinAtar/Breakout-v0", "booster", "uniform", seed=1)
+    assert agent.featurizer.name == "minatar-coords" and agent.featurizer.n_features == 34
+    flat = geql.make_agent("MinAtar/Breakout-v0", "booster", "uniform", featurizer="minatar-flat")
+    assert flat.featurizer.n_features == 400
+    # A model file from before: the default then was the space's flattening ("flatten").
+    space = gym.make("MinAtar/Breakout-v0").observation_space
+    old = geql.make_agent(
+        "MinAtar/Breakout-v0", "booster", "uniform", seed=2, featurizer=default_featurizer(space)
+    )
+    old.learn(total_timesteps=300)
+    assert old.featurizer.name == "flatten"
+    old.save(tmp_path / "old.npz")
+    loaded = geql.load(tmp_path / "old.npz")
+    assert loaded.featurizer.name == "flatten" and loaded.featurizer.n_features == 400
+    seen = frames("MinAtar/Breakout-v0", 30)
+    assert [loaded.predict(o)[0] for o in seen] == [old.predict(o)[0] for o in seen]

@@ -10,6 +10,10 @@ The default featurizer follows the observation space:
 
 A tabular featurizer needs a finite state set: ``Discrete`` or a ``Tuple`` of ``Discrete`` parts,
 which it numbers with ``numpy.ravel_multi_index``.
+
+An env family may name a registered featurizer as its default instead (:data:`ENV_DEFAULTS`,
+filled by the module that registers the family: MinAtar's games default to ``minatar-coords``,
+which GEQL learns from far better than from the flattened frame; docs/guide/environments).
 """
 
 from __future__ import annotations
@@ -209,6 +213,16 @@ def resolve_featurizer(
     )
 
 
+# Env id -> the registered featurizer the ``default`` one is for that env (function
+# approximators only; a tabular learner keeps the space's numbering). Filled by the modules that
+# register env families, so this module names none of them.
+ENV_DEFAULTS: dict[str, str] = {}
+
+
 def build_default_featurizer(params: None, context: BuildContext) -> Featurizer:
-    """The registry's builder of the ``default`` featurizer."""
+    """The registry's builder of the ``default`` featurizer: the env's own, else the space's."""
+    spec = getattr(context.env, "spec", None)
+    own = None if context.tabular or spec is None else ENV_DEFAULTS.get(spec.id)
+    if own is not None:
+        return registry.get("featurizer", own).build(None, context)
     return default_featurizer(context.env.observation_space, tabular=context.tabular)

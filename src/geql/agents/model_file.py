@@ -22,7 +22,7 @@ from geql.agents.history import StepInfoRecorder
 from geql.assembly import build_agent, choose, make_env, validated_parameters
 from geql.envs.recorded import make_recorded_env
 from geql.errors import CorruptFileError, EnvironmentMismatchError, GeqlError
-from geql.featurizers import Featurizer
+from geql.featurizers import Featurizer, default_featurizer
 
 if TYPE_CHECKING:  # for the annotations only (base.py imports this module)
     from geql.agents.base import Agent
@@ -152,6 +152,10 @@ def rebuild_agent(
         name = str(arrays.get("featurizer_name", ""))
         if featurizer is None and name in registry.names("featurizer"):
             saved_featurizer = name  # the fixed featurizers are rebuilt from the env's space
+        elif featurizer is None and name == "flatten":
+            # The space's flattening, even where the env's default is now another featurizer
+            # (MinAtar's files from before its default became minatar-coords).
+            saved_featurizer = default_featurizer(env.observation_space)
         choice = choose(config["approximator"], config["exploration"], saved_featurizer)
         agent = build_agent(
             env,

@@ -28,7 +28,7 @@ import numpy as np
 from gymnasium import spaces
 
 from geql.errors import EnvironmentMismatchError
-from geql.featurizers import Featurizer
+from geql.featurizers import ENV_DEFAULTS, Featurizer
 from geql.registry import BuildContext
 
 # Gymnasium names and MinAtar's module names of the five games.
@@ -47,6 +47,9 @@ MINATAR_SPECS: dict[str, dict[str, Any]] = {
     for version, minimal in ((0, False), (1, True))
 }
 MINATAR_IDS: tuple[str, ...] = tuple(MINATAR_SPECS)
+# GEQL's default featurizer on every game: the per-channel coordinates (measured against the
+# flattened frame by the minatar-side-by-side spec; docs/guide/environments/minatar.md).
+ENV_DEFAULTS.update(dict.fromkeys(MINATAR_IDS, "minatar-coords"))
 
 # DQN's return at 5 million frames as MinAtar's authors published it: the moving average of
 # returns over 100 episodes, mean of 30 runs, v0 ids (full action set, sticky actions 0.1), read
