@@ -18,7 +18,9 @@ seed's time includes loading numba's kernels or starting torch.
 Tasks and budgets: CartPole-v1 and Acrobot-v1 (30,000 steps, greedy over 20 episodes),
 Blackjack (700 steps, about 500 hands; the greedy policy's exact value), n-Chain (1,500 steps,
 greedy over 20 episodes of 50 steps) and Visual Grid World with oracle cell features (8,000
-steps, about 100 episodes; greedy over 3 episodes).
+steps, about 100 episodes; greedy over 3 episodes); on request, MinAtar's Breakout and Asterix
+(``minatar-breakout``, ``minatar-asterix``: 50,000 steps, greedy over 10 episodes, every method
+on the per-channel object coordinates; the ``minatar`` extra).
 
     pip install -e '.[compare]'
     python benchmarks/compare_sb3.py [--seeds 3] [--first-seed 0] [--tasks cartpole,acrobot]
@@ -55,7 +57,9 @@ import geql.envs  # noqa: F401  (registers the geql/ ids)
 from geql.atomic import atomic_write_bytes, check_output_path
 from geql.cli.types import bounded_int, json_object, positive_int, step_count
 from geql.envs.blackjack import policy_value
-from geql.errors import ConfigError
+from geql.envs.minatar import coords_featurizer
+from geql.errors import ConfigError, GeqlError
+from geql.evaluation import MAX_EVAL_STEPS
 from geql.experiments.stats import welch_test
 from geql.featurizers import Featurizer, default_featurizer
 
@@ -111,6 +115,28 @@ TASKS = {
 }
 
 
+def _coords_featurizer(env: gym.Env) -> Featurizer:
+    return coords_featurizer(env.observation_space)
+
+
+# MinAtar (the minatar extra): the published -v0 setting; every method reads geql's default
+# features there, the per-channel object coordinates. SB3's DQN on these runs through the
+# minatar specs, on the frame, with MinAtar's own network and settings.
+MINATAR_TASKS = {
+    f"minatar-{game.lower()}": Task(
+        f"MinAtar {game}",
+        (lambda game=game: gym.make(f"MinAtar/{game}-v0")),
+        50_000,
+        10,
+        "",
+        featurizer=_coords_featurizer,
+    )
+    for game in ("Breakout", "Asterix")
+}
+DEFAULT_TASKS = list(TASKS)  # MinAtar's only when asked for
+TASKS.update(MINATAR_TASKS)
+
+
 class FeatureObservation(gym.ObservationWrapper):
     """An env's observations as the feature vector geql reads, so SB3 sees the same inputs."""
 
@@ -125,14 +151,17 @@ class FeatureObservation(gym.ObservationWrapper):
 
 
 def greedy_returns(policy: Callable[[Any], int], env: gym.Env, episodes: int, seed: int):
+    """Mean return over ``episodes``; an episode stops at geql's evaluation cap of steps (MinAtar
+    has no time limit, and a greedy policy may never lose)."""
     returns = []
     obs, _ = env.reset(seed=seed)
     for _ in range(episodes):
-        total, done = 0.0, False
-        while not done:
+        total, done, steps = 0.0, False, 0
+        while not done and steps < MAX_EVAL_STEPS:
             obs, reward, terminated, truncated, _ = env.step(policy(obs))
             total += float(reward)
             done = terminated or truncated
+            steps += 1
         returns.append(total)
         obs, _ = env.reset()
     return float(np.mean(returns))
@@ -255,7 +284,9 @@ def main() -> None:
     parser.add_argument(
         "--first-seed", type=bounded_int(0, 2**31), default=0, help="seeds start here"
     )
-    parser.add_argument("--tasks", default=",".join(TASKS))
+    parser.add_argument(
+        "--tasks", default=",".join(DEFAULT_TASKS), help=f"any of {', '.join(TASKS)}"
+    )
     parser.add_argument("--methods", default=",".join(METHODS))
     parser.add_argument(
         "--settings", type=json_object, default={}, help="keyword arguments for the geql methods"
@@ -280,6 +311,17 @@ def main() -> None:
             parser.error(
                 f"unknown {kind} {[n for n in names if n not in known]}; known: {list(known)}"
             )
+    if "sb3 dqn" in methods and any(t in MINATAR_TASKS for t in tasks):
+        parser.error(
+            "sb3 dqn on MinAtar runs through the minatar specs (MinAtar's network): "
+            "geql run minatar-side-by-side --scale paper"
+        )
+    for game in ("Breakout", "Asterix"):
+        if f"minatar-{game.lower()}" in tasks:
+            try:
+                geql.envs.register_on_demand(f"MinAtar/{game}-v0")
+            except GeqlError as error:  # the extra is not installed
+                parser.error(str(error))
     if any(m.startswith("sb3") for m in methods):
         try:
             import stable_baselines3  # noqa: F401
