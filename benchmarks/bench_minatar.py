@@ -1,14 +1,15 @@
 """geql's learning speed on MinAtar beside the env's own, on one thread.
 
-For each MinAtar game (``MinAtar/<Game>-v0``, 10x10xC boolean frames flattened to 400 to 1,000
-features): the env's own steps/s under random actions; geql's learning steps/s with the defaults
-(``make_agent(env)``: the ``geql`` preset, whose exact trees read boolean features from their
-ones, :mod:`geql.trees._sparse`), and with ``--dense`` the same run with every feature sorted as
-before (the same model, bit for bit: ``FitRows.sparse_booleans = False``); the env's speed over
-geql's; and the greedy step (``agent.predict`` of one observation) at the end of the run.
+For each MinAtar game (``MinAtar/<Game>-v0``): the env's own steps/s under random actions;
+geql's learning steps/s with the ``geql`` preset on ``--featurizer`` (``minatar-flat``, the
+10x10xC boolean frame flattened to 400 to 1,000 features, whose exact trees read boolean
+features from their ones, :mod:`geql.trees._sparse`; or ``minatar-coords``, geql's default
+featurizer on MinAtar), and with ``--dense`` the same run with every feature sorted as before
+(the same model, bit for bit: ``FitRows.sparse_booleans = False``); the env's speed over geql's;
+and the greedy step (``agent.predict`` of one observation) at the end of the run.
 
-    python benchmarks/bench_minatar.py [--steps 20000] [--dense] [--games breakout,...]
-        [--json PATH]
+    python benchmarks/bench_minatar.py [--steps 20000] [--featurizer minatar-flat] [--dense]
+        [--games breakout,...] [--json PATH]
 
 Learning is timed after a short untimed run that compiles the kernels; the steps counted are the
 env steps of the timed run (``learn`` ends at the end of the episode that reaches ``--steps``).
@@ -72,11 +73,13 @@ def env_speed(env_id: str, steps: int) -> float:
     return steps / (time.perf_counter() - start)
 
 
-def learning_speed(env_id: str, steps: int, sparse: bool) -> tuple[float, float]:
-    """geql's learning steps/s with the defaults and the greedy step's seconds at the end."""
+def learning_speed(
+    env_id: str, steps: int, sparse: bool, featurizer: str = "minatar-flat"
+) -> tuple[float, float]:
+    """geql's learning steps/s with the preset and the greedy step's seconds at the end."""
     FitRows.sparse_booleans = sparse
     try:
-        agent = geql.make_agent(gym.make(env_id), seed=0)
+        agent = geql.make_agent(gym.make(env_id), seed=0, featurizer=featurizer)
         agent.learn(total_timesteps=500)  # compiles the kernels (cached on disk after once)
         before = int(np.sum(agent.history_.lengths))
         start = time.perf_counter()
@@ -102,6 +105,9 @@ def main() -> None:
     parser.add_argument("--env-steps", type=positive_int, default=50_000)
     parser.add_argument("--dense", action="store_true", help="also time every feature sorted")
     parser.add_argument("--games", type=game_list, default=list(GAMES))
+    parser.add_argument(
+        "--featurizer", choices=("minatar-flat", "minatar-coords"), default="minatar-flat"
+    )
     table_json.add_option(parser)
     args = parser.parse_args()
     table_json.check(parser, args.json)
@@ -113,13 +119,13 @@ def main() -> None:
     for game in args.games:
         env_id = f"MinAtar/{GAMES[game]}-v0"
         env_rate = env_speed(env_id, args.env_steps)
-        rate, greedy = learning_speed(env_id, args.steps, True)
+        rate, greedy = learning_speed(env_id, args.steps, True, args.featurizer)
         row = (
             f"| {GAMES[game]} | {env_rate:,.0f} | {rate:,.0f} | {env_rate / rate:.1f}x | "
             f"{greedy * 1e6:.1f} us |"
         )
         if args.dense:
-            dense_rate, _ = learning_speed(env_id, args.steps, False)
+            dense_rate, _ = learning_speed(env_id, args.steps, False, args.featurizer)
             row += f" {dense_rate:,.0f} | {rate / dense_rate:.1f}x |"
         out(row)
     out.write()
