@@ -43,7 +43,13 @@ from doctables.compare import (  # noqa: E402
     legacy_glance,
     time_floor,
 )
-from doctables.reports import deep_rl, report_final, visual_grid_greedy  # noqa: E402
+from doctables.reports import (  # noqa: E402
+    deep_rl,
+    games_aggregate,
+    games_final,
+    report_final,
+    visual_grid_greedy,
+)
 from doctables.tuning import studies_table  # noqa: E402
 
 MARKER = re.compile(r"^<!-- table: ([\w-]+) -->\n(.*?)^<!-- /table -->$", re.M | re.S)
@@ -69,6 +75,8 @@ COMPUTED: dict[str, Callable[[], list[str]]] = {
     "reproduction-hill-climbing": lambda: report_final("hill-climbing", 2),
     "deep-rl-visual-grid": lambda: deep_rl("visual-grid-deep"),
     "deep-rl-hill-climbing": lambda: deep_rl("hill-climbing-deep"),
+    "minatar-side-by-side": lambda: games_final("minatar-side-by-side"),
+    "minatar-side-by-side-aggregate": lambda: games_aggregate("minatar-side-by-side"),
     "tuning-studies": studies_table,
 }
 TABLES: dict[str, Callable[[], list[str]]] = {

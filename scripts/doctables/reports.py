@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .common import bold, header, pm, row, significant, summary
+from .common import bold, fixed, header, pm, row, significant, summary
 
 
 def _ordered(rows: list[dict[str, Any]], order: list[str] | None) -> list[dict[str, Any]]:
@@ -96,5 +96,59 @@ def deep_rl(spec: str) -> list[str]:
             time,
             f"{c['model_mb']:.2f} MB",
         ]
+        lines.append(row(cells))
+    return lines
+
+
+def _interval(value: dict[str, float], digits: int) -> str:
+    """An rliable point estimate with its 95% interval."""
+    point, low, high = (fixed(value[k], digits) for k in ("value", "low", "high"))
+    return f"{point} [{low}, {high}]"
+
+
+def games_final(spec: str) -> list[str]:
+    """A games report's final table: per game and config the last-k return, that return over
+    the game's published reference, CPU seconds per run and env steps per CPU second."""
+    s = summary(spec)
+    final = {r["config"]: r for r in s["final"]}
+    cost = {r["config"]: r for r in s["compute"]}
+    titles = [
+        "game",
+        "config",
+        "trials",
+        f"return, last {s['last_k']} episodes",
+        "/ published DQN",
+        "CPU seconds per run",
+        "env steps per CPU second",
+    ]
+    lines = header(titles, "llrrrrr")
+    for game in s["games"]:
+        prefix = f"{game['name']}."
+        names = [n for n in final if n.startswith(prefix) and final[n]["last_k"] is not None]
+        best = max(final[name]["last_k"]["mean"] for name in names)
+        for name in names:
+            f, c = final[name], cost[name]
+            last = f["last_k"]
+            share = last["mean"] / game["reference"] if game.get("reference") else None
+            cpu = c["cpu_seconds"]["mean"]
+            cells = [
+                game["label"] or game["name"],
+                name[len(prefix) :],
+                str(f["trials"]),
+                bold(pm(last, 2), last["mean"] >= best),
+                "" if share is None else fixed(share, 2),
+                fixed(cpu, 0),
+                fixed(s["steps"] / cpu, 0) if cpu else "",
+            ]
+            lines.append(row(cells))
+    return lines
+
+
+def games_aggregate(spec: str) -> list[str]:
+    """A games report's rliable aggregates over games of the normalised last-k returns."""
+    s = summary(spec)
+    lines = header(["config", "runs", "IQM [95% CI]", "mean [95% CI]", "median [95% CI]"], "lrrrr")
+    for config, a in s["aggregate"].items():
+        cells = [config, str(a["runs"])] + [_interval(a[k], 2) for k in ("IQM", "mean", "median")]
         lines.append(row(cells))
     return lines
