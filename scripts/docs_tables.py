@@ -41,6 +41,7 @@ from doctables.compare import (  # noqa: E402
     gbrl_table,
     geql_results,
     legacy_glance,
+    minatar_tree_ppo,
     time_floor,
 )
 from doctables.reports import (  # noqa: E402
@@ -62,6 +63,7 @@ COMPUTED: dict[str, Callable[[], list[str]]] = {
     "sb3-ten-seeds": lambda: compare_table("ten-seeds", ("wall", "cpu", "rate")),
     "sb3-ten-seeds-tests": lambda: compare_tests("ten-seeds"),
     "sb3-gbrl-ppo": gbrl_table,
+    "minatar-tree-ppo": minatar_tree_ppo,
     "sb3-time-floor": time_floor,
     "geql-results": geql_results,
     "reproduction-blackjack": lambda: report_final("blackjack", 3),

@@ -168,3 +168,15 @@ def legacy_glance() -> list[str]:
             shown = pm(ppo["greedy_return"], ppo["digits"])
         lines.append(row([label, cells[0], cells[2], f"{shown} ({_seeds(ppo)})", cells[3]]))
     return lines
+
+
+def minatar_tree_ppo() -> list[str]:
+    """The tree-based PPO beside GEQL on MinAtar: one compare_sb3.py run per game."""
+    lines = header(
+        ["task", "method", "seeds", "greedy return", "training CPU time", "env steps/s"], "llrrrr"
+    )
+    for game in ("breakout", "asterix"):
+        for r in compare_run(f"minatar-{game}")["results"]:
+            cells = [r["task"], r["method"], str(len(r["returns"])), pm(r["greedy_return"], 2)]
+            lines.append(row([*cells, _seconds(r["cpu_s"]), f"{r['steps_per_s']:,.0f}"]))
+    return lines
