@@ -94,7 +94,8 @@ def test_every_shipped_spec_keeps_the_hash_its_committed_report_names() -> None:
         recorded = re.search(r"spec hash `([0-9a-f]+)`", text).group(1)
         scale = re.search(r"scale: `(\w+)`", text).group(1)
         spec = load_spec(name)
-        assert spec.spec_hash(spec.scale(scale).episodes)[:16] == recorded, name
+        budget = spec.scale(scale)
+        assert spec.spec_hash(budget.episodes, budget.steps)[:16] == recorded, name
         checked += 1
     assert checked >= 6
 
