@@ -18,7 +18,7 @@ from processes import alive, descendants
 
 from geql.cli import main
 from geql.experiments.runner import make_plan
-from geql.experiments.specs import load_spec
+from geql.experiments.specs import available_specs, load_spec
 from geql.experiments.store import ResultStore
 
 NCHAIN = ["run", "nchain", "--scale", "quick", "--workers", "2", "--no-progress"]
@@ -134,7 +134,14 @@ def test_failing_trials_are_retried_reported_and_exit_nonzero(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_blackjack_reproduce_writes_reports_and_index(tmp_path):
+def test_blackjack_reproduce_writes_reports_and_index(tmp_path, monkeypatch):
+    """The quick reproduction of the paper's four figures (the MinAtar spec's quick scale, which
+    reproduce also plays where MinAtar is installed, is tested on its own: its games' episodes
+    are thousands of steps, which this test's --episodes would make long)."""
+    shipped = available_specs()
+    paper = ["blackjack", "hill-climbing", "nchain", "visual-grid"]
+    assert set(paper) <= set(shipped)
+    monkeypatch.setattr("geql.cli.experiments.available_specs", lambda: paper)
     out = tmp_path / "results"
     code = main(
         [

@@ -182,8 +182,10 @@ def test_the_minatar_spec_names_the_five_games_and_the_published_returns() -> No
 
     spec = load_spec("minatar")
     assert {g.env_id: g.reference for g in spec.games} == PUBLISHED_DQN_RETURNS
-    assert set(spec.scales) == {"paper"}, "no quick scale: geql reproduce stays quick"
     assert spec.scales["paper"].steps == 5_000_000 and spec.last_k == 100
+    # A smoke run that DQN trains in (after its 5,000 learning_starts) and that stays minutes.
+    quick = spec.scales["quick"]
+    assert quick.steps == 10_000 and quick.trials == 2 and quick.episodes is None
     assert spec.env_kwargs == {} and spec.compute
     assert len(spec.configs) == 5 * len({c.base_name() for c in spec.configs})
 

@@ -198,3 +198,32 @@ def test_the_docs_parameter_file_is_the_bundle(tmp_path: Path) -> None:
     bundle = geql.load_params(tmp_path / "minatar-dqn.toml")
     assert bundle.pop("approximator") == "sb3-dqn"
     assert {k: v for k, v in bundle.items() if k not in ("exploration", "preset")} == MINATAR_DQN
+
+
+@pytest.mark.slow
+def test_the_shipped_spec_runs_and_reports_at_its_quick_scale(tmp_path: Path) -> None:
+    """`geql run minatar` (quick scale, made shorter) plays every game and config, then reports."""
+    from geql.cli import main
+    from geql.experiments.specs import load_spec
+
+    out = tmp_path / "results"
+    argv = ["run", "minatar", "--steps", "3000", "--trials", "1", "--workers", "2"]
+    assert main([*argv, "--no-progress", "--out", str(out)]) == 0
+    run = out / "minatar-quick"
+    assert main(["report", str(run)]) == 0
+    report = (run / "report.md").read_text()
+    for game in load_spec("minatar").games:
+        assert game.label in report
+    trials = sorted(p.parent.name for p in run.glob("*/trial-0.*"))
+    assert len(trials) == len(load_spec("minatar").configs) == 20
+
+
+def test_a_step_budget_that_ends_before_the_first_episode_is_a_clear_trial_failure() -> None:
+    from geql.experiments.runner import make_plan
+    from geql.experiments.specs import load_spec
+    from geql.experiments.trials import run_trial
+
+    plan = make_plan(load_spec("minatar"), "quick", 1, None, 300)
+    (job,) = [job for job in plan.jobs() if job.config == "freeway.sb3-dqn-minatar"]
+    with pytest.raises(ValueError, match="300 env steps ended before its first episode did"):
+        run_trial(job)  # Freeway's episodes are 2,500 steps; SB3 leaves a cut episode out

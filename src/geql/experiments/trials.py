@@ -138,6 +138,11 @@ def run_trial(job: TrialJob) -> dict[str, np.ndarray]:
         # learn returns the returns; the agent's history_ holds every per-episode column.
         columns = agent.history_.to_dict()
         rows = len(columns["return"])
+        if rows == 0:  # an SB3 agent whose budget cut its first episode short
+            raise ValueError(
+                f"{job.config}: its budget of {job.steps:,} env steps ended before its first "
+                "episode did, which leaves no return to record; give more --steps"
+            )
         if job.greedy_episodes:
             columns[GREEDY_COLUMN] = _greedy_column(agent, job, rows)
         if job.model_size:
