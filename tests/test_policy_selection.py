@@ -85,6 +85,25 @@ def test_an_ineligible_end_is_skipped_for_the_next_best_window() -> None:
     assert _rule(returns, eligible=np.zeros(len(returns), bool)) is None
 
 
+def test_a_fall_that_began_inside_the_best_window_keeps_the_last_policy_before_it() -> None:
+    # MiniGrid's shape: a window of 20 steps holds ten 1-step episodes at the optimum; the
+    # window ending at the first long, poor episode (10 steps, 0.4) is the best one (it no
+    # longer reaches back to the exploring episode 0), but its own policy had begun to fall.
+    returns = [0.0] + [1.0] * 10 + [0.4] + [0.0] * 6
+    lengths = [10] + [1] * 10 + [10] + [10] * 6
+    chosen = _rule(returns, lengths=lengths)
+    assert chosen is not None and (chosen.first, chosen.mean) == (1, pytest.approx(10.4 / 11))
+    assert chosen.episode == 10  # the latest whose own episode reached the window's mean
+    # Nearer the best window's mean than the last one's: the window's own end is kept.
+    returns[11] = 0.6
+    assert _rule(returns, lengths=lengths).episode == 11
+    # No policy of the window that reached its mean can still be acted with: the final model.
+    returns[11] = 0.4
+    eligible = np.ones(len(returns), bool)
+    eligible[1:11] = False
+    assert _rule(returns, lengths=lengths, eligible=eligible) is None
+
+
 # -- the booster's snapshots --------------------------------------------------------------------
 
 

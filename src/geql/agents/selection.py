@@ -12,9 +12,13 @@ least two episodes). The best window is the one with the highest mean return (th
 tie); the last window is the one ending at the run's last episode. The agent keeps the policy
 that played the best window's last episode only when that window's mean is ahead of the last
 window's by more than ``z`` standard errors (Welch's, from the two windows' sample variances);
-otherwise, and whenever the best window is the last one, it keeps the final model. A run whose
-returns still rise (Acrobot) or are too noisy to rank (Blackjack's hands) keeps its final model;
-one whose policy has fallen far (CartPole trained past its peak) goes back to the peak.
+otherwise, and whenever the best window is the last one, it keeps the final model. When that
+episode's own return is nearer the last window's mean than the best window's (the fall began
+inside the best window: a window of 2,000 steps holds a hundred of MiniGrid's 7-step episodes),
+it keeps the latest policy of the best window whose episode reached the window's mean instead.
+A run whose returns still rise (Acrobot) or are too noisy to rank (Blackjack's hands) keeps its
+final model; one whose policy has fallen far (CartPole trained past its peak) goes back to the
+peak.
 """
 
 from __future__ import annotations
@@ -96,8 +100,18 @@ def select_episode(
     se = float(np.sqrt(variances[best] / counts[best] + variances[last] / counts[last]))
     if not gap > z * se:
         return None
+    episode = int(ends[best] - 1)
+    if returns[episode] < (means[best] + means[last]) / 2:
+        # That episode's own return is nearer the final window's level than the best one's: the
+        # fall began inside the best window (many short episodes to a window, MiniGrid's). Keep
+        # the latest policy of the window whose own episode reached the window's mean.
+        window = np.arange(starts[best], ends[best])
+        backed = window[eligible[window] & (returns[window] >= means[best])]
+        if len(backed) == 0:
+            return None
+        episode = int(backed[-1])
     return SelectedPolicy(
-        episode=int(ends[best] - 1),
+        episode=episode,
         first=int(starts[best]),
         mean=float(means[best]),
         last_first=int(starts[last]),
