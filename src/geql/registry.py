@@ -350,7 +350,8 @@ register(
     "preset",
     "geql-long-run",
     "geql.presets:GEQL_LONG_RUN",
-    "the run goes well past 30,000 env steps, or the task needs more backups than CartPole's",
+    "the run goes well past 30,000 env steps, the task needs more backups than CartPole's, or "
+    "its reward is sparse and some actions change nothing (MiniGrid)",
 )
 register(
     "preset",
