@@ -4,8 +4,9 @@
 #   ./scripts/test.sh                   everything, the slow tests too (what CI runs)
 #   ./scripts/test.sh --fast            the fast lane: pytest -m "not slow" (the edit-test loop)
 #
-# pytest runs on two workers (pytest-xdist), one per core of the machines we test on; the
-# slowest tests are listed at the end.
+# pytest runs on two workers (pytest-xdist), one per core of the machines we test on; a worker
+# that runs out of tests takes queued ones from the other (--dist worksteal), so the suite's
+# minute-long tests do not leave one core idle at the end. The slowest tests are listed last.
 #   ./scripts/test.sh [--fast] ARGS...  pytest ARGS on top: -m slow, -k NAME, a test file, ...
 #
 # With arguments (a lane, a marker or name expression, a file), no test collected (pytest's exit
@@ -25,7 +26,7 @@ bash scripts/setup.sh compare
 status=0
 # Every test is independent of the others; the kill, SIGTERM and resume tests, which start
 # worker pools of their own, wait for them against deadlines that hold on a loaded machine.
-.venv/bin/python -m pytest -n 2 --durations=15 "${lane[@]}" "$@" || status=$?
+.venv/bin/python -m pytest -n 2 --dist worksteal --durations=15 "${lane[@]}" "$@" || status=$?
 if [ "$status" -eq 5 ] && [ "$args_given" -gt 0 ]; then
   echo "test.sh: no test matches the selection" >&2
   status=0
