@@ -14,7 +14,8 @@ of each run's episodes (a fall from one to the other is the collapse).
 Returns do not depend on timing, so the (variant, seed) runs go to ``--workers`` processes.
 
     python benchmarks/sparse_ablation.py [--task minigrid-empty-5x5] [--exploration uniform]
-        [--seeds 5] [--variants a,b] [--workers 2] [--eval-episodes 100] [--json PATH]
+        [--seeds 5] [--variants a,b] [--workers 2] [--eval-episodes 100] [--budget-scale 1.0]
+        [--json PATH]
 """
 
 from __future__ import annotations
@@ -25,13 +26,12 @@ from typing import Any
 
 import numpy as np
 import table_json
+from sparse_suite import EVAL_SEED, mean_se
 
 import geql
-from geql.cli.types import positive_int
+from geql.cli.types import bounded_float, positive_int
 from geql.envs.sparse_suite import TASKS, random_returns
 from geql.evaluation import greedy_rollouts
-
-EVAL_SEED = 1000  # as benchmarks/sparse_suite.py: evaluation episodes training never saw
 
 # One change to the defaults each (make_agent keywords), named for what it tests.
 VARIANTS: dict[str, dict[str, Any]] = {
@@ -57,11 +57,13 @@ VARIANTS: dict[str, dict[str, Any]] = {
 }
 
 
-def run_one(task_name: str, exploration: str, variant: str, seed: int, episodes: int) -> dict:
+def run_one(
+    task_name: str, exploration: str, variant: str, seed: int, episodes: int, budget: int
+) -> dict:
     """One seed of one variant: greedy and training returns."""
     task = {t.name: t for t in TASKS}[task_name]
     agent = geql.make_agent(task.make(), exploration=exploration, seed=seed, **VARIANTS[variant])
-    agent.learn(total_timesteps=task.budget)
+    agent.learn(total_timesteps=budget)
     greedy = greedy_rollouts(agent, task.make(), episodes, EVAL_SEED + seed).returns.mean()
     train = np.asarray(agent.history_.returns, dtype=np.float64)
     fifth = max(1, len(train) // 5)
@@ -78,9 +80,8 @@ def _run(job: tuple) -> dict:
     return run_one(*job)
 
 
-def mean_se(values: list[float]) -> str:
-    se = float(np.std(values, ddof=1) / np.sqrt(len(values))) if len(values) > 1 else 0.0
-    return f"{np.mean(values):.3f} ± {se:.3f}"
+def cell(values: list[float]) -> str:
+    return "{:.3f} ± {:.3f}".format(*mean_se(values))
 
 
 def main() -> None:
@@ -92,6 +93,7 @@ def main() -> None:
     parser.add_argument("--variants", default=None, help="comma-separated names (default: all)")
     parser.add_argument("--workers", type=positive_int, default=2)
     parser.add_argument("--eval-episodes", type=positive_int, default=100)
+    parser.add_argument("--budget-scale", type=bounded_float(1e-4, 100.0), default=1.0)
     table_json.add_option(parser)
     args = parser.parse_args()
     table_json.check(parser, args.json)
@@ -104,12 +106,15 @@ def main() -> None:
         parser.error(f"task {task.name} needs the {task.requires!r} package, not installed")
 
     seeds = range(args.seeds)
+    budget = max(1, round(task.budget * args.budget_scale))
     random = [
         float(random_returns(task.make(), args.eval_episodes, EVAL_SEED + s)[0].mean())
         for s in seeds
     ]
     jobs = [
-        (task.name, args.exploration, v, s, args.eval_episodes) for v in variants for s in seeds
+        (task.name, args.exploration, v, s, args.eval_episodes, budget)
+        for v in variants
+        for s in seeds
     ]
     rows: dict[str, list[dict]] = {v: [] for v in variants}
     with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
@@ -119,19 +124,17 @@ def main() -> None:
                   f"{row['first']:.3f} -> {row['last']:.3f}", flush=True)  # fmt: skip
 
     out = table_json.Recorder(args.json, "benchmarks/sparse_ablation.py")
-    out(f"\n{task.name}, {args.exploration} exploration, {task.budget:,} env steps, seeds "
+    out(f"\n{task.name}, {args.exploration} exploration, {budget:,} env steps, seeds "
         f"0-{args.seeds - 1}, {args.eval_episodes} greedy episodes each\n")  # fmt: skip
     out("| setting | greedy return | seeds below random | training return, first fifth "
         "| training return, last fifth |")  # fmt: skip
     out("|---|---:|---:|---:|---:|")
-    out(f"| uniform random policy | {mean_se(random)} |  |  |  |")
+    out(f"| uniform random policy | {cell(random)} |  |  |  |")
     for v in variants:
         got = sorted(rows[v], key=lambda r: r["seed"])
         below = sum(r["greedy"] < random[r["seed"]] for r in got)
-        cells = [mean_se([r[k] for r in got]) for k in ("greedy",)]
-        cells += [f"{below} of {len(got)}"]
-        cells += [mean_se([r[k] for r in got]) for k in ("first", "last")]
-        out(f"| {v} | {' | '.join(cells)} |")
+        greedy, first, last = (cell([r[k] for r in got]) for k in ("greedy", "first", "last"))
+        out(f"| {v} | {greedy} | {below} of {len(got)} | {first} | {last} |")
     out.write()
 
 

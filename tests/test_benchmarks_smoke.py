@@ -152,6 +152,8 @@ TABLE_SCRIPTS = [
     ["bench_voxel_world.py"],
     ["bench_visual_learning.py", "--tasks", "hill"],
     ["bench_versions.py", "--ref", "HEAD"],
+    ["sparse_suite.py"],
+    ["sparse_ablation.py"],
 ]
 
 
@@ -309,3 +311,18 @@ def test_selection_ablation_pairs_the_final_and_the_selected_policy() -> None:
     ):
         done = _run("ablation_selection.py", *args)
         assert done.returncode == 2 and message in done.stderr, (args, done.stderr)
+
+
+def test_sparse_ablation_writes_a_row_per_setting_and_refuses_bad_input(tmp_path) -> None:
+    path = tmp_path / "ablation.json"
+    args = ["sparse_ablation.py", "--task", "frozenlake-4x4", "--seeds", "2", "--workers", "1"]
+    args += ["--variants", "defaults,double_q=True", "--budget-scale", "0.02"]
+    done = _run(*args, "--eval-episodes", "3", "--json", str(path))
+    assert done.returncode == 0, done.stderr
+    rows = json.loads(path.read_text())["rows"]
+    assert [r[0] for r in rows] == ["uniform random policy", "defaults", "double_q=True"]
+    assert rows[1][2].endswith("of 2")
+    for bad, says in ((["--variants", "defults"], "unknown variants ['defults']"),
+                      (["--seeds", "0"], "--seeds: must be >= 1")):  # fmt: skip
+        done = _run("sparse_ablation.py", *bad)
+        assert done.returncode == 2 and says in done.stderr and done.stdout == ""
